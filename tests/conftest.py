@@ -29,3 +29,23 @@ def paper() -> Experiment:
 @pytest.fixture
 def rng() -> np.random.Generator:
     return np.random.default_rng(20261213)
+
+
+@pytest.fixture(scope="session")
+def walking_policy(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A FAL policy that walks some uneven floors: reproduce's first gait and first FAL run
+    (learn-gait seed 0 on paper-flat, then train-fal seed 0 on it), through the CLI."""
+    from typer.testing import CliRunner
+
+    from pdwctl.cli import app
+
+    tmp = tmp_path_factory.mktemp("walking")
+    gait, fal = tmp / "gait.h5", tmp / "fal.h5"
+    exp = str(EXPERIMENTS / "paper-flat.yaml")
+    for args in (
+        ["learn-gait", exp, "--seed", "0", "-o", str(gait)],
+        ["train-fal", exp, "--gait", str(gait), "--seed", "0", "-o", str(fal)],
+    ):
+        result = CliRunner().invoke(app, args)
+        assert result.exit_code == 0, result.output
+    return fal

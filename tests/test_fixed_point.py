@@ -1,73 +1,109 @@
-"""The policy in Q10 integers, as the DSP evaluates it, against the float policy."""
+"""The policy in integers, as the DSP evaluates it, against the float policy.
+
+"The float policy" is train-fal's policy for the success rates, and the image's own tables in
+double precision for the joint angles (the Q10 target state alone moves U by up to ~7 LSB
+through the FIS's gain, which is the image format's resolution, not the device's arithmetic).
+"""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import EXPERIMENTS, experiment
+from conftest import experiment
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from typer.testing import CliRunner
 
 from pdwctl import results
-from pdwctl.cli import app
 from pdwctl.deploy.export import export_image
-from pdwctl.deploy.fixed import ONE, FixedPointController
-from pdwctl.deploy.image import controller_of, decode
+from pdwctl.deploy.fixed import MU_ONE, FixedPointController, float_policy, memberships
+from pdwctl.deploy.image import Controller, controller_of, decode
 from pdwctl.learning.train_fal import greedy_controller, target_from
 from pdwctl.walker.simulate import Engine, simulate
 from pdwctl.walker.terrain import Terrain
 
+LSB = 1 / 1024
+FLOORS = [Terrain(kind="uniform", low=-0.01, high=0.01, seed=4242 + k) for k in range(50)]
+
 
 @pytest.fixture(scope="module")
-def policy(tmp_path_factory):
-    tmp = tmp_path_factory.mktemp("fx")
-    gait = tmp / "gait.h5"
-    assert (
-        CliRunner()
-        .invoke(app, ["find-gait", str(EXPERIMENTS / "paper-flat.yaml"), "-o", str(gait)])
-        .exit_code
-        == 0
-    )
-    out = tmp / "fal.h5"
-    result = CliRunner().invoke(
-        app,
-        ["train-fal", str(EXPERIMENTS / "paper-uneven.yaml"), "--gait", str(gait), "-o", str(out)],
-    )
-    assert result.exit_code == 0, result.output
-    return out
+def image_controller(walking_policy) -> Controller:
+    image, _ = export_image(walking_policy, created=0)
+    return controller_of(decode(image))
 
 
-@given(st.integers(-40000, 40000))
-def test_integer_memberships_of_a_strong_partition_sum_to_one(e):
-    fx = FixedPointController.__new__(FixedPointController)
-    mu = fx.memberships(e, np.array([-82, 0, 82]))
-    assert sum(mu) == ONE and min(mu) >= 0
+@pytest.fixture(scope="module")
+def engine() -> Engine:
+    exp = experiment("paper-uneven")
+    return Engine(exp.to_walker(), exp.to_settings())
+
+
+@given(st.integers(-(2**22), 2**22), st.integers(1, 2**16), st.integers(1, 2**16))
+def test_integer_memberships_of_a_strong_partition_sum_to_one(e, left, right):
+    mu = memberships(e, -left, 0, right)
+    assert sum(mu) == MU_ONE and min(mu) >= 0 and mu.count(0) >= 1
 
 
 @settings(max_examples=40, deadline=None)
 @given(st.lists(st.floats(-0.3, 0.3), min_size=4, max_size=4))
-def test_offsets_stay_in_the_action_range(policy, theta):
-    image, _ = export_image(policy, created=0)
-    fx = FixedPointController(controller_of(decode(image)))
-    u = fx.offsets(1, fx.state[0] / ONE + np.array(theta))
+def test_offsets_stay_in_the_action_range(image_controller, theta):
+    fx = FixedPointController(image_controller)
+    u = fx.offsets(1, fx.state[0] / 1024 + np.array(theta))
     for k, vals in enumerate(fx.values):
-        assert vals.min() - 1 <= u[k] <= vals.max() + 1  # a convex combination, truncated
+        assert vals.min() <= u[k] <= vals.max()  # a convex combination, rounded
 
 
-def test_q10_policy_walks_the_floors_the_float_policy_walks(policy):
-    image, _ = export_image(policy, created=0)
-    fx = FixedPointController(controller_of(decode(image)))
-    fal = results.read_fal(policy)
+def test_q10_policy_walks_the_floors_the_float_policy_walks(
+    walking_policy, image_controller, engine
+):
+    fal = results.read_fal(walking_policy)
     target = target_from(fal["gait"])
-    flt = greedy_controller(fal["w"], fal["values"], fal["centres"], target)
-    exp = experiment("paper-uneven")
-    engine = Engine(exp.to_walker(), exp.to_settings())
-    ok = {"q10": 0, "float": 0}
-    for k in range(50):
-        floor = Terrain(kind="uniform", low=-0.005, high=0.005, seed=4242 + k)
-        for name, pol in (("q10", fx.policy()), ("float", flt)):
-            ok[name] += (
-                simulate(engine, pol, target.fixed_point, floor, 20, record=False).steps >= 20
-            )
-    assert abs(ok["q10"] - ok["float"]) <= 1  # within 2 percentage points of 50 floors
+    trained = greedy_controller(fal["w"], fal["values"], fal["centres"], target)
+    start = image_controller.gait_state[0]
+    policies = {
+        "q10": FixedPointController(image_controller).policy(),
+        "trained": trained,
+        "image tables, float": float_policy(image_controller),
+    }
+    ok = {name: 0 for name in policies}
+    for floor in FLOORS:
+        for name, pol in policies.items():
+            ok[name] += simulate(engine, pol, start, floor, 20, record=False).steps >= 20
+    assert 5 <= ok["trained"] <= 45, ok  # floors that tell policies apart, not all or none
+    for name in ("trained", "image tables, float"):
+        assert abs(ok["q10"] - ok[name]) <= 1, ok  # within 2 percentage points of 50 floors
+
+
+def _part(a, b) -> float:
+    """Largest difference of the section angles θ1, θ3 at the heel strikes both walks made, LSB."""
+    n = min(a.steps, b.steps)
+    return float(np.abs(a.post_heel[: n + 1, :2] - b.post_heel[: n + 1, :2]).max() / LSB)
+
+
+def test_first_ten_steps_agree_to_the_encodings_resolution(image_controller, engine):
+    """Every command within one LSB of the float policy's; the walks' joint angles within one
+    LSB on nearly every floor, and where not, the float policy is as sensitive to having its
+    own commands rounded to Q10 (the closed loop amplifies a sub-LSB change on such floors)."""
+    fp = float_policy(image_controller)
+    device = FixedPointController(image_controller).policy()
+    worst_command = 0.0
+
+    def float_checking_the_device(step, phase, y, par):
+        nonlocal worst_command
+        a = fp(step, phase, y, par)
+        worst_command = max(worst_command, float(np.abs(device(step, phase, y, par) - a).max()))
+        return a
+
+    def float_rounded(step, phase, y, par):
+        return np.round(fp(step, phase, y, par) * 1024) / 1024
+
+    start = image_controller.gait_state[0]
+    dev, rnd = [], []
+    for floor in FLOORS:
+        walk = simulate(engine, float_checking_the_device, start, floor, 10, record=False)
+        dev.append(_part(simulate(engine, device, start, floor, 10, record=False), walk))
+        rnd.append(_part(simulate(engine, float_rounded, start, floor, 10, record=False), walk))
+    dev, rnd = np.array(dev), np.array(rnd)
+    assert worst_command <= LSB
+    assert np.median(dev) <= 0.5
+    assert np.mean(dev <= 1.0) >= 0.9, np.round(dev, 2)
+    assert np.sum(dev > 1.0) <= np.sum(rnd > 1.0) + 2, (np.round(dev, 2), np.round(rnd, 2))

@@ -1,9 +1,24 @@
-"""The policy as the DSP evaluates it: Q10 integers only (no FPU on the TMS320LF2407A).
+"""The policy as the DSP evaluates it: integers only (no FPU on the TMS320LF2407A).
 
-Inputs θe = θ_p^d − θ are read in Q10; each membership is an integer out of 1024 (the two
-of a strong partition summing to exactly 1024), a rule's truth value is the product of four
-shifted back to Q10 after each multiplication, and U = (Σ α_i p_i) >> 10 in a 32-bit
-accumulator. A = A_p^d + U, with the swing-hip stiffness kept ≥ 0.
+PROTOCOL.md fixes the image's tables in Q10; how the firmware reads its sensors and
+evaluates the rules is the firmware's own business, and this module is its reference (the C
+in ``fis_q.c`` is the same arithmetic, tested bit for bit against it):
+
+- The measured section state is kept at a finer scale than the tables, in 32-bit Q16 words
+  (TI's IQmath habit: the 2407A's accumulator and product register are 32 bits). Table II's
+  triangles are 0.08 rad and 0.24 rad/s wide and Table III moves the swing hip by up to
+  1.2 rad across one of them, so the FIS multiplies an input error by ~15: read in Q10, one
+  input LSB would move the output by ~15 LSB, and the walk parted from the float policy's
+  within a few steps (measured: 6.6 LSB in 10 steps on ±1 cm floors; Q16: 2.2).
+- The error θe = θ_p^d − θ is formed in Q16 (the target and the centres shifted up by 6).
+  Memberships are Q14 (16384 = 1, fits a 16-bit word), rounded, the two of a strong partition
+  summing to exactly 16384. A rule's truth value is the product of its four memberships,
+  rounded back to Q14 after each multiplication; U = Σ α_i p_i (Q14 × Q10 in the 32-bit
+  accumulator, at most 16 rules active) rounded to Q10.
+- A = A_p^d + U in Q10, the swing-hip stiffness kept ≥ 0.
+
+Rounding is "add half, shift right arithmetically" throughout, as the C2xx does with sign
+extension on.
 """
 
 from __future__ import annotations
@@ -14,7 +29,11 @@ import numpy as np
 
 from .image import Controller, q10
 
-ONE = 1024
+ONE = 1024  # Q10: the tables and the actuator settings
+MU_BITS = 14
+MU_ONE = 1 << MU_BITS  # Q14: memberships and truth values
+INPUT_BITS = 16  # the measured state, 32-bit words
+INPUT_SHIFT = INPUT_BITS - 10
 
 
 def _q(values: np.ndarray, what: str) -> np.ndarray:
@@ -22,10 +41,28 @@ def _q(values: np.ndarray, what: str) -> np.ndarray:
     return np.array([q10(float(x), what) for x in v.ravel()], dtype=np.int64).reshape(v.shape)
 
 
-def _sensor(x: float) -> int:
-    """A measured quantity in Q10, saturated as a 16-bit register would be."""
-    raw = int(np.floor(abs(x) * ONE + 0.5)) * (1 if x >= 0 else -1)
-    return max(-32768, min(32767, raw))
+def _sensor(x: float, bits: int = 10, word: int = 16) -> int:
+    """A measured quantity in Q``bits``, rounded to nearest, saturated to a ``word``-bit
+    register."""
+    raw = int(np.floor(abs(x) * (1 << bits) + 0.5)) * (1 if x >= 0 else -1)
+    top = 1 << (word - 1)
+    return max(-top, min(top - 1, raw))
+
+
+def _rshift_round(x: int, bits: int) -> int:
+    return (x + (1 << (bits - 1))) >> bits
+
+
+def memberships(e: int, c0: int, c1: int, c2: int) -> tuple[int, int, int]:
+    """Q14 degrees (low, zero, high) of an error e in a strong partition (same scale as e)."""
+    e = min(max(e, c0), c2)
+    if e <= c1:
+        d = c1 - c0
+        low = ((c1 - e) * MU_ONE + d // 2) // d
+        return low, MU_ONE - low, 0
+    d = c2 - c1
+    high = ((e - c1) * MU_ONE + d // 2) // d
+    return 0, MU_ONE - high, high
 
 
 class FixedPointController:
@@ -42,37 +79,40 @@ class FixedPointController:
         ]
         self.rules = np.asarray(ctrl.rules, dtype=np.int64)
 
-    def memberships(self, e: int, c: np.ndarray) -> tuple[int, int, int]:
-        c0, c1, c2 = (int(x) for x in c)
-        e = min(max(e, c0), c2)
-        if e <= c1:
-            low = ((c1 - e) * ONE) // (c1 - c0)
-            return low, ONE - low, 0
-        high = ((e - c1) * ONE) // (c2 - c1)
-        return 0, ONE - high, high
+    def read(self, theta: np.ndarray) -> list[int]:
+        """The sensors: the section state (θ1, θ3, θ̇1, θ̇3) in 32-bit Q16."""
+        return [_sensor(float(theta[i]), INPUT_BITS, 32) for i in range(4)]
 
-    def offsets(self, phase: int, theta: np.ndarray) -> np.ndarray:
-        """U in Q10 for the section state θ measured at the event that starts ``phase``."""
-        err = [int(self.state[phase - 1, i]) - _sensor(float(theta[i])) for i in range(4)]
-        mu = [self.memberships(err[i], self.centres[i]) for i in range(4)]
+    def offsets_raw(self, phase: int, measured: list[int]) -> np.ndarray:
+        """U in Q10 from the sensor readings in Q16 (what the C evaluates)."""
+        mu = []
+        for i in range(4):
+            s = INPUT_SHIFT
+            e = (int(self.state[phase - 1, i]) << s) - measured[i]
+            c0, c1, c2 = (int(x) << s for x in self.centres[i])
+            mu.append(memberships(e, c0, c1, c2))
         acc = [0, 0, 0]
         for m0 in range(3):
             for m1 in range(3):
-                a01 = (mu[0][m0] * mu[1][m1]) >> 10
+                a01 = _rshift_round(mu[0][m0] * mu[1][m1], MU_BITS)
                 if not a01:
                     continue
                 for m2 in range(3):
-                    a012 = (a01 * mu[2][m2]) >> 10
+                    a012 = _rshift_round(a01 * mu[2][m2], MU_BITS)
                     if not a012:
                         continue
                     for m3 in range(3):
-                        alpha = (a012 * mu[3][m3]) >> 10
+                        alpha = _rshift_round(a012 * mu[3][m3], MU_BITS)
                         if not alpha:
                             continue
                         rule = m0 * 27 + m1 * 9 + m2 * 3 + m3
                         for k in range(3):
                             acc[k] += alpha * int(self.values[k][self.rules[rule, k]])
-        return np.array([a >> 10 for a in acc], dtype=np.int64)
+        return np.array([_rshift_round(a, MU_BITS) for a in acc], dtype=np.int64)
+
+    def offsets(self, phase: int, theta: np.ndarray) -> np.ndarray:
+        """U in Q10 for the section state θ measured at the event that starts ``phase``."""
+        return self.offsets_raw(phase, self.read(theta))
 
     def action_q(self, phase: int, theta: np.ndarray) -> np.ndarray:
         """A = A_p^d + U in Q10: [k1, k3, k4, φ̄1, φ̄3, φ̄4]."""
@@ -91,3 +131,24 @@ class FixedPointController:
             return self.action_q(phase, section_of(y)) / ONE
 
         return act
+
+
+def float_policy(ctrl: Controller) -> Callable[[int, int, np.ndarray, np.ndarray], np.ndarray]:
+    """The same tables in double precision: the policy the device's integers approximate."""
+    from ..learning.fuzzy import truth_values
+    from ..learning.train_fal import apply_offsets
+    from ..walker.simulate import section_of
+
+    rules = np.asarray(ctrl.rules)
+    best = [
+        np.asarray(v)[rules[:, k]] for k, v in enumerate((ctrl.phi_hip, ctrl.k_hip, ctrl.phi_knee))
+    ]
+    state, actions, centres = (
+        np.asarray(a, dtype=float) for a in (ctrl.gait_state, ctrl.gait_actions, ctrl.centres)
+    )
+
+    def act(step: int, phase: int, y: np.ndarray, par: np.ndarray) -> np.ndarray:
+        alpha = truth_values(state[phase - 1] - section_of(y), centres)
+        return apply_offsets(actions[phase - 1], np.array([alpha @ b for b in best]))
+
+    return act
