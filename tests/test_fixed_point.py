@@ -7,16 +7,21 @@ through the FIS's gain, which is the image format's resolution, not the device's
 
 from __future__ import annotations
 
+import shutil
+import subprocess
+from pathlib import Path
+
 import numpy as np
 import pytest
 from conftest import experiment
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+import pdwctl.deploy
 from pdwctl import results
 from pdwctl.deploy.export import export_image
 from pdwctl.deploy.fixed import MU_ONE, FixedPointController, float_policy, memberships
-from pdwctl.deploy.image import Controller, controller_of, decode
+from pdwctl.deploy.image import Controller, c_header, controller_of, decode
 from pdwctl.learning.train_fal import greedy_controller, target_from
 from pdwctl.walker.simulate import Engine, simulate
 from pdwctl.walker.terrain import Terrain
@@ -107,3 +112,63 @@ def test_first_ten_steps_agree_to_the_encodings_resolution(image_controller, eng
     assert np.median(dev) <= 0.5
     assert np.mean(dev <= 1.0) >= 0.9, np.round(dev, 2)
     assert np.sum(dev > 1.0) <= np.sum(rnd > 1.0) + 2, (np.round(dev, 2), np.round(rnd, 2))
+
+
+FIRMWARE = Path(pdwctl.deploy.__file__).parent / "firmware"
+DRIVER = r"""
+#include <stdio.h>
+#include "tables.h"
+#include "pdw_fis.h"
+int main(void)
+{
+    pdw_tables t = {pdwc_gait, pdwc_partition, pdwc_phi_hip, pdwc_k_hip, pdwc_phi_knee, pdwc_rules};
+    int phase;
+    long v[4];
+    while (scanf("%d %ld %ld %ld %ld", &phase, &v[0], &v[1], &v[2], &v[3]) == 5) {
+        int32_t th[4] = {(int32_t)v[0], (int32_t)v[1], (int32_t)v[2], (int32_t)v[3]};
+        int16_t a[6];
+        pdw_action(&t, phase, th, a);
+        printf("%d %d %d %d %d %d\n", a[0], a[1], a[2], a[3], a[4], a[5]);
+    }
+    return 0;
+}
+"""
+
+
+@pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
+def test_the_c_reference_computes_the_emulators_commands_bit_for_bit(
+    image_controller, tmp_path, rng
+):
+    (tmp_path / "tables.h").write_text(c_header(image_controller))
+    (tmp_path / "driver.c").write_text(DRIVER)
+    exe = tmp_path / "fis"
+    subprocess.run(
+        [
+            "cc",
+            "-std=c99",
+            "-Wall",
+            "-Wextra",
+            "-pedantic",
+            "-Werror",
+            f"-I{FIRMWARE}",
+            "-o",
+            str(exe),
+            str(tmp_path / "driver.c"),
+            str(FIRMWARE / "pdw_fis.c"),
+        ],
+        check=True,
+    )
+    fx = FixedPointController(image_controller)
+    cases = []
+    for _ in range(3000):
+        phase = int(rng.integers(1, 4))
+        spread = rng.choice([0.02, 0.1, 0.5, 1e4])  # inside the triangles, beyond, saturating
+        theta = fx.state[phase - 1] / 1024 + rng.normal(0.0, spread, 4)
+        cases.append((phase, fx.read(theta)))
+    cases.append((1, [2**31 - 1, -(2**31), 2**31 - 1, -(2**31)]))
+    stdin = "".join(f"{p} {' '.join(map(str, m))}\n" for p, m in cases)
+    out = subprocess.run([str(exe)], input=stdin, capture_output=True, text=True, check=True)
+    got = np.array([list(map(int, line.split())) for line in out.stdout.splitlines()])
+    want = np.array([fx.action_raw(p, m) for p, m in cases])
+    assert got.shape == want.shape == (len(cases), 6)
+    np.testing.assert_array_equal(got, want)

@@ -2,7 +2,7 @@
 
 PROTOCOL.md fixes the image's tables in Q10; how the firmware reads its sensors and
 evaluates the rules is the firmware's own business, and this module is its reference (the C
-in ``fis_q.c`` is the same arithmetic, tested bit for bit against it):
+in ``firmware/pdw_fis.c`` is the same arithmetic, tested bit for bit against it):
 
 - The measured section state is kept at a finer scale than the tables, in 32-bit Q16 words
   (TI's IQmath habit: the 2407A's accumulator and product register are 32 bits). Table II's
@@ -15,7 +15,7 @@ in ``fis_q.c`` is the same arithmetic, tested bit for bit against it):
   summing to exactly 16384. A rule's truth value is the product of its four memberships,
   rounded back to Q14 after each multiplication; U = Σ α_i p_i (Q14 × Q10 in the 32-bit
   accumulator, at most 16 rules active) rounded to Q10.
-- A = A_p^d + U in Q10, the swing-hip stiffness kept ≥ 0.
+- A = A_p^d + U in Q10, the swing-hip stiffness kept ≥ 0, every setting saturated to 16 bits.
 
 Rounding is "add half, shift right arithmetically" throughout, as the C2xx does with sign
 extension on.
@@ -51,6 +51,10 @@ def _sensor(x: float, bits: int = 10, word: int = 16) -> int:
 
 def _rshift_round(x: int, bits: int) -> int:
     return (x + (1 << (bits - 1))) >> bits
+
+
+def _sat16(x: int) -> int:
+    return max(-32768, min(32767, x))
 
 
 def memberships(e: int, c0: int, c1: int, c2: int) -> tuple[int, int, int]:
@@ -108,20 +112,25 @@ class FixedPointController:
                         rule = m0 * 27 + m1 * 9 + m2 * 3 + m3
                         for k in range(3):
                             acc[k] += alpha * int(self.values[k][self.rules[rule, k]])
-        return np.array([_rshift_round(a, MU_BITS) for a in acc], dtype=np.int64)
+        return np.array([_sat16(_rshift_round(a, MU_BITS)) for a in acc], dtype=np.int64)
 
     def offsets(self, phase: int, theta: np.ndarray) -> np.ndarray:
         """U in Q10 for the section state θ measured at the event that starts ``phase``."""
         return self.offsets_raw(phase, self.read(theta))
 
-    def action_q(self, phase: int, theta: np.ndarray) -> np.ndarray:
-        """A = A_p^d + U in Q10: [k1, k3, k4, φ̄1, φ̄3, φ̄4]."""
-        u = self.offsets(phase, theta)
+    def action_raw(self, phase: int, measured: list[int]) -> np.ndarray:
+        """A = A_p^d + U in Q10 ([k1, k3, k4, φ̄1, φ̄3, φ̄4]) from Q16 sensor readings."""
+        u = self.offsets_raw(phase, measured)
         a = self.actions[phase - 1].copy()
-        a[4] += u[0]
-        a[1] = max(0, a[1] + u[1])
-        a[5] += u[2]
+        a[4] = _sat16(int(a[4] + u[0]))
+        a[1] = _sat16(max(0, int(a[1] + u[1])))
+        a[5] = _sat16(int(a[5] + u[2]))
         return a
+
+    def action_q(self, phase: int, theta: np.ndarray) -> np.ndarray:
+        """A = A_p^d + U in Q10 for the section state θ measured at the event that starts
+        ``phase``."""
+        return self.action_raw(phase, self.read(theta))
 
     def policy(self) -> Callable[[int, int, np.ndarray, np.ndarray], np.ndarray]:
         """The controller as a simulator policy: the device's arithmetic, actions in floats."""
