@@ -556,6 +556,9 @@ def emulate(
     experiment: Annotated[
         Path | None, typer.Option(help="The robot TELEMETRY walks (default: paper-flat).")
     ] = None,
+    speed: Annotated[
+        float, typer.Option(min=0.01, help="TELEMETRY's device time per wall-clock second.")
+    ] = 1.0,
 ) -> None:
     """The device side of PROTOCOL.md on a pseudo-terminal, with fault injection."""
     from .deploy.device import Device, Faults, Flash
@@ -570,7 +573,14 @@ def emulate(
         silent=silent,
     )
     typer.echo(f"emulating the controller at {link}", err=True)
-    serve(link, faults, Device(Flash(path=flash_file)), stop_after=duration, experiment=exp)
+    serve(
+        link,
+        faults,
+        Device(Flash(path=flash_file)),
+        stop_after=duration,
+        experiment=exp,
+        speed=speed,
+    )
 
 
 @app.command()
@@ -580,20 +590,29 @@ def monitor(
     duration: Annotated[float, typer.Option(min=0.0, help="Seconds to record.")],
     output: Annotated[Path, typer.Option("-o", "--output", help="HDF5 file to write.")],
     period: Annotated[int, typer.Option(min=1, max=65535, help="Frame period, ms.")] = 10,
+    experiment: Annotated[
+        Path | None,
+        typer.Option(
+            help="The robot, for `plot`'s simulation beside the record (default: paper-flat)."
+        ),
+    ] = None,
     baud: BaudOpt = 115200,
     timeout: TimeoutOpt = 1.0,
     retries: RetriesOpt = 5,
 ) -> None:
-    """Record the device's TELEMETRY stream into HDF5 (kind telemetry)."""
+    """Record the device's TELEMETRY stream, and the image it runs, into HDF5 (kind
+    telemetry)."""
     from . import results
     from .deploy.host import Host, open_port
     from .deploy.host import monitor as record
     from .deploy.telemetry import parse
 
+    exp = config.load_experiment(experiment or config.BUNDLED / "paper-flat.yaml")
     host = Host(open_port(port, baud, timeout), baud=baud, timeout=timeout, retries=retries)
+    image = host.active_image()
     records = [parse(p) for p in record(host, period, duration)]
-    with results.result_file(output, "telemetry", 0, "") as f:
-        results.write_telemetry(f, records)
+    with results.result_file(output, "telemetry", 0, exp.to_yaml()) as f:
+        results.write_telemetry(f, records, image)
     typer.echo(f"{len(records)} telemetry frames in {duration:g} s -> {output}")
 
 

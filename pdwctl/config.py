@@ -543,6 +543,9 @@ def parse_experiment(text: str, source: str = "<string>") -> Experiment:
         raise ConfigError(problems) from None
 
 
+BUNDLED = Path(__file__).resolve().parents[1] / "experiments"
+
+
 def load_experiment(path: str | Path) -> Experiment:
     """Read and validate an experiment file."""
     p = Path(path)

@@ -69,15 +69,58 @@ def plot_result(path: Path, outdir: Path) -> list[Path]:
 
 
 def _telemetry_plot(path: Path, outdir: Path, plt: Any) -> Path:
-    """The joint angles the device streamed (φ1 stance hip, φ3 swing hip, φ4 swing knee)."""
+    """The joint angles the device streamed (φ1 stance hip, φ3 swing hip, φ4 swing knee),
+    beside a simulation of the same image's policy in double precision when the record holds
+    the image: the simulation starts at the record's first entry into phase 1."""
+    from .deploy.telemetry import at, walk_samples
+
     with results.open_result(path, need="telemetry") as f:
-        t, phi = f["telemetry/t"][()], f["telemetry/phi"][()]
-    fig, ax = plt.subplots(figsize=(8, 3.5), dpi=120)
-    for i, label in enumerate(("φ1 stance hip", "φ3 swing hip", "φ4 swing knee")):
-        ax.plot(t, phi[:, i], lw=1.2, label=label)
-    ax.set(xlabel="device time (s)", ylabel="joint angle (rad)", title="Telemetry")
+        g = f["telemetry"]
+        t, phi, phase = g["t"][()], g["phi"][()], g["phase"][()]
+        stance = g["stance_leg"][()]
+        image = bytes(g["image"][()]) if "image" in g else None
+        config_yaml = str(f.attrs["config_yaml"])
+    labels = ("φ1 stance hip", "φ3 swing hip", "φ4 swing knee")
+    sim = None
+    if image is not None and config_yaml and t.size:
+        entries = np.flatnonzero((phase == 1) & (np.r_[0, phase[:-1]] != 1))
+        t0 = t[entries[0]] if entries.size else t[0]
+        exp = parse_experiment(config_yaml, f"{path}:config_yaml")
+        duration = t[-1] - t0
+        steps = max(1, int(np.ceil(duration / 0.3)) + 2)
+        samples = walk_samples(exp, image, steps=steps, arithmetic="float")
+        sim = at(samples, np.clip(t - t0, 0.0, None))
+        same = (sim["phase"] == phase) & (sim["stance_leg"] == stance) & (t >= t0)
+    rows = 2 if sim is not None else 1
+    fig, axes = plt.subplots(rows, 1, figsize=(8, 3.2 * rows), dpi=120, sharex=True, squeeze=False)
+    ax = axes[0, 0]
+    for i, label in enumerate(labels):
+        (line,) = ax.plot(t, phi[:, i], lw=1.2, label=f"{label} (device)")
+        if sim is not None:
+            ax.plot(
+                t,
+                sim["phi"][:, i],
+                lw=1.0,
+                ls="--",
+                color=line.get_color(),
+                label=f"{label} (simulation)",
+            )
+    ax.set(
+        ylabel="joint angle (rad)", title="Telemetry" + (" beside the simulation" if sim else "")
+    )
     ax.grid(alpha=0.3)
-    ax.legend(loc="upper right")
+    ax.legend(loc="upper right", fontsize=7, ncol=2 if sim is not None else 1)
+    if sim is not None:
+        ax = axes[1, 0]
+        diff = np.where(same[:, None], (phi - sim["phi"]) * 1024, np.nan)
+        for i, label in enumerate(labels):
+            ax.plot(t, diff[:, i], lw=1.0, label=label)
+        ax.axhline(1.0, color="k", lw=0.6, ls=":")
+        ax.axhline(-1.0, color="k", lw=0.6, ls=":")
+        ax.set(ylabel="device − simulation (Q10 LSB)")
+        ax.grid(alpha=0.3)
+        ax.legend(loc="upper right", fontsize=7)
+    axes[-1, 0].set_xlabel("device time (s)")
     fig.tight_layout()
     return _save(fig, outdir / "telemetry.png", plt)
 

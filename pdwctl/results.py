@@ -264,9 +264,13 @@ def write_evaluation(f: h5py.File, table: dict[str, Any], attrs: dict[str, Any])
             g.create_dataset("failure", data=np.array(res["failure"], dtype="S24"))
 
 
-def write_telemetry(f: h5py.File, records: list[dict[str, Any]]) -> None:
-    """``/telemetry``: what the device streamed (kind ``telemetry``)."""
+def write_telemetry(
+    f: h5py.File, records: list[dict[str, Any]], image: bytes | None = None
+) -> None:
+    """``/telemetry``: what the device streamed (kind ``telemetry``), and the image it ran."""
     g = f.create_group("telemetry")
+    if image is not None:
+        g.create_dataset("image", data=np.frombuffer(image, dtype=np.uint8))
     g.create_dataset("t", data=np.array([r["time_ms"] for r in records], dtype=float) / 1000)
     g.create_dataset("phase", data=np.array([r["phase"] for r in records], dtype=np.int8))
     g.create_dataset("stance_leg", data=np.array([r["stance_leg"] for r in records], dtype=np.int8))

@@ -244,36 +244,42 @@ def test_a_repeated_seq_is_answered_from_cache_not_executed_again(tmp_path, imag
     assert HEADER_SIZE == 32
 
 
-def test_monitor_records_the_q10_policy_walking(tmp_path, images):
-    from pdwctl.deploy.telemetry import walk_samples
+def test_monitor_records_the_q10_policy_walking(tmp_path, walking_policy):
+    """Through the CLI and a pty: deploy a FAL policy, record TELEMETRY with the image the
+    device runs, and the stream is the walk of that image's integer policy (to telemetry's
+    own Q10 rounding); `plot` draws it beside the float simulation."""
+    from pdwctl.config import load_experiment
+    from pdwctl.deploy.telemetry import at, walk_samples
 
-    proc, link = emulator(tmp_path)
+    proc, link = emulator(tmp_path, "--speed", "10")
     try:
-        img = tmp_path / "a.pdwc"
-        img.write_bytes(images[0][1])
-        assert CliRunner().invoke(app, ["flash", str(img), "--port", str(link)]).exit_code == 0
+        assert (
+            CliRunner().invoke(app, ["deploy", str(walking_policy), "--port", str(link)]).exit_code
+            == 0
+        )
         out = tmp_path / "tele.h5"
         result = CliRunner().invoke(
             app,
-            ["monitor", "--port", str(link), "--duration", "1.5", "--period", "20", "-o", str(out)],
+            ["monitor", "--port", str(link), "--duration", "1.2", "--period", "10", "-o", str(out)],
         )
         assert result.exit_code == 0, result.output
     finally:
         proc.kill()
     import h5py
 
-    from pdwctl.config import load_experiment
-
     with h5py.File(out) as f:
-        assert f.attrs["kind"] == "telemetry"
-        t, phi, phase = f["telemetry/t"][()], f["telemetry/phi"][()], f["telemetry/phase"][()]
-    assert t.size > 20  # about 1.5 s / 20 ms, less the start-up
-    np.testing.assert_allclose(np.diff(t), 0.02, atol=1e-9)
-    assert set(np.unique(phase)) <= {1, 2, 3} and len(set(phase)) == 3
-    # the device's walk is the simulator's walk of the same Q10 policy, to the encoding
-    sim = walk_samples(load_experiment(EXPERIMENTS / "paper-flat.yaml"), images[0][1])
-    idx = np.searchsorted(sim["t"], t, side="right") - 1
-    np.testing.assert_allclose(phi, sim["phi"][idx], atol=0.5 / 1024 + 1e-12)
+        assert f.attrs["kind"] == "telemetry" and "robot:" in f.attrs["config_yaml"]
+        g = f["telemetry"]
+        t, phi, phase = g["t"][()], g["phi"][()], g["phase"][()]
+        image = bytes(g["image"][()])
+    assert decode(image).generation == 1  # the image the device runs, read back
+    np.testing.assert_allclose(np.diff(t), 0.01, atol=1e-9)
+    sim = walk_samples(load_experiment(EXPERIMENTS / "paper-flat.yaml"), image, 12)
+    ten = t < sim["heel_strikes"][9]
+    assert t[0] == 0.0 and ten.sum() > 400  # 10 steps of a ~0.59 s gait at 10 ms
+    ref = at(sim, t[ten])
+    np.testing.assert_array_equal(phase[ten], ref["phase"])
+    np.testing.assert_allclose(phi[ten], ref["phi"], atol=0.5 / 1024 + 1e-12)
     figs = tmp_path / "figs"
     assert CliRunner().invoke(app, ["plot", str(out), "-o", str(figs)]).exit_code == 0
-    assert (figs / "telemetry.png").exists()
+    assert (figs / "telemetry.png").stat().st_size > 10_000

@@ -23,7 +23,7 @@ from pdwctl.deploy.export import export_image
 from pdwctl.deploy.fixed import MU_ONE, FixedPointController, float_policy, memberships
 from pdwctl.deploy.image import Controller, c_header, controller_of, decode
 from pdwctl.learning.train_fal import greedy_controller, target_from
-from pdwctl.walker.simulate import Engine, simulate
+from pdwctl.walker.simulate import Engine, expand, simulate
 from pdwctl.walker.terrain import Terrain
 
 LSB = 1 / 1024
@@ -78,16 +78,32 @@ def test_q10_policy_walks_the_floors_the_float_policy_walks(
         assert abs(ok["q10"] - ok[name]) <= 1, ok  # within 2 percentage points of 50 floors
 
 
-def _part(a, b) -> float:
-    """Largest difference of the section angles θ1, θ3 at the heel strikes both walks made, LSB."""
-    n = min(a.steps, b.steps)
-    return float(np.abs(a.post_heel[: n + 1, :2] - b.post_heel[: n + 1, :2]).max() / LSB)
+def _joint_angles(engine, policy, start, floor):
+    walk = simulate(engine, policy, start, floor, 10)
+    ex = expand(walk)
+    q = ex.q
+    return walk, ex, np.c_[q[:, 5] - q[:, 2], q[:, 5] - q[:, 3], q[:, 4] - q[:, 3]]
+
+
+def _apart(a, b) -> tuple[float, float]:
+    """How far two walks' first 10 steps are apart, in LSB: the section angles θ1, θ3 at the
+    heel strikes both made, and the joint angles φ1, φ3, φ4 every millisecond both walks are
+    in the same phase on the same stance leg."""
+    (wa, ea, pa), (wb, eb, pb) = a, b
+    n = min(wa.steps, wb.steps)
+    section = np.abs(wa.post_heel[: n + 1, :2] - wb.post_heel[: n + 1, :2]).max()
+    t = np.arange(0.0, min(ea.t[-1], eb.t[-1]), 0.001)
+    i = np.searchsorted(ea.t, t, side="right") - 1
+    j = np.searchsorted(eb.t, t, side="right") - 1
+    same = (ea.phase[i] == eb.phase[j]) & (ea.stance_leg[i] == eb.stance_leg[j])
+    return float(section / LSB), float(np.abs(pa[i] - pb[j])[same].max() / LSB)
 
 
 def test_first_ten_steps_agree_to_the_encodings_resolution(image_controller, engine):
-    """Every command within one LSB of the float policy's; the walks' joint angles within one
-    LSB on nearly every floor, and where not, the float policy is as sensitive to having its
-    own commands rounded to Q10 (the closed loop amplifies a sub-LSB change on such floors)."""
+    """Every command the device sends is within one LSB of the float policy's, and on every
+    floor its first 10 steps stay as close to the float policy's walk as walks whose commands
+    differ from the float policy's by less than one LSB (the encoding's resolution) do:
+    within the farthest of 6 such walks, or within one LSB."""
     fp = float_policy(image_controller)
     device = FixedPointController(image_controller).policy()
     worst_command = 0.0
@@ -98,20 +114,28 @@ def test_first_ten_steps_agree_to_the_encodings_resolution(image_controller, eng
         worst_command = max(worst_command, float(np.abs(device(step, phase, y, par) - a).max()))
         return a
 
-    def float_rounded(step, phase, y, par):
-        return np.round(fp(step, phase, y, par) * 1024) / 1024
+    def within_one_lsb(seed):
+        dither = np.random.default_rng(seed)
+        return lambda step, phase, y, par: fp(step, phase, y, par) + dither.uniform(-LSB, LSB, 6)
 
     start = image_controller.gait_state[0]
-    dev, rnd = [], []
-    for floor in FLOORS:
-        walk = simulate(engine, float_checking_the_device, start, floor, 10, record=False)
-        dev.append(_part(simulate(engine, device, start, floor, 10, record=False), walk))
-        rnd.append(_part(simulate(engine, float_rounded, start, floor, 10, record=False), walk))
-    dev, rnd = np.array(dev), np.array(rnd)
+    rows = []
+    for k, floor in enumerate(FLOORS):
+        ref = _joint_angles(engine, float_checking_the_device, start, floor)
+        dev = _apart(_joint_angles(engine, device, start, floor), ref)
+        spread = np.max(
+            [
+                _apart(_joint_angles(engine, within_one_lsb(100 * k + j), start, floor), ref)
+                for j in range(6)
+            ],
+            axis=0,
+        )
+        rows.append((*dev, *spread))
+    rows = np.array(rows)
     assert worst_command <= LSB
-    assert np.median(dev) <= 0.5
-    assert np.mean(dev <= 1.0) >= 0.9, np.round(dev, 2)
-    assert np.sum(dev > 1.0) <= np.sum(rnd > 1.0) + 2, (np.round(dev, 2), np.round(rnd, 2))
+    within = rows[:, :2] <= np.maximum(1.0, rows[:, 2:])
+    assert within.all(), rows[~within.all(axis=1)].round(2)
+    assert np.median(rows[:, 0]) <= 0.5  # the heel-strike states: mostly well inside one LSB
 
 
 FIRMWARE = Path(pdwctl.deploy.__file__).parent / "firmware"

@@ -20,6 +20,7 @@ def serve(
     device: Device | None = None,
     stop_after: float | None = None,
     experiment: Any = None,
+    speed: float = 1.0,
 ) -> Device:
     """Answer requests on a pty until killed (or ``stop_after`` seconds).
 
@@ -41,7 +42,7 @@ def serve(
     stream: dict[str, Any] | None = None
     try:
         while stop_after is None or time.monotonic() - t0 < stop_after:
-            stream = _telemetry(device, master, stream, experiment)
+            stream = _telemetry(device, master, stream, experiment, speed)
             ready, _, _ = select.select([master], [], [], 0.002 if stream else 0.2)
             if not ready:
                 continue
@@ -75,7 +76,7 @@ def serve(
 
 
 def _telemetry(
-    device: Device, master: int, stream: dict[str, Any] | None, experiment: Any
+    device: Device, master: int, stream: dict[str, Any] | None, experiment: Any, speed: float
 ) -> dict[str, Any] | None:
     """Send the telemetry frames that are due; start or stop the stream as the device says."""
     from .telemetry import payload, walk_samples
@@ -84,17 +85,15 @@ def _telemetry(
         return None
     if stream is None:
         if experiment is None:
-            from ..config import load_experiment
+            from ..config import BUNDLED, load_experiment
 
-            experiment = load_experiment(
-                Path(__file__).resolve().parents[2] / "experiments" / "paper-flat.yaml"
-            )
+            experiment = load_experiment(BUNDLED / "paper-flat.yaml")
         stream = {
             "samples": walk_samples(experiment, device.active_image()),
             "start": time.monotonic(),
             "tick": 0,
         }
-    now = time.monotonic() - stream["start"]
+    now = (time.monotonic() - stream["start"]) * speed
     period = device.telemetry_ms
     while stream["tick"] * period / 1000.0 <= now:
         t = stream["tick"] * period / 1000.0  # exact multiples: no drift off the sample grid

@@ -137,6 +137,21 @@ class Host:
             "firmware": p[22:].decode(errors="replace"),
         }
 
+    def read_slot(self, slot: int) -> bytes:
+        """The image in a slot, as long as its header says (READ, 120 bytes at a time)."""
+        header = self.request(fr.READ, struct.pack("<BIB", slot, 0, 32))
+        (size,) = struct.unpack_from("<I", header, 8)
+        data = header
+        while len(data) < size:
+            n = min(READ_CHUNK, size - len(data))
+            data += self.request(fr.READ, struct.pack("<BIB", slot, len(data), n))
+        return data
+
+    def active_image(self) -> bytes | None:
+        """The image the device runs, or None when no slot is active."""
+        active = self.hello()["active"]
+        return None if active == 0xFF else self.read_slot(active)
+
     def flash(
         self,
         image: bytes,

@@ -14,21 +14,28 @@ import numpy as np
 from ..config import Experiment
 from ..walker.simulate import Engine, expand, simulate
 from ..walker.terrain import Terrain
-from .fixed import ONE, FixedPointController, _sensor
+from .fixed import ONE, FixedPointController, _sensor, float_policy
 from .image import controller_of, decode
 
 FIELDS = ("time_ms", "phase", "stance_leg", "phi", "switches", "actuators")
 
 
 def walk_samples(
-    exp: Experiment, image: bytes, steps: int = 40, terrain: Terrain | None = None
+    exp: Experiment,
+    image: bytes,
+    steps: int = 40,
+    terrain: Terrain | None = None,
+    arithmetic: str = "device",
 ) -> dict[str, np.ndarray]:
-    """The emulated robot's walk with the image's controller, at the record rate."""
+    """The robot's walk with the image's controller, at the record rate, on ``terrain`` (the
+    experiment's floor by default): in the device's integers, or (``"float"``) the same tables
+    in double precision — the simulation a telemetry record is drawn beside."""
     ctrl = controller_of(decode(image))
-    fx = FixedPointController(ctrl)
+    policy = FixedPointController(ctrl).policy() if arithmetic == "device" else float_policy(ctrl)
     engine = Engine(exp.to_walker(), exp.to_settings())
     start = np.asarray(ctrl.gait_state[0], dtype=float)
-    walk = simulate(engine, fx.policy(), start, terrain or Terrain(), steps)
+    floor = terrain if terrain is not None else exp.terrain.to_terrain()
+    walk = simulate(engine, policy, start, floor, steps)
     ex = expand(walk)
     q = ex.q
     phi = np.c_[q[:, 5] - q[:, 2], q[:, 5] - q[:, 3], q[:, 4] - q[:, 3]]
@@ -40,7 +47,14 @@ def walk_samples(
         "phi": phi,
         "switches": switches,
         "actuators": ex.actuators,
+        "heel_strikes": walk.ev_t[walk.ev_kind == 1],
     }
+
+
+def at(samples: dict[str, np.ndarray], t: np.ndarray) -> dict[str, np.ndarray]:
+    """The samples in force at times t (the last at or before each), as the device sends."""
+    i = np.clip(np.searchsorted(samples["t"], t, side="right") - 1, 0, samples["t"].size - 1)
+    return {k: samples[k][i] for k in ("phase", "stance_leg", "phi", "actuators")}
 
 
 def payload(samples: dict[str, np.ndarray], t: float) -> bytes:
