@@ -105,11 +105,20 @@ def _telemetry_plot(path: Path, outdir: Path, plt: Any) -> Path:
                 color=line.get_color(),
                 label=f"{label} (simulation)",
             )
-    ax.set(
-        ylabel="joint angle (rad)", title="Telemetry" + (" beside the simulation" if sim else "")
-    )
+    both = sim is not None
+    ax.set(ylabel="joint angle (rad)")
+    ax.set_title("Telemetry" + (" (solid) beside the simulation (dashed)" if both else ""), pad=20)
     ax.grid(alpha=0.3)
-    ax.legend(loc="upper right", fontsize=7, ncol=2 if sim is not None else 1)
+    lines = ax.get_lines()[:: 2 if both else 1]
+    ax.legend(
+        lines,
+        labels,
+        loc="lower center",
+        bbox_to_anchor=(0.5, 1.0),
+        ncol=3,
+        fontsize=7,
+        frameon=False,
+    )
     if sim is not None:
         ax = axes[1, 0]
         diff = np.where(same[:, None], (phi - sim["phi"]) * 1024, np.nan)
