@@ -1,0 +1,111 @@
+"""How well could any controller over FAL's action set walk a floor range? A search bound.
+
+FAL chooses, at every event, offsets U (swing-hip φ̄ from Table III's 7, swing-hip k from 7,
+swing-knee φ̄ from 3) around the target gait. This script gives a controller far more than FAL
+has: it knows the floor ahead and can try every one of the 147 offsets for the next step (the
+same U in all three phases of it) and keep the one that lands nearest the target gait's
+section state (greedy), or search depth first with backtracking over the best ``--branch``
+children per step within ``--budget`` step simulations (dfs). Floors are `pdwctl evaluate`'s
+held-out ones. If such a search cannot walk a range, FAL's failure there is not only its
+learning. Run:
+
+    pdwctl learn-gait experiments/paper-flat.yaml --seed 0 -o results/paper-flat-learn-gait.h5
+    python examples/oracle_bound.py results/paper-flat-learn-gait.h5 --floors 20
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import time
+from pathlib import Path
+
+import numpy as np
+
+from pdwctl import results
+from pdwctl.config import load_experiment
+from pdwctl.evaluate import EVAL_SEED_BASE
+from pdwctl.learning.train_fal import apply_offsets, target_from
+from pdwctl.walker import hybrid as hy
+from pdwctl.walker.simulate import Engine, Stepper
+from pdwctl.walker.terrain import Terrain
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("gait", type=Path, help="learn-gait or find-gait result: the target gait")
+    ap.add_argument("--experiment", type=Path, default=ROOT / "experiments" / "paper-uneven.yaml")
+    ap.add_argument("--floors", type=int, default=20)
+    ap.add_argument("--steps", type=int, default=20)
+    ap.add_argument("--budget", type=int, default=15000, help="step simulations per floor (dfs)")
+    ap.add_argument("--branch", type=int, default=4, help="children tried per step (dfs)")
+    ap.add_argument(
+        "--ranges", default="-0.005:0.005,-0.01:0.01,-0.04:0.02", help="low:high,... in m"
+    )
+    args = ap.parse_args()
+
+    exp = load_experiment(args.experiment)
+    target = target_from(results.read_gait(args.gait))
+    engine = Engine(exp.to_walker(), exp.to_settings())
+    cfg = exp.fal
+    offsets = [np.array(u) for u in itertools.product(cfg.phi_hip, cfg.k_hip, cfg.phi_knee)]
+    widths = np.array([c[2] - c[1] for c in cfg.centres])
+    goal = target.fixed_point
+
+    def step(section: np.ndarray, heights: np.ndarray, u: np.ndarray) -> np.ndarray | None:
+        st = Stepper(engine, section, np.r_[heights, 0.0])
+        for p in range(3):
+            if st.advance(apply_offsets(target.actions[p], u)) != hy.OK:
+                return None
+        return st.post_heel[-1]
+
+    def children(section: np.ndarray, heights: np.ndarray) -> list[np.ndarray]:
+        kids = [s for s in (step(section, heights, u) for u in offsets) if s is not None]
+        return sorted(kids, key=lambda s: float(np.sum(((s - goal) / widths) ** 2)))
+
+    print(f"target gait {args.gait}; {len(offsets)} offsets; {args.floors} floors per range")
+    print("| floors | greedy: walk 20 | mean steps | dfs: walk 20 | deepest (mean) | s |")
+    print("| --- | --- | --- | --- | --- | --- |")
+    for text in args.ranges.split(","):
+        low, high = (float(x) for x in text.split(":"))
+        t0 = time.monotonic()
+        g_ok, g_steps, d_ok, d_deep = 0, [], 0, []
+        for k in range(args.floors):
+            h = Terrain(kind="uniform", low=low, high=high, seed=EVAL_SEED_BASE + k).footholds(
+                args.steps
+            )
+            s, n = goal.copy(), 0
+            while n < args.steps:
+                kids = children(s, h[n : n + 3])
+                if not kids:
+                    break
+                s, n = kids[0], n + 1
+            g_ok += n >= args.steps
+            g_steps.append(n)
+            evals, deepest = 0, 0
+
+            def dfs(s: np.ndarray, n: int, h: np.ndarray = h) -> bool:
+                nonlocal evals, deepest
+                deepest = max(deepest, n)
+                if n == args.steps:
+                    return True
+                if evals + len(offsets) > args.budget:
+                    return False
+                evals += len(offsets)
+                kids = children(s, h[n : n + 3])[: args.branch]
+                return any(dfs(c, n + 1, h) for c in kids)
+
+            d_ok += dfs(goal.copy(), 0)
+            d_deep.append(deepest)
+        print(
+            f"| U({low * 100:+g}, {high * 100:+g}) cm | {g_ok}/{args.floors} | "
+            f"{np.mean(g_steps):.1f} | {d_ok}/{args.floors} | {np.mean(d_deep):.1f} | "
+            f"{time.monotonic() - t0:.0f} |",
+            flush=True,
+        )
+
+
+if __name__ == "__main__":
+    main()
