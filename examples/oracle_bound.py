@@ -5,7 +5,9 @@ swing-knee φ̄ from 3) around the target gait. This script gives a controller f
 has: it knows the floor ahead and can try every one of the 147 offsets for the next step (the
 same U in all three phases of it) and keep the one that lands nearest the target gait's
 section state (greedy), or search depth first with backtracking over the best ``--branch``
-children per step within ``--budget`` step simulations (dfs). Floors are `pdwctl evaluate`'s
+children per step within ``--budget`` step simulations (dfs). ``--per-phase`` searches each
+phase's U on its own (FAL's own freedom), children ranked by their distance to the target's
+state at the next event. Floors are `pdwctl evaluate`'s
 held-out ones. If such a search cannot walk a range, FAL's failure there is not only its
 learning. Run:
 
@@ -41,6 +43,7 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=20)
     ap.add_argument("--budget", type=int, default=15000, help="step simulations per floor (dfs)")
     ap.add_argument("--branch", type=int, default=4, help="children tried per step (dfs)")
+    ap.add_argument("--per-phase", action="store_true", help="dfs over phases, not steps")
     ap.add_argument(
         "--ranges", default="-0.005:0.005,-0.01:0.01,-0.04:0.02", help="low:high,... in m"
     )
@@ -97,6 +100,29 @@ def main() -> None:
                 kids = children(s, h[n : n + 3])[: args.branch]
                 return any(dfs(c, n + 1, h) for c in kids)
 
+            def dfs_phase(st: Stepper) -> bool:
+                nonlocal evals, deepest
+                deepest = max(deepest, st.step)
+                if st.step == args.steps:
+                    return True
+                if evals + len(offsets) > args.budget:
+                    return False
+                evals += len(offsets)
+                p = st.phase
+                kids = []
+                for u in offsets:
+                    c = st.fork()
+                    if c.advance(apply_offsets(target.actions[p - 1], u)) == hy.OK:
+                        nxt = target.state[c.phase - 1]
+                        state = np.array([c.y[0], c.y[1], c.y[3], c.y[4]])
+                        kids.append((float(np.sum(((state - nxt) / widths) ** 2)), c))
+                kids.sort(key=lambda kid: kid[0])
+                return any(dfs_phase(c) for _, c in kids[: args.branch])
+
+            if args.per_phase:
+                d_ok += dfs_phase(Stepper(engine, goal.copy(), h))
+                d_deep.append(deepest)
+                continue
             d_ok += dfs(goal.copy(), 0)
             d_deep.append(deepest)
         print(

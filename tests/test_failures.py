@@ -47,3 +47,40 @@ def test_small_foothold_changes_are_walked_over():
     sim = run_simulation(exp, 6)
     assert sim.outcome["steps"] == 6
     np.testing.assert_allclose(np.unique(sim.expanded.foothold[:, 1]), [-0.002, 0.0, 0.002])
+
+
+def test_a_forked_stepper_walks_on_as_a_fresh_one_and_leaves_the_original_alone():
+    from conftest import engine
+
+    from pdwctl.walker.simulate import Stepper
+    from pdwctl.walker.terrain import Terrain
+
+    exp = experiment("paper-flat")
+    eng = engine(exp)
+    acts = exp.actions.array()
+    other = acts.copy()
+    other[:, 3] += 0.05
+    heights = Terrain(kind="uniform", low=-0.005, high=0.005, seed=3).footholds(4)
+    start = exp.initial.section()
+
+    def walk(second_step):
+        st = Stepper(eng, start, heights)
+        for p in range(3):
+            st.advance(acts[p])
+        for p in range(3):
+            st.advance(second_step[p])
+        return st
+
+    original = Stepper(eng, start, heights)
+    for p in range(3):
+        original.advance(acts[p])
+    fork = original.fork()
+    for p in range(3):
+        fork.advance(other[p])
+    for p in range(3):
+        original.advance(acts[p])
+    for st, ref in ((fork, walk(other)), (original, walk(acts))):
+        np.testing.assert_array_equal(st.y, ref.y)
+        assert st.t == ref.t and st.step == ref.step == 2
+        np.testing.assert_array_equal(st.walk().step_actions, ref.walk().step_actions)
+    assert not np.array_equal(fork.y, original.y)

@@ -7,6 +7,7 @@ coordinates, ground forces and servo work by ``expand``.
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -115,6 +116,21 @@ class StepResult:
     ev_t: np.ndarray
     ev_kind: np.ndarray
     ev_y: np.ndarray
+
+    def fork(self) -> Stepper:
+        """An independent copy at the same event, to try actions from here (planners, search);
+        the engine and floor are shared, everything an ``advance`` changes is copied."""
+        other = copy.copy(self)
+        other.y, other.par, other.fopt = self.y.copy(), self.par.copy(), self.fopt.copy()
+        other._rec = tuple(a.copy() for a in self._rec)
+        other._ev = tuple(a.copy() for a in self._ev)
+        other.parts = list(self.parts)
+        other.events = list(self.events)
+        other.step_par = [a.copy() for a in self.step_par]
+        other.step_actions = [a.copy() for a in self.step_actions]
+        other.step_stance = list(self.step_stance)
+        other.post_heel = list(self.post_heel)
+        return other
 
     @property
     def failure(self) -> str:
@@ -242,6 +258,21 @@ class Stepper:
         else:
             self.phase = 3 if (self.phase == 1 and eng.walker.knee_locked) else self.phase + 1
         return code
+
+    def fork(self) -> Stepper:
+        """An independent copy at the same event, to try actions from here (planners, search);
+        the engine and floor are shared, everything an ``advance`` changes is copied."""
+        other = copy.copy(self)
+        other.y, other.par, other.fopt = self.y.copy(), self.par.copy(), self.fopt.copy()
+        other._rec = tuple(a.copy() for a in self._rec)
+        other._ev = tuple(a.copy() for a in self._ev)
+        other.parts = list(self.parts)
+        other.events = list(self.events)
+        other.step_par = [a.copy() for a in self.step_par]
+        other.step_actions = [a.copy() for a in self.step_actions]
+        other.step_stance = list(self.step_stance)
+        other.post_heel = list(self.post_heel)
+        return other
 
     @property
     def failure(self) -> str:
