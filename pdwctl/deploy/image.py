@@ -258,7 +258,8 @@ def c_header(ctrl: Controller, name: str = "pdwc") -> str:
     return "\n".join(
         [
             f"/* pdwctl controller tables (PROTOCOL.md format {FORMAT_MAJOR}.{FORMAT_MINOR}).",
-            " * Q10 fixed point: value = raw / 1024. Rule index = sum m_i 3^(3-i). */",
+            " * Q10 fixed point: value = raw / 1024. Rule index = sum m_i 3^(3-i).",
+            " * The policy's integer arithmetic: pdwctl/deploy/firmware/pdw_fis.{h,c}. */",
             f"#ifndef {guard}",
             f"#define {guard}",
             "",

@@ -2,6 +2,11 @@
  *
  * The reference for firmware: pdwctl's emulator (pdwctl/deploy/fixed.py) runs the same
  * arithmetic, and a test compiles this file and checks it against the emulator bit for bit.
+ * With the tables of `pdwctl export --c-header controller.h`:
+ *
+ *     pdw_tables t = {pdwc_gait, pdwc_partition, pdwc_phi_hip, pdwc_k_hip, pdwc_phi_knee,
+ *                     pdwc_rules};
+ *     pdw_action(&t, phase, theta_q16, a);   (at each event C, M, F: phase 1, 2, 3)
  * C99, int16_t/int32_t only, no division by a variable in the rule loop, no floating point.
  *
  * Formats: the image's tables in Q10 (PROTOCOL.md); the measured section state
