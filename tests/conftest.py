@@ -32,20 +32,30 @@ def rng() -> np.random.Generator:
 
 
 @pytest.fixture(scope="session")
-def walking_policy(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """A FAL policy that walks some uneven floors: reproduce's first gait and first FAL run
-    (learn-gait seed 0 on paper-flat, then train-fal seed 0 on it), through the CLI."""
+def learned_gait(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """reproduce's first target gait: learn-gait seed 0 on paper-flat, through the CLI."""
     from typer.testing import CliRunner
 
     from pdwctl.cli import app
 
-    tmp = tmp_path_factory.mktemp("walking")
-    gait, fal = tmp / "gait.h5", tmp / "fal.h5"
+    gait = tmp_path_factory.mktemp("gait") / "gait.h5"
+    args = ["learn-gait", str(EXPERIMENTS / "paper-flat.yaml"), "--seed", "0", "-o", str(gait)]
+    result = CliRunner().invoke(app, args)
+    assert result.exit_code == 0, result.output
+    return gait
+
+
+@pytest.fixture(scope="session")
+def walking_policy(tmp_path_factory: pytest.TempPathFactory, learned_gait: Path) -> Path:
+    """A FAL policy that walks some uneven floors: reproduce's first FAL run (train-fal seed 0
+    on the learned gait), through the CLI."""
+    from typer.testing import CliRunner
+
+    from pdwctl.cli import app
+
+    fal = tmp_path_factory.mktemp("walking") / "fal.h5"
     exp = str(EXPERIMENTS / "paper-flat.yaml")
-    for args in (
-        ["learn-gait", exp, "--seed", "0", "-o", str(gait)],
-        ["train-fal", exp, "--gait", str(gait), "--seed", "0", "-o", str(fal)],
-    ):
-        result = CliRunner().invoke(app, args)
-        assert result.exit_code == 0, result.output
+    args = ["train-fal", exp, "--gait", str(learned_gait), "--seed", "0", "-o", str(fal)]
+    result = CliRunner().invoke(app, args)
+    assert result.exit_code == 0, result.output
     return fal

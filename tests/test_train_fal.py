@@ -136,3 +136,30 @@ def test_eq16_reward_is_capped():
     assert w.reward(1.0, 1.0) == 0.0
     assert w.reward(2.0, 1.0) == pytest.approx(np.exp(-1.0) - 1.0)
     assert w.reward(1.0, 30.0) == exp.fal.reward_cap
+
+
+def test_fal_trained_on_moderate_floors_walks_them_on_unseen_seeds(tmp_path, learned_gait):
+    """experiments/fal-moderate.yaml (400 trials on ±1 cm floors) was run on seeds 0–3 only
+    (42–83 % of 200 held-out floors); seeds 4 and 5 must still walk far more held-out ±1 cm
+    floors than the open-loop gait does, and on average at least 30 %."""
+    import yaml
+
+    data = yaml.safe_load((EXPERIMENTS / "fal-moderate.yaml").read_text())
+    data["evaluate"] = {"terrains": 50, "ranges": [[-0.01, 0.01]]}
+    exp = tmp_path / "exp.yaml"
+    exp.write_text(yaml.safe_dump(data))
+    rates = []
+    for seed in ("4", "5"):
+        policy, table = tmp_path / f"fal{seed}.h5", tmp_path / f"eval{seed}.h5"
+        for args in (
+            ["train-fal", str(exp), "--gait", str(learned_gait), "--seed", seed, "-o", str(policy)],
+            ["evaluate", str(exp), "--policy", str(policy), "-o", str(table)],
+        ):
+            result = CliRunner().invoke(app, args)
+            assert result.exit_code == 0, result.output
+        with h5py.File(table) as f:
+            g = f["evaluation/uniform_-0.01_0.01"]
+            fal, open_loop = (float(g[c].attrs["success_rate"]) for c in ("fal", "open_loop"))
+        assert fal >= open_loop + 0.1, (seed, fal, open_loop)
+        rates.append(fal)
+    assert np.mean(rates) >= 0.3, rates
