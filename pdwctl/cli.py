@@ -259,7 +259,7 @@ def train_fal(
 ) -> None:
     """Stage 2: fuzzy advantage learning corrects the target gait on uneven floor; writes /fal."""
     from . import results
-    from .learning.train_fal import FALWalker, greedy_walk, target_from
+    from .learning.train_fal import FALWalker, flat_floor_check, greedy_walk, target_from
     from .learning.train_fal import train_fal as train
 
     exp = config.load_experiment(experiment)
@@ -300,6 +300,14 @@ def train_fal(
         "within 100 trials)"
     )
     typer.echo(f"-> {out}")
+    flat = flat_floor_check(exp, target, run.w)
+    if flat.steps < exp.fal.steps_per_trial:
+        typer.echo(
+            f"warning: the trained policy falls on flat floor at step {flat.steps + 1} "
+            f"({flat.failure}), where the target gait alone walks; its rules learned offsets "
+            "that break the gait (train on easier floors or for more trials; see the README)",
+            err=True,
+        )
     if run.interrupted:
         typer.echo(f"interrupted after {run.trials} trials; the file holds that policy", err=True)
         raise typer.Exit(130)

@@ -163,3 +163,26 @@ def test_fal_trained_on_moderate_floors_walks_them_on_unseen_seeds(tmp_path, lea
         assert fal >= open_loop + 0.1, (seed, fal, open_loop)
         rates.append(fal)
     assert np.mean(rates) >= 0.3, rates
+
+
+def test_flat_floor_check_tells_a_policy_that_breaks_the_gait(gait_file):
+    from conftest import experiment
+
+    from pdwctl import results
+    from pdwctl.learning.train_fal import flat_floor_check, target_from
+
+    exp = experiment("paper-uneven")
+    target = target_from(results.read_gait(gait_file))
+    cfg = exp.fal
+    sizes = [len(cfg.phi_hip), len(cfg.k_hip), len(cfg.phi_knee)]
+
+    def everywhere(indices):
+        w = [np.zeros((81, n)) for n in sizes]
+        for k, i in enumerate(indices):
+            w[k][:, i] = 1.0
+        return w
+
+    zero = [cfg.phi_hip.index(0.0), cfg.k_hip.index(0.0), cfg.phi_knee.index(0.0)]
+    assert flat_floor_check(exp, target, everywhere(zero)).steps == cfg.steps_per_trial
+    hard_back = [0, zero[1], zero[2]]  # φ̄ hip −1.2 rad in every rule
+    assert flat_floor_check(exp, target, everywhere(hard_back)).steps < cfg.steps_per_trial

@@ -224,3 +224,18 @@ def greedy_walk(exp: Experiment, target: TargetGait, run: FALRun) -> Any:
         walker.floor(exp.fal.trials),
         exp.fal.steps_per_trial,
     )
+
+
+def flat_floor_check(exp: Experiment, target: TargetGait, w: list[np.ndarray]) -> Any:
+    """The trained policy's walk on flat floor from the target gait, where the open-loop gait
+    walks for ever: a policy that falls here has learned offsets that break the gait it was
+    meant to correct (seen when every training trial ends in a fall within a step or two)."""
+    from ..walker.simulate import simulate
+
+    cfg = exp.fal
+    engine = Engine(exp.to_walker(), exp.to_settings())
+    values = [np.array(cfg.phi_hip), np.array(cfg.k_hip), np.array(cfg.phi_knee)]
+    policy = greedy_controller(w, values, np.array(cfg.centres, dtype=float), target)
+    return simulate(
+        engine, policy, target.fixed_point, Terrain(), cfg.steps_per_trial, record=False
+    )
