@@ -117,21 +117,6 @@ class StepResult:
     ev_kind: np.ndarray
     ev_y: np.ndarray
 
-    def fork(self) -> Stepper:
-        """An independent copy at the same event, to try actions from here (planners, search);
-        the engine and floor are shared, everything an ``advance`` changes is copied."""
-        other = copy.copy(self)
-        other.y, other.par, other.fopt = self.y.copy(), self.par.copy(), self.fopt.copy()
-        other._rec = tuple(a.copy() for a in self._rec)
-        other._ev = tuple(a.copy() for a in self._ev)
-        other.parts = list(self.parts)
-        other.events = list(self.events)
-        other.step_par = [a.copy() for a in self.step_par]
-        other.step_actions = [a.copy() for a in self.step_actions]
-        other.step_stance = list(self.step_stance)
-        other.post_heel = list(self.post_heel)
-        return other
-
     @property
     def failure(self) -> str:
         return hy.FAILURES[self.code]
