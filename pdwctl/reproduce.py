@@ -23,8 +23,23 @@ from .sweep import Outcome, run_sweep
 
 ROOT = Path(__file__).resolve().parent.parent
 
-FULL = {"gait_seeds": 10, "fal_seeds": 5, "floors": 200, "fal_trials": 100, "gait_trials": 3000}
-QUICK = {"gait_seeds": 3, "fal_seeds": 2, "floors": 20, "fal_trials": 30, "gait_trials": 3000}
+FULL = {
+    "gait_seeds": 10,
+    "fal_seeds": 5,
+    "floors": 200,
+    "fal_trials": 100,
+    "gait_trials": 3000,
+    "moderate_trials": 400,
+}
+QUICK = {
+    "gait_seeds": 3,
+    "fal_seeds": 2,
+    "floors": 20,
+    "fal_trials": 30,
+    "gait_trials": 3000,
+    "moderate_trials": 100,
+}
+MODERATE = "uniform_-0.01_0.01"
 
 
 class ReproduceError(PdwctlError):
@@ -57,11 +72,17 @@ def _sweep(
 
 
 def _stage(
-    outdir: Path, command: str, base: Path, executor: Executor, axes: dict, **inputs: str
+    outdir: Path,
+    command: str,
+    base: Path,
+    executor: Executor,
+    axes: dict,
+    folder_name: str | None = None,
+    **inputs: str,
 ) -> list[Path]:
     """One sweep of the pipeline; the result files of its runs, in run order."""
-    folder = outdir / command
-    folder.mkdir(exist_ok=True)
+    folder = outdir / (folder_name or command)
+    folder.mkdir(parents=True, exist_ok=True)
     spec = _sweep(folder / "sweep.yaml", command, base, command, axes, **inputs)
     outcomes = _checked(command, run_sweep(spec, folder, executor))
     return [folder / "runs" / f"{o.run.slug}.h5" for o in outcomes]
@@ -96,13 +117,42 @@ def reproduce(outdir: Path, executor: Executor, quick: bool = False) -> Path:
     eval_file = _stage(outdir, "evaluate", base, executor, {"seed": [0]}, policy=str(fal_files[0]))[
         0
     ]
+    moderate = _moderate(outdir, executor, size, target)
     figures = _figures(outdir, target, fal_files, eval_file)
     report = outdir / "REPORT.md"
-    text = _report(gait_files, target, fal_files, eval_file, figures, time.monotonic() - t0, quick)
+    text = _report(
+        gait_files, target, fal_files, eval_file, moderate, figures, time.monotonic() - t0, quick
+    )
     tmp = report.with_name(".REPORT.md.part")
     tmp.write_text(text)
     tmp.replace(report)
     return report
+
+
+def _moderate(outdir: Path, executor: Executor, size: dict, target: Path) -> list[Path]:
+    """Beyond the paper: FAL where it can work (experiments/fal-moderate.yaml, ±1 cm floors),
+    every seed evaluated on held-out ±1 cm floors."""
+    exp = yaml.safe_load((ROOT / "experiments" / "fal-moderate.yaml").read_text())
+    exp["fal"]["trials"] = size["moderate_trials"]
+    exp["evaluate"] = {"terrains": size["floors"], "ranges": [[-0.01, 0.01]]}
+    base = outdir / "experiment-moderate.yaml"
+    base.write_text(yaml.safe_dump(exp, sort_keys=False))
+    seeds = {"seed": list(range(size["fal_seeds"]))}
+    policies = _stage(
+        outdir, "train-fal", base, executor, seeds, "moderate/train-fal", gait=str(target)
+    )
+    return [
+        _stage(
+            outdir,
+            "evaluate",
+            base,
+            executor,
+            {"seed": [0]},
+            f"moderate/evaluate-{p.stem}",
+            policy=str(p),
+        )[0]
+        for p in policies
+    ]
 
 
 def _has(path: Path, group: str) -> bool:
@@ -126,6 +176,7 @@ def _report(
     target: Path,
     fal_files: list[Path],
     eval_file: Path,
+    moderate: list[Path],
     figures: dict,
     wall: float,
     quick: bool,
@@ -152,6 +203,14 @@ def _report(
         steps = {c: float(ev[hard][c].attrs["mean_steps"]) for c in ev[hard]}
         n_floors = int(ev[hard]["fal"]["steps"].shape[0])
         sweep_rows = {r: {c: float(ev[r][c].attrs["success_rate"]) for c in ev[r]} for r in ev}
+    mod_fal, mod_open = [], []
+    for f in moderate:
+        with h5py.File(f) as h:
+            row = h["evaluation"][MODERATE]
+            mod_fal.append(float(row["fal"].attrs["success_rate"]))
+            mod_open.append(float(row["open_loop"].attrs["success_rate"]))
+            mod_floors = int(row["fal"]["steps"].shape[0])
+            size_text = str(yaml.safe_load(str(h.attrs["config_yaml"]))["fal"]["trials"])
     t = np.array(trials, dtype=float)
     spread = (
         f"median {np.median(t):.0f}, sd {t.std(ddof=1):.0f}, range {t.min():.0f}–{t.max():.0f}"
@@ -189,6 +248,15 @@ def _report(
             f"({steps.get('fal', 0):.2f} steps on average); open loop {rate['open_loop']:.0%} "
             f"({steps['open_loop']:.2f}); baseline {rate['baseline']:.0%} "
             f"({steps['baseline']:.2f})",
+        ),
+        (
+            "Beyond the paper: FAL where it can work",
+            "—",
+            f"trained {size_text} trials on ±1 cm floors (experiments/fal-moderate.yaml), "
+            f"{len(moderate)} seeds: "
+            + ", ".join(f"{r:.0%}" for r in mod_fal)
+            + f" of {mod_floors} held-out ±1 cm floors walk 20 steps (mean "
+            f"{np.mean(mod_fal):.0%}); open loop {np.mean(mod_open):.0%}",
         ),
     ]
     lines = [

@@ -14,7 +14,12 @@ def test_quick_reproduction_fills_every_row(tmp_path):
     assert result.exit_code == 0, result.output
     text = (out / "REPORT.md").read_text()
     assert report_is_filled(text)
-    for claim in ("Q(λ) finds a stable gait", "FAL learns to walk", "−4/+2 cm floor"):
+    for claim in (
+        "Q(λ) finds a stable gait",
+        "FAL learns to walk",
+        "−4/+2 cm floor",
+        "FAL where it can",
+    ):
         assert claim in text
     for line in text.splitlines():
         if line.startswith("!["):
