@@ -18,7 +18,7 @@ from pdwctl.cli import app
 from pdwctl.deploy import frames as fr
 from pdwctl.deploy.device import Device, Faults, Flash
 from pdwctl.deploy.emulator import serve
-from pdwctl.deploy.host import Host, VersionRefusedError, open_port
+from pdwctl.deploy.host import DeviceRefusedError, Host, VersionRefusedError, open_port
 from pdwctl.deploy.image import HEADER_SIZE, crc16_ccitt_false, crc32, decode
 
 
@@ -283,3 +283,35 @@ def test_monitor_records_the_q10_policy_walking(tmp_path, walking_policy):
     figs = tmp_path / "figs"
     assert CliRunner().invoke(app, ["plot", str(out), "-o", str(figs)]).exit_code == 0
     assert (figs / "telemetry.png").stat().st_size > 10_000
+
+
+def test_reading_an_erased_slot_is_an_error_not_a_long_read(tmp_path, images):
+    bench = Bench(tmp_path, Faults(), Flash())
+    host = bench.host()
+    host.flash(images[0][1])
+    assert decode(host.read_slot(0)).generation == 1
+    assert host.active_image() == host.read_slot(0)
+    with pytest.raises(DeviceRefusedError, match="slot 1 holds no image"):
+        host.read_slot(1)  # never written: erased flash, 0xFF
+
+
+def test_telemetry_without_an_image_is_drawn_alone(tmp_path):
+    from pdwctl import results
+    from pdwctl.plots import plot_result
+
+    records = [
+        {
+            "time_ms": 10 * i,
+            "phase": 1 + i // 10 % 3,
+            "stance_leg": 0,
+            "switches": 1,
+            "phi": np.array([0.1, -0.1, -0.2]) * np.sin(i / 10),
+            "actuators": np.zeros(6),
+        }
+        for i in range(60)
+    ]
+    path = tmp_path / "tele.h5"
+    with results.result_file(path, "telemetry", 0, "") as f:
+        results.write_telemetry(f, records)
+    (png,) = plot_result(path, tmp_path / "figs")
+    assert png.name == "telemetry.png" and png.stat().st_size > 5_000

@@ -14,6 +14,7 @@ from .image import crc32, decode, stamp
 
 DATA_CHUNK = 124
 READ_CHUNK = 120
+FLASH_BYTES = 65536  # the 2407A's 32K words: no image is larger
 
 
 class LinkError(PdwctlError):
@@ -141,6 +142,8 @@ class Host:
         """The image in a slot, as long as its header says (READ, 120 bytes at a time)."""
         header = self.request(fr.READ, struct.pack("<BIB", slot, 0, 32))
         (size,) = struct.unpack_from("<I", header, 8)
+        if header[:4] != b"PDWC" or not 32 <= size <= FLASH_BYTES:
+            raise DeviceRefusedError(f"slot {slot} holds no image (its header is not PDWC's)")
         data = header
         while len(data) < size:
             n = min(READ_CHUNK, size - len(data))
