@@ -8,10 +8,12 @@ action vector's order [k1, k3, k4, φ̄1, φ̄3, φ̄4].
 from __future__ import annotations
 
 import struct
+from typing import Literal
 
 import numpy as np
 
 from ..config import Experiment
+from ..walker import hybrid as hy
 from ..walker.simulate import Engine, expand, simulate
 from ..walker.terrain import Terrain
 from .fixed import ONE, FixedPointController, _sensor, float_policy
@@ -25,7 +27,7 @@ def walk_samples(
     image: bytes,
     steps: int = 40,
     terrain: Terrain | None = None,
-    arithmetic: str = "device",
+    arithmetic: Literal["device", "float"] = "device",
 ) -> dict[str, np.ndarray]:
     """The robot's walk with the image's controller, at the record rate, on ``terrain`` (the
     experiment's floor by default): in the device's integers, or (``"float"``) the same tables
@@ -47,19 +49,24 @@ def walk_samples(
         "phi": phi,
         "switches": switches,
         "actuators": ex.actuators,
-        "heel_strikes": walk.ev_t[walk.ev_kind == 1],
+        "heel_strikes": walk.ev_t[walk.ev_kind == hy.EV_C],
     }
 
 
+def _index(samples: dict[str, np.ndarray], t: np.ndarray | float) -> np.ndarray:
+    """The sample in force at each time t: the last at or before it."""
+    return np.clip(np.searchsorted(samples["t"], t, side="right") - 1, 0, samples["t"].size - 1)
+
+
 def at(samples: dict[str, np.ndarray], t: np.ndarray) -> dict[str, np.ndarray]:
-    """The samples in force at times t (the last at or before each), as the device sends."""
-    i = np.clip(np.searchsorted(samples["t"], t, side="right") - 1, 0, samples["t"].size - 1)
+    """The samples in force at times t, as the device sends them."""
+    i = _index(samples, t)
     return {k: samples[k][i] for k in ("phase", "stance_leg", "phi", "actuators")}
 
 
 def payload(samples: dict[str, np.ndarray], t: float) -> bytes:
     """The telemetry payload at time t (the last sample at or before it)."""
-    i = int(np.clip(np.searchsorted(samples["t"], t, side="right") - 1, 0, samples["t"].size - 1))
+    i = int(_index(samples, t))
     vals = [_sensor(float(v)) for v in samples["phi"][i]]
     acts = [_sensor(float(v)) for v in samples["actuators"][i]]
     return struct.pack(
