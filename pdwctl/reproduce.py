@@ -13,7 +13,6 @@ import time
 from concurrent.futures import Executor
 from pathlib import Path
 
-import h5py
 import numpy as np
 import yaml
 
@@ -183,20 +182,20 @@ def _report(
 ) -> str:
     trials, found, mults = [], 0, []
     for f in gait_files:
-        with h5py.File(f) as h:
+        with results.open_result(f) as h:
             t = int(h["learning"].attrs["trials_to_gait"])
             if t > 0:
                 found += 1
                 trials.append(t)
                 mults.append(float(np.max(np.abs(h["gait/multipliers"][()]))))
-    with h5py.File(target) as h:
+    with results.open_result(target) as h:
         g = dict(h["gait"].attrs)
     learned, last_steps = [], []
     for f in fal_files:
-        with h5py.File(f) as h:
+        with results.open_result(f) as h:
             learned.append(int(h["learning"].attrs["learned_at"]))
             last_steps.append(float(np.mean(h["learning/steps"][()][-20:])))
-    with h5py.File(eval_file) as h:
+    with results.open_result(eval_file) as h:
         ev = h["evaluation"]
         hard = "uniform_-0.04_0.02"
         rate = {c: float(ev[hard][c].attrs["success_rate"]) for c in ev[hard]}
@@ -205,7 +204,7 @@ def _report(
         sweep_rows = {r: {c: float(ev[r][c].attrs["success_rate"]) for c in ev[r]} for r in ev}
     mod_fal, mod_open = [], []
     for f in moderate:
-        with h5py.File(f) as h:
+        with results.open_result(f) as h:
             row = h["evaluation"][MODERATE]
             mod_fal.append(float(row["fal"].attrs["success_rate"]))
             mod_open.append(float(row["open_loop"].attrs["success_rate"]))
