@@ -196,3 +196,17 @@ def test_the_c_reference_computes_the_emulators_commands_bit_for_bit(
     want = np.array([fx.action_raw(p, m) for p, m in cases])
     assert got.shape == want.shape == (len(cases), 6)
     np.testing.assert_array_equal(got, want)
+
+
+def test_a_gait_alone_runs_on_the_device_exactly_as_in_float(learned_gait, engine):
+    """The zero-offset action in every rule: U is exactly 0 in integers too, so the device's
+    walk is the float walk to the last bit."""
+    image, _ = export_image(learned_gait, created=0)
+    ctrl = controller_of(decode(image))
+    fx = FixedPointController(ctrl)
+    assert not np.any([fx.offsets(p, fx.state[p - 1] / 1024 + 0.05) for p in (1, 2, 3)])
+    floor = Terrain(kind="uniform", low=-0.005, high=0.005, seed=7)
+    start = ctrl.gait_state[0]
+    a = simulate(engine, fx.policy(), start, floor, 10, record=False)
+    b = simulate(engine, float_policy(ctrl), start, floor, 10, record=False)
+    assert a.steps == b.steps and np.array_equal(a.post_heel, b.post_heel)
