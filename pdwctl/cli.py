@@ -618,7 +618,15 @@ def monitor(
     exp = config.load_experiment(experiment or config.BUNDLED / "paper-flat.yaml")
     host = Host(open_port(port, baud, timeout), baud=baud, timeout=timeout, retries=retries)
     image = host.active_image()
-    records = [parse(p) for p in record(host, period, duration)]
+    with _bar(max(1, round(duration * 10)), "recording (0 frames)", time_left=True) as (bar, task):
+
+        def on_frames(count: int, seconds: float) -> None:
+            bar.update(
+                task, completed=round(seconds * 10), description=f"recording ({count} frames)"
+            )
+
+        payloads = record(host, period, duration, on_frames)
+    records = [parse(p) for p in payloads]
     with results.result_file(output, "telemetry", 0, exp.to_yaml()) as f:
         results.write_telemetry(f, records, image)
     typer.echo(f"{len(records)} telemetry frames in {duration:g} s -> {output}")

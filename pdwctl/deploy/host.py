@@ -213,12 +213,21 @@ def open_port(url: str, baud: int, timeout: float) -> Any:
         raise PortError(f"cannot open {url}: {exc}: check the port name and permissions") from None
 
 
-def monitor(host: Host, period_ms: int, duration: float) -> list[bytes]:
-    """Start TELEMETRY, collect its frames' payloads for ``duration`` s, stop it."""
+def monitor(
+    host: Host,
+    period_ms: int,
+    duration: float,
+    on_frames: Callable[[int, float], None] | None = None,
+) -> list[bytes]:
+    """Start TELEMETRY, collect its frames' payloads for ``duration`` s, stop it;
+    ``on_frames(count, seconds)`` reports progress as frames arrive."""
     host.request(fr.TELEMETRY, struct.pack("<H", period_ms))
     payloads: list[bytes] = []
-    end = time.monotonic() + duration
+    start = time.monotonic()
+    end = start + duration
     while time.monotonic() < end:
+        if on_frames:
+            on_frames(len(payloads), time.monotonic() - start)
         try:
             data = host.port.read(max(1, host.port.in_waiting or 1))
         except OSError as exc:
