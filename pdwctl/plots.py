@@ -86,8 +86,8 @@ def _telemetry_plot(path: Path, outdir: Path, plt: Any) -> Path:
         entries = np.flatnonzero((phase == 1) & (np.r_[0, phase[:-1]] != 1))
         t0 = t[entries[0]] if entries.size else t[0]
         exp = parse_experiment(config_yaml, f"{path}:config_yaml")
-        duration = t[-1] - t0
-        steps = max(1, int(np.ceil(duration / 0.3)) + 2)
+        shortest_step = 0.3  # s; this robot's gaits take 0.5–0.6 s, so the walk outlasts the record
+        steps = max(1, int(np.ceil((t[-1] - t0) / shortest_step)) + 2)
         samples = walk_samples(exp, image, steps=steps, arithmetic="float")
         sim = at(samples, np.clip(t - t0, 0.0, None))
         same = (sim["phase"] == phase) & (sim["stance_leg"] == stance) & (t >= t0)
