@@ -80,6 +80,8 @@ def _telemetry_plot(path: Path, outdir: Path, plt: Any) -> Path:
         stance = g["stance_leg"][()]
         image = bytes(g["image"][()]) if "image" in g else None
         config_yaml = str(f.attrs["config_yaml"])
+    if not t.size:
+        raise results.ResultFileError(f"{path}: no telemetry frames: nothing to plot")
     labels = ("φ1 stance hip", "φ3 swing hip", "φ4 swing knee")
     sim = None
     if image is not None and config_yaml and t.size:

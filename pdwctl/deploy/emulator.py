@@ -5,6 +5,8 @@ from __future__ import annotations
 import contextlib
 import os
 import select
+import signal
+import threading
 import time
 import tty
 from pathlib import Path
@@ -26,9 +28,18 @@ def serve(
 
     With TELEMETRY on, the robot of ``experiment`` (default: the bundled paper-flat) walks
     with the active image's policy in Q10 and its state streams as frames 0x90, paced in
-    real time.
+    real time. The device clock of a stream starts when its first frame is ready: the walk is
+    simulated once per image (cached), and the link appears only once the simulator is loaded.
+    SIGTERM stops it like the end of ``stop_after``: the link is removed.
     """
+    from ..config import bundled_experiment, load_experiment
+    from . import telemetry  # noqa: F401  (loads the simulator now, not at the first TELEMETRY)
+
     device = device or Device()
+    experiment = experiment or load_experiment(bundled_experiment("paper-flat"))
+    walks: dict[bytes, dict[str, Any]] = {}
+    main = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, _exit_on_sigterm) if main else None
     master, slave = os.openpty()
     tty.setraw(slave)
     name = os.ttyname(slave)
@@ -42,7 +53,7 @@ def serve(
     stream: dict[str, Any] | None = None
     try:
         while stop_after is None or time.monotonic() - t0 < stop_after:
-            stream = _telemetry(device, master, stream, experiment, speed)
+            stream = _telemetry(device, master, stream, experiment, speed, walks)
             ready, _, _ = select.select([master], [], [], 0.002 if stream else 0.2)
             if not ready:
                 continue
@@ -68,6 +79,8 @@ def serve(
                     time.sleep(faults.delay)
                 os.write(master, reply)
     finally:
+        if main:
+            signal.signal(signal.SIGTERM, previous)
         with contextlib.suppress(FileNotFoundError):
             link.unlink()
         os.close(master)
@@ -75,8 +88,17 @@ def serve(
     return device
 
 
+def _exit_on_sigterm(signum: int, frame: Any) -> None:
+    raise SystemExit(0)
+
+
 def _telemetry(
-    device: Device, master: int, stream: dict[str, Any] | None, experiment: Any, speed: float
+    device: Device,
+    master: int,
+    stream: dict[str, Any] | None,
+    experiment: Any,
+    speed: float,
+    walks: dict[bytes, dict[str, Any]],
 ) -> dict[str, Any] | None:
     """Send the telemetry frames that are due; start or stop the stream as the device says."""
     from .telemetry import payload, walk_samples
@@ -84,15 +106,10 @@ def _telemetry(
     if not device.telemetry_ms:
         return None
     if stream is None:
-        if experiment is None:
-            from ..config import BUNDLED, load_experiment
-
-            experiment = load_experiment(BUNDLED / "paper-flat.yaml")
-        stream = {
-            "samples": walk_samples(experiment, device.active_image()),
-            "start": time.monotonic(),
-            "tick": 0,
-        }
+        image = device.active_image()
+        if image not in walks:
+            walks[image] = walk_samples(experiment, image)
+        stream = {"samples": walks[image], "start": time.monotonic(), "tick": 0}
     now = (time.monotonic() - stream["start"]) * speed
     period = device.telemetry_ms
     while stream["tick"] * period / 1000.0 <= now:
