@@ -1,13 +1,27 @@
-"""The exceptions pdwctl raises, one hierarchy so callers can catch what they handle.
+"""The exceptions pdwctl raises, one hierarchy so callers can catch what they handle, and the
+exit code of each: the table the README prints (``EXIT_CODES``).
 
 PdwctlError
-├── ConfigError        an experiment file that cannot be read or does not validate
-├── ResultFileError    a result file that is missing, foreign or lacks a group
-├── NoGaitError        no fixed point of the step map near the start
-└── MissingExtraError  an optional dependency is not installed
+├── ConfigError          an experiment, sweep or calibration file that does not validate
+├── NotAchievedError     the command ran, but did not achieve what it is for
+│   └── NoGaitError      no gait: none near the start, or none learned within the trials
+├── ResultFileError      a result file that is missing, foreign or lacks what is needed
+├── MissingExtraError    an optional dependency is not installed
+├── ImageError           bytes that are not a valid controller image, or values it cannot hold
+├── RunsFailedError      some runs of a sweep or a reproduction failed
+└── LinkError            the serial link (deploy, flash, monitor)
+    ├── NoAnswerError
+    ├── VerifyMismatchError
+    ├── VersionRefusedError
+    ├── DeviceRefusedError
+    ├── PortError
+    └── NoTelemetryError
 """
 
 from __future__ import annotations
+
+USAGE = 2  # click's own code for a command line it cannot parse
+INTERRUPTED = 130  # Ctrl-C: stopped cleanly, what was done is kept
 
 
 class PdwctlError(Exception):
@@ -19,18 +33,92 @@ class PdwctlError(Exception):
 class ConfigError(PdwctlError):
     """One line per problem, each as ``file:line:column: field.path: message``."""
 
+    exit_code = 1
+
     def __init__(self, problems: list[str]) -> None:
         self.problems = problems
         super().__init__("\n".join(problems))
 
 
-class ResultFileError(PdwctlError):
-    exit_code = 2
+class NotAchievedError(PdwctlError):
+    """The command ran to its end without reaching what it is for (its output says why)."""
 
-
-class NoGaitError(PdwctlError):
     exit_code = 3
 
 
-class MissingExtraError(PdwctlError):
+class NoGaitError(NotAchievedError):
+    exit_code = 3
+
+
+class ResultFileError(PdwctlError):
     exit_code = 4
+
+
+class MissingExtraError(PdwctlError):
+    exit_code = 5
+
+
+class ImageError(PdwctlError):
+    """A value that cannot be encoded, or bytes that are not a valid image."""
+
+    exit_code = 6
+
+
+class RunsFailedError(PdwctlError):
+    exit_code = 7
+
+
+class LinkError(PdwctlError):
+    """A serial-link failure; each kind has its own exit code and says what to check."""
+
+    exit_code = 10
+
+
+class NoAnswerError(LinkError):
+    exit_code = 10
+
+
+class VerifyMismatchError(LinkError):
+    exit_code = 11
+
+
+class VersionRefusedError(LinkError):
+    exit_code = 12
+
+
+class DeviceRefusedError(LinkError):
+    exit_code = 13
+
+
+class PortError(LinkError):
+    exit_code = 14
+
+
+class NoTelemetryError(LinkError):
+    """The device acknowledged TELEMETRY but sent no frame."""
+
+    exit_code = 15
+
+
+EXIT_CODES: dict[int, str] = {
+    0: "success",
+    ConfigError.exit_code: "bad input: an experiment, sweep or calibration file (or an option "
+    "value) that does not validate; one line per problem, file:line:column: field: message",
+    USAGE: "usage: an unknown command or option, or a missing argument",
+    NotAchievedError.exit_code: "ran, but did not succeed: no gait near the start (find-gait), "
+    "or none learned within the trials (learn-gait)",
+    ResultFileError.exit_code: "a result file that is missing, not a pdwctl result, of another "
+    "format version, or without what the command needs (plot: nothing to draw)",
+    MissingExtraError.exit_code: "an optional dependency is not installed (the message says "
+    "which extra)",
+    ImageError.exit_code: "not a valid controller image, or a policy the image cannot hold",
+    RunsFailedError.exit_code: "some runs of a sweep or a reproduction failed (summary.csv and "
+    "the message say which)",
+    NoAnswerError.exit_code: "the device did not answer, or the line dropped",
+    VerifyMismatchError.exit_code: "the device's CRC or read-back differs from the image",
+    VersionRefusedError.exit_code: "the device refused the image's format version",
+    DeviceRefusedError.exit_code: "the device refused a request",
+    PortError.exit_code: "the port cannot be opened (no such device, a dangling link, permissions)",
+    NoTelemetryError.exit_code: "monitor: the device sent no telemetry frame",
+    INTERRUPTED: "interrupted (Ctrl-C); what was done is kept, and the message says how to resume",
+}

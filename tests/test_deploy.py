@@ -20,6 +20,7 @@ from pdwctl.deploy.device import Device, Faults, Flash
 from pdwctl.deploy.emulator import serve
 from pdwctl.deploy.host import DeviceRefusedError, Host, VersionRefusedError, open_port
 from pdwctl.deploy.image import HEADER_SIZE, crc16_ccitt_false, crc32, decode
+from pdwctl.errors import ImageError
 
 
 @pytest.fixture(scope="module")
@@ -63,10 +64,11 @@ def emulator(tmp_path: Path, *args: str) -> tuple[subprocess.Popen, Path]:
         stderr=subprocess.PIPE,
         text=True,
     )
-    for _ in range(200):
-        if link.exists():
-            break
+    # the link appears once the emulator has loaded the simulator: a cold start can take a
+    # while on a loaded machine, so wait for the link (or the process's end), not for a time
+    while not link.exists() and proc.poll() is None:
         time.sleep(0.05)
+    assert link.exists(), proc.stderr.read()
     return proc, link
 
 
@@ -224,7 +226,7 @@ def test_the_device_refuses_an_unknown_format_major(tmp_path, images):
     img = tmp_path / "v2.pdwc"
     img.write_bytes(bytes(image))
     result = CliRunner().invoke(app, ["flash", str(img), "--port", "loop://"])
-    assert result.exit_code == 5 and "format 2" in result.stderr
+    assert result.exit_code == ImageError.exit_code and "format 2" in result.stderr
 
 
 def test_a_repeated_seq_is_answered_from_cache_not_executed_again(tmp_path, images):
@@ -258,11 +260,14 @@ def test_monitor_records_the_q10_policy_walking(tmp_path, walking_policy):
             == 0
         )
         out = tmp_path / "tele.h5"
+        # the first TELEMETRY after a deploy simulates the walk before frames flow; the record
+        # is measured by the device's clock, so that start costs no recorded time
         result = CliRunner().invoke(
             app,
-            ["monitor", "--port", str(link), "--duration", "1.2", "--period", "10", "-o", str(out)],
+            ["monitor", "--port", str(link), "--duration", "6", "--period", "10", "-o", str(out)],
         )
         assert result.exit_code == 0, result.output
+        assert "600 telemetry frames, 6 s" in result.stdout
     finally:
         proc.kill()
     import h5py
@@ -273,6 +278,7 @@ def test_monitor_records_the_q10_policy_walking(tmp_path, walking_policy):
         t, phi, phase = g["t"][()], g["phi"][()], g["phase"][()]
         image = bytes(g["image"][()])
     assert decode(image).generation == 1  # the image the device runs, read back
+    assert t.size == 600 and t[-1] == pytest.approx(5.99)  # the duration asked for, every frame
     np.testing.assert_allclose(np.diff(t), 0.01, atol=1e-9)
     sim = walk_samples(load_experiment(EXPERIMENTS / "paper-flat.yaml"), image, 12)
     ten = t < sim["heel_strikes"][9]
@@ -315,3 +321,56 @@ def test_telemetry_without_an_image_is_drawn_alone(tmp_path):
         results.write_telemetry(f, records)
     (png,) = plot_result(path, tmp_path / "figs")
     assert png.name == "telemetry.png" and png.stat().st_size > 5_000
+
+
+def test_monitor_that_receives_no_frame_fails_and_writes_nothing(tmp_path, images, monkeypatch):
+    """A device that acknowledges TELEMETRY but never streams: exit 15, a message, no file."""
+    from pdwctl.deploy import emulator as emu
+    from pdwctl.errors import NoTelemetryError
+
+    monkeypatch.setattr(emu, "_telemetry", lambda *args: None)  # the stream never starts
+    bench = Bench(tmp_path, Faults(), Flash())
+    bench.host().flash(images[0][1])
+    out = tmp_path / "tele.h5"
+    args = ["monitor", "--port", str(bench.link), "--duration", "1", "--wait", "0.5"]
+    result = CliRunner().invoke(app, [*args, "-o", str(out)])
+    assert result.exit_code == NoTelemetryError.exit_code == 15, result.output
+    assert "sent no frame" in result.stderr and "Traceback" not in result.output
+    assert not out.exists()
+
+
+def test_plot_of_a_record_without_frames_is_an_error(tmp_path):
+    from pdwctl import results
+    from pdwctl.errors import ResultFileError
+
+    path = tmp_path / "empty.h5"
+    with results.result_file(path, "telemetry", 0, "robot: {}\n") as f:
+        results.write_telemetry(f, [], None)
+    result = CliRunner().invoke(app, ["plot", str(path), "-o", str(tmp_path / "figs")])
+    assert result.exit_code == ResultFileError.exit_code, result.output
+    assert "no telemetry frames" in result.stderr
+    assert not (tmp_path / "figs" / "telemetry.png").exists()
+
+
+def test_a_killed_emulators_link_gets_a_hint_not_a_doubled_errno(tmp_path, images):
+    import signal as sig
+
+    proc, link = emulator(tmp_path)
+    proc.send_signal(sig.SIGKILL)  # no clean-up possible: the link is left dangling
+    proc.wait()
+    assert link.is_symlink() and not link.exists()
+    result = flash_cli(tmp_path / "none.pdwc", link)  # any port use; deploy too
+    img = tmp_path / "a.pdwc"
+    img.write_bytes(images[0][1])
+    result = flash_cli(img, link)
+    assert result.exit_code == 14, result.output
+    message = result.stderr.strip()
+    assert len(message.splitlines()) == 1 and "no longer exists" in message
+    assert "pdwctl emulate --link" in message and message.count("Errno") == 0
+
+
+def test_a_terminated_emulator_removes_its_link(tmp_path):
+    proc, link = emulator(tmp_path)
+    proc.terminate()
+    assert proc.wait(timeout=60) == 0
+    assert not link.is_symlink()

@@ -137,5 +137,5 @@ def test_plot_refuses_a_foreign_file(tmp_path):
     with h5py.File(p, "w") as f:
         f["a"] = 1
     result = CliRunner().invoke(app, ["plot", str(p)])
-    assert result.exit_code == 2
+    assert result.exit_code == 4  # not 2: that is click's usage error
     assert "not a pdwctl result" in result.stderr

@@ -8,39 +8,20 @@ import time
 from collections.abc import Callable
 from typing import Any
 
-from ..errors import PdwctlError
+from ..errors import (
+    DeviceRefusedError,
+    NoAnswerError,
+    NoTelemetryError,
+    PortError,
+    VerifyMismatchError,
+    VersionRefusedError,
+)
 from . import frames as fr
 from .image import crc32, decode, stamp
 
 DATA_CHUNK = 124
 READ_CHUNK = 120
 FLASH_BYTES = 65536  # the 2407A's 32K words: no image is larger
-
-
-class LinkError(PdwctlError):
-    """A serial-link failure; each kind has its own exit code and says what to check."""
-
-    exit_code = 10
-
-
-class NoAnswerError(LinkError):
-    exit_code = 10
-
-
-class VerifyMismatchError(LinkError):
-    exit_code = 11
-
-
-class VersionRefusedError(LinkError):
-    exit_code = 12
-
-
-class DeviceRefusedError(LinkError):
-    exit_code = 13
-
-
-class PortError(LinkError):
-    exit_code = 14
 
 
 class Host:
@@ -205,8 +186,20 @@ class Host:
 
 def open_port(url: str, baud: int, timeout: float) -> Any:
     """A pyserial port from a device path or a URL (loop://, socket://, spy://)."""
+    import os
+
     import serial
 
+    if "://" not in url and os.path.islink(url) and not os.path.exists(url):
+        raise PortError(
+            f"cannot open {url}: it is a link to {os.readlink(url)}, which no longer exists "
+            "(an emulator that was killed leaves its link behind): start `pdwctl emulate "
+            f"--link {url}` again, or name another port (`pdwctl ports` lists them)"
+        )
+    if "://" not in url and not os.path.exists(url):
+        raise PortError(
+            f"cannot open {url}: no such device: check the port name (`pdwctl ports` lists them)"
+        )
     try:
         return serial.serial_for_url(url, baudrate=baud, timeout=min(timeout, 0.1))
     except (serial.SerialException, OSError, ValueError) as exc:
@@ -218,22 +211,46 @@ def monitor(
     period_ms: int,
     duration: float,
     on_frames: Callable[[int, float], None] | None = None,
+    wait: float = 5.0,
 ) -> list[bytes]:
-    """Start TELEMETRY, collect its frames' payloads for ``duration`` s, stop it;
-    ``on_frames(count, seconds)`` reports progress as frames arrive."""
+    """Start TELEMETRY and collect ``duration`` seconds of it, by the frames' own clock.
+
+    The record spans the device times [t0, t0 + duration) of the first frame's t0, so a slow
+    start (a device that takes a while to begin streaming) costs no recorded time. ``wait`` s
+    is the longest silence tolerated, before the first frame and between frames: after it the
+    record ends with what arrived (NoTelemetryError if nothing did). ``on_frames(count,
+    seconds)`` reports progress in recorded device seconds.
+    """
     host.request(fr.TELEMETRY, struct.pack("<H", period_ms))
     payloads: list[bytes] = []
-    start = time.monotonic()
-    end = start + duration
-    while time.monotonic() < end:
-        if on_frames:
-            on_frames(len(payloads), time.monotonic() - start)
+    span_ms = round(duration * 1000)
+    first: int | None = None
+    recorded = 0.0
+    heard = time.monotonic()
+    done = span_ms <= 0
+    while not done and time.monotonic() - heard < wait:
         try:
             data = host.port.read(max(1, host.port.in_waiting or 1))
         except OSError as exc:
             raise NoAnswerError(f"the line dropped ({exc}) while monitoring") from None
         for frame in host.reader.feed(data):
-            if frame.cmd == fr.TELEMETRY | fr.REPLY and frame.crc_ok:
-                payloads.append(frame.payload)
+            if frame.cmd != fr.TELEMETRY | fr.REPLY or not frame.crc_ok or len(frame.payload) < 4:
+                continue
+            heard = time.monotonic()
+            (t_ms,) = struct.unpack_from("<I", frame.payload)
+            first = t_ms if first is None else first
+            elapsed = (t_ms - first) & 0xFFFFFFFF  # the u32 ms clock may wrap
+            if elapsed >= span_ms:
+                done = True
+                break
+            payloads.append(frame.payload)
+            recorded = elapsed / 1000.0
+        if on_frames:
+            on_frames(len(payloads), recorded)
     host.request(fr.TELEMETRY, struct.pack("<H", 0))
+    if not payloads:
+        raise NoTelemetryError(
+            f"the device acknowledged TELEMETRY but sent no frame within {wait:g} s: does the "
+            "firmware stream telemetry, and is an image active?"
+        )
     return payloads

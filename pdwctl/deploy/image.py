@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import PdwctlError
+from ..errors import ImageError
 
 MAGIC = b"PDWC"
 FORMAT_MAJOR = 1
@@ -25,12 +25,6 @@ Q = 1024
 DIMENSIONS = (3, 4, 3, 81, 7, 7, 3, 0)  # phases, inputs, mf, rules, φ̄ hip, k hip, φ̄ knee, 0
 REC_GAIT, REC_PARTITION, REC_ACTIONS, REC_RULES, REC_CALIBRATION = 1, 2, 3, 4, 5
 JOINTS = ("hip 0", "hip 1", "knee 0", "knee 1")
-
-
-class ImageError(PdwctlError):
-    """A value that cannot be encoded, or bytes that are not a valid image."""
-
-    exit_code = 5
 
 
 def crc16_ccitt_false(data: bytes) -> int:

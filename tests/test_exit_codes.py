@@ -1,0 +1,162 @@
+"""Exit codes a script can rely on: one table (errors.EXIT_CODES), printed in the README, and
+every code produced by a real run of the command line."""
+
+from __future__ import annotations
+
+import re
+import sys
+
+import pytest
+from conftest import EXPERIMENTS, ROOT
+from test_deploy import Bench
+from typer.testing import CliRunner
+
+from pdwctl import errors
+from pdwctl.cli import app
+from pdwctl.deploy import frames as fr
+from pdwctl.deploy.device import Faults, Flash
+
+PAPER = str(EXPERIMENTS / "paper-flat.yaml")
+
+
+def run(*args: str):
+    return CliRunner().invoke(app, list(args))
+
+
+def test_the_readme_prints_the_table():
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    rows = dict(re.findall(r"^\| (\d+) \| (.+?) \|$", text, flags=re.M))
+    assert {int(k) for k in rows} == set(errors.EXIT_CODES)
+    for code, meaning in errors.EXIT_CODES.items():
+        assert rows[str(code)] == meaning
+
+
+def test_every_error_class_has_its_own_code_in_the_table():
+    classes = [
+        c for c in vars(errors).values() if isinstance(c, type) and c.__module__ == errors.__name__
+    ]
+    leaves = [
+        c for c in classes if issubclass(c, errors.PdwctlError) and c is not errors.PdwctlError
+    ]
+    codes = {c.exit_code for c in leaves}
+    assert codes <= set(errors.EXIT_CODES)
+    assert errors.USAGE not in codes  # 2 is click's own, and only click's
+
+
+def test_1_bad_input(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("name: x\nrobot: {gravity: -1}\n")
+    result = run("validate", str(bad))
+    assert result.exit_code == 1 and f"{bad}:2:" in result.stderr
+
+
+def test_2_usage():
+    assert run("simulate").exit_code == errors.USAGE
+    assert run("no-such-command").exit_code == errors.USAGE
+
+
+def test_3_learn_gait_without_a_gait_is_not_a_success(tmp_path):
+    import yaml
+
+    data = yaml.safe_load((EXPERIMENTS / "paper-flat.yaml").read_text())
+    data["learn_gait"] = {"trials": 3}
+    exp = tmp_path / "exp.yaml"
+    exp.write_text(yaml.safe_dump(data))
+    out = tmp_path / "lg.h5"
+    result = run("learn-gait", str(exp), "-o", str(out))
+    assert result.exit_code == 3, result.output
+    assert "no gait" in result.stderr and "--resume" in result.stderr
+    assert out.exists()  # what was learned is kept, to resume from
+
+
+def test_4_a_file_that_is_not_a_result(tmp_path):
+    foreign = tmp_path / "x.h5"
+    foreign.write_bytes(b"not hdf5")
+    assert run("plot", str(foreign)).exit_code == 4
+    assert run("simulate", PAPER, "--gait", str(tmp_path / "missing.h5")).exit_code == 4
+
+
+def test_5_a_missing_extra(monkeypatch, tmp_path):
+    monkeypatch.setitem(sys.modules, "distributed", None)  # as if not installed
+    spec = tmp_path / "s.yaml"
+    spec.write_text(
+        f"name: s\nexperiment: {PAPER}\ncommand: find-gait\naxes:\n  seed: [0]\n", encoding="utf-8"
+    )
+    result = run("sweep", str(spec), "--scheduler", "tcp://127.0.0.1:1", "-o", str(tmp_path / "o"))
+    assert result.exit_code == 5 and "pdwctl[cluster]" in result.stderr
+
+
+def test_6_not_an_image(tmp_path):
+    img = tmp_path / "x.pdwc"
+    img.write_bytes(b"PDWC" + bytes(40))
+    assert run("flash", str(img), "--port", "loop://").exit_code == 6
+
+
+def test_7_a_failed_run(tmp_path):
+    spec = tmp_path / "s.yaml"
+    spec.write_text(
+        f"name: s\nexperiment: {PAPER}\ncommand: find-gait\naxes:\n  initial.theta1_dot: [-0.3]\n",
+        encoding="utf-8",
+    )
+    assert run("sweep", str(spec), "-o", str(tmp_path / "o"), "--workers", "1").exit_code == 7
+
+
+@pytest.fixture(scope="module")
+def image(tmp_path_factory) -> bytes:
+    tmp = tmp_path_factory.mktemp("img")
+    assert run("find-gait", PAPER, "-o", str(tmp / "g.h5")).exit_code == 0
+    assert run("export", str(tmp / "g.h5"), "-o", str(tmp / "g.pdwc")).exit_code == 0
+    return (tmp / "g.pdwc").read_bytes()
+
+
+def flash(tmp_path, bench: Bench, image: bytes, *extra: str):
+    path = tmp_path / "g.pdwc"
+    path.write_bytes(image)
+    return run("flash", str(path), "--port", str(bench.link), "--timeout", "0.3", *extra)
+
+
+def test_10_no_answer(tmp_path, image):
+    result = flash(tmp_path, Bench(tmp_path, Faults(silent=True), Flash()), image, "--retries", "0")
+    assert result.exit_code == 10 and "no answer" in result.stderr
+
+
+class StuckBitFlash(Flash):
+    """A flash whose byte 40 is stuck at 0: what is read back differs from what was written."""
+
+    def write(self, slot: int, offset: int, data: bytes) -> None:
+        if offset <= 40 < offset + len(data):
+            data = bytearray(data)
+            data[40 - offset] = 0
+        super().write(slot, offset, bytes(data))
+
+
+def test_11_verify_mismatch(tmp_path, image):
+    assert image[40] != 0
+    result = flash(tmp_path, Bench(tmp_path, Faults(), StuckBitFlash()), image)
+    assert result.exit_code == 11 and "mismatch" in result.stderr
+
+
+def test_12_version_refused(tmp_path, image):
+    bench = Bench(tmp_path, Faults(), Flash())
+    execute = bench.device._execute
+
+    def old_firmware(cmd: int, p: bytes):
+        return (fr.VERSION_ERR, b"") if cmd == fr.BEGIN else execute(cmd, p)
+
+    bench.device._execute = old_firmware
+    result = flash(tmp_path, bench, image)
+    assert result.exit_code == 12 and "format version" in result.stderr
+
+
+def test_13_device_refused(tmp_path):
+    bench = Bench(tmp_path, Faults(), Flash())  # nothing flashed: TELEMETRY needs an image
+    out = tmp_path / "t.h5"
+    result = run("monitor", "--port", str(bench.link), "--duration", "1", "-o", str(out))
+    assert result.exit_code == 13 and not out.exists()
+
+
+def test_14_no_such_port(tmp_path, image):
+    path = tmp_path / "g.pdwc"
+    path.write_bytes(image)
+    result = run("flash", str(path), "--port", str(tmp_path / "ttyNONE"))
+    assert result.exit_code == 14 and "no such device" in result.stderr
