@@ -145,6 +145,7 @@ def seed_rows(runs: list[Any]) -> tuple[list[dict[str, Any]], dict[str, float]]:
                 "fixed_point": g.fixed_point if g is not None else np.full(4, np.nan),
                 "max_multiplier": float(np.max(np.abs(g.multipliers))) if g is not None else np.nan,
                 "residual": g.residual if g is not None else np.nan,
+                "settled_distance": r.settled_distance if g is not None else np.nan,
             }
         )
     t = np.array([r["trials_to_gait"] for r in rows if r["found"]], dtype=float)

@@ -42,6 +42,7 @@ def test_every_seed_finds_a_stable_gait(tmp_path):
         assert seeds["found"][()].all()
         assert (seeds["max_multiplier"][()] < 1.0).all()
         assert (seeds["residual"][()] < 1e-9).all()
+        assert (seeds["settled_distance"][()] < 1e-3).all()  # every seed's greedy episode
         assert seeds.attrs["mean"] < 2000  # the paper: about 2,000 trials
         # the paper's 15-step episode converges onto the learned gait
         s = f["gait/fixed_point"][()]
@@ -52,13 +53,63 @@ def test_every_seed_finds_a_stable_gait(tmp_path):
         assert dist[-1] < 1e-3 and dist[-1] < dist[0] / 100
 
 
+@pytest.mark.slow
+def test_the_greedy_policy_walks_onto_the_gait_it_reports_on_untuned_seeds():
+    """Fig. 8's claim, on seeds never used to choose anything (the grid was tuned on 10–15, the
+    README reports 0–9): the greedy 15-step episode from the predefined initial state, walked
+    here again from the learned Q-table, ends within 1e-3 of the reported s*; and learning
+    stopped at the first trial where that held."""
+    from pdwctl.learning.gait import GaitLearner
+    from pdwctl.run import learn_many
+
+    exp = experiment("paper-flat")
+    seeds = list(range(100, 110))
+    for r in learn_many(exp, seeds, 2):
+        assert r.gait is not None, f"seed {r.seed}: no gait in {r.trials} trials"
+        assert r.trials_to_gait == r.trials and r.gait.stable
+        learner = GaitLearner(exp, r.seed)
+        learner.q.q_[...] = r.q
+        walk = learner.episode(exp.learn_gait.episode_steps, record=False)
+        assert walk.steps == 15 and not walk.failure
+        assert np.abs(walk.post_heel[-1] - r.gait.fixed_point).max() < 1e-3, r.seed
+        np.testing.assert_array_equal(walk.step_actions[-1], r.gait.actions)
+
+
+def test_settled_gait_refuses_a_walk_that_has_not_settled(paper):
+    """The stopping rule's own check: a period-2 walk, a short walk and a converging one."""
+    from pdwctl.learning.gait import refine_engine, settled_gait
+    from pdwctl.walker.simulate import Engine, simulate
+    from pdwctl.walker.terrain import Terrain
+
+    engine = Engine(paper.to_walker(), paper.to_settings())
+    fp = paper.learn_gait.fixed_point
+    walk = simulate(engine, paper.actions.array(), paper.initial.section(), Terrain(), 40)
+    gait = settled_gait(walk, 40, fp, refine_engine(paper))
+    assert gait is not None and np.abs(walk.post_heel[-1] - gait.fixed_point).max() < 1e-3
+    assert settled_gait(walk, 41, fp, refine_engine(paper)) is None  # fewer steps than asked
+    early = simulate(engine, paper.actions.array(), paper.initial.section(), Terrain(), 3)
+    assert settled_gait(early, 3, fp, refine_engine(paper)) is None  # still far from s*
+    # alternate two hip settings step by step: the sections never agree under one action set
+    acts = paper.actions.array()
+    other = acts.copy()
+    other[0, 4] += 0.1
+
+    def alternating(step, phase, y, par):
+        return (acts if step % 2 else other)[phase - 1]
+
+    two = simulate(engine, alternating, paper.initial.section(), Terrain(), 40)
+    assert settled_gait(two, 40, fp, refine_engine(paper)) is None
+
+
 def test_same_seed_same_numbers(tmp_path):
     exp = small(tmp_path, trials=60)
     files = []
     for name in ("a.h5", "b.h5"):
         out = tmp_path / name
         result = CliRunner().invoke(app, ["learn-gait", str(exp), "--seed", "5", "-o", str(out)])
-        assert result.exit_code == 0, result.output
+        assert result.exit_code == 3, (
+            result.output
+        )  # no gait in 60 trials: the file still holds them
         files.append(out)
     with h5py.File(files[0]) as a, h5py.File(files[1]) as b:
         for name in ("learning/q_table", "learning/return", "learning/steps", "trajectory/q"):

@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..config import Experiment
-from ..learning.gait import GaitLearning
+from ..learning.gait import GaitLearner, GaitLearning
 from ..learning.qlambda import QLambda
 from .walker_env import WalkerPhaseEnv
 
@@ -38,6 +38,7 @@ def q_lambda_via_env(exp: Experiment, seed: int) -> GaitLearning:
         return phase * bins + min(int(obs[3] / cfg.energy_bins.width), bins - 1)
 
     out = GaitLearning(seed=seed, q=q.q_, valid=valid)
+    judge = GaitLearner(exp, seed)  # learn-gait's stopping rule: the greedy episode settles
     for trial in range(1, cfg.trials + 1):
         obs, _ = env.reset(seed=seed)
         q.reset()
@@ -62,8 +63,12 @@ def q_lambda_via_env(exp: Experiment, seed: int) -> GaitLearning:
         out.steps.append(info["steps"])
         out.success.append(found)
         if found:
-            out.trials_to_gait = trial
-            break
+            judge.q.q_[...] = q.q_
+            settled = judge.settled()
+            if settled is not None:
+                out.gait, out.action_index, out.settled_distance = settled
+                out.trials_to_gait = trial
+                break
     out.q = q.q_.copy()
     return out
 

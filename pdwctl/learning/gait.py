@@ -4,7 +4,14 @@ A trial walks from the configured initial state on flat floor. At the event that
 phase the learner picks that phase's action; a failure gives −1 and ends the trial, each
 completed step +1, and a fixed point +100: consecutive post-heel-strike states within the
 tolerances with the same per-phase actions in both steps, confirmed by refining s* with the
-root solver. Learning stops at the first gait.
+root solver.
+
+Learning stops when the greedy policy itself settles onto a certified stable gait: its
+episode from the initial state (the paper's Fig. 8) ends within ``fixed_point.settled_tol``
+of that gait's s*. A trial's fixed point alone is not enough: it may come from exploratory
+actions the greedy policy does not take (seen: a gait found after 387 trials while the
+greedy episode settled into a period-4 cycle). The settled check runs after every trial that
+reached a fixed point.
 """
 
 from __future__ import annotations
@@ -62,6 +69,25 @@ def detect_gait(
     return gait
 
 
+def settled_gait(walk: Walk, n_steps: int, fp: FixedPointConfig, engine: Engine) -> Gait | None:
+    """The certified stable gait a walk settles onto, or None.
+
+    Settled: the walk completed ``n_steps`` steps, its last two steps used the same per-phase
+    actions with sections within the detection tolerances, the root solver refines a stable
+    s* from the last section (``detect_gait``), and that last section lies within
+    ``fp.settled_tol`` of s* (∞-norm over θ1, θ3, θ̇1, θ̇3).
+    """
+    if walk.failure or walk.steps < n_steps or len(walk.step_actions) < 2:
+        return None
+    same = bool(np.array_equal(walk.step_actions[-1], walk.step_actions[-2]))
+    gait = detect_gait(list(walk.post_heel), same, walk.step_actions[-1], fp, engine)
+    if gait is None:
+        return None
+    if np.max(np.abs(walk.post_heel[-1] - gait.fixed_point)) > fp.settled_tol:
+        return None
+    return gait
+
+
 @dataclass
 class GaitLearning:
     """What a learn-gait run produced (picklable, for the process pool)."""
@@ -75,6 +101,7 @@ class GaitLearning:
     gait: Gait | None = None
     action_index: tuple[int, int, int] | None = None
     trials_to_gait: int | None = None
+    settled_distance: float | None = None  # the greedy episode's last section from s*, ∞-norm
     interrupted: bool = False
     rng_state: dict[str, Any] | None = None
 
@@ -171,9 +198,23 @@ class GaitLearner:
 
         return policy
 
-    def episode(self, steps: int) -> Walk:
+    def episode(self, steps: int, record: bool = True) -> Walk:
         """The paper's episode: the greedy policy from the predefined initial state, recorded."""
-        return simulate(self.engine, self.greedy_policy(), self.s0, Terrain(), steps)
+        return simulate(self.engine, self.greedy_policy(), self.s0, Terrain(), steps, record=record)
+
+    def settled(self) -> tuple[Gait, tuple[int, int, int], float] | None:
+        """The gait the greedy episode settles onto (``settled_gait``), its action indices and
+        the distance of the episode's last section from s*."""
+        n = self.cfg.episode_steps
+        walk = self.episode(n, record=False)
+        gait = settled_gait(walk, n, self.cfg.fixed_point, self.refine_engine)
+        if gait is None:
+            return None
+        index = tuple(
+            int(np.flatnonzero((self.sets[p] == gait.actions[p]).all(axis=1))[0]) for p in range(3)
+        )
+        distance = float(np.max(np.abs(walk.post_heel[-1] - gait.fixed_point)))
+        return gait, index, distance  # type: ignore[return-value]
 
 
 def learn_gait(
@@ -182,7 +223,8 @@ def learn_gait(
     on_trial: Callable[[int, float, int, bool], None] | None = None,
     resume: GaitLearning | None = None,
 ) -> GaitLearning:
-    """Trials until the first gait (or the trial cap, or Ctrl-C: then ``interrupted``).
+    """Trials until the greedy policy settles onto a stable gait (``GaitLearner.settled``),
+    or the trial cap, or Ctrl-C (then ``interrupted``).
 
     A KeyboardInterrupt raised by ``on_trial`` also stops it cleanly (as Ctrl-C does).
     """
@@ -198,7 +240,7 @@ def learn_gait(
             if stop.requested:
                 out.interrupted = True
                 break
-            ret, steps, gait, index = learner.trial()
+            ret, steps, gait, _ = learner.trial()
             out.returns.append(ret)
             out.steps.append(steps)
             out.success.append(gait is not None)
@@ -207,8 +249,10 @@ def learn_gait(
                     on_trial(out.trials, ret, steps, gait is not None)
                 except KeyboardInterrupt:
                     stop.requested = True
-            if gait is not None:
-                out.gait, out.action_index, out.trials_to_gait = gait, index, out.trials
+            settled = learner.settled() if gait is not None else None
+            if settled is not None:
+                out.gait, out.action_index, out.settled_distance = settled
+                out.trials_to_gait = out.trials
                 break
     out.q = learner.q.q_.copy()
     out.rng_state = learner.rng.bit_generator.state
