@@ -20,7 +20,7 @@ from .errors import ConfigError
 from .walker.params import Link, SimSettings, WalkerParams
 from .walker.terrain import Terrain
 
-SCHEMA_PATH = Path(__file__).resolve().parent.parent / "schemas" / "experiment.schema.json"
+SCHEMA_PATH = Path("schemas") / "experiment.schema.json"  # `pdwctl schema`'s default output
 
 
 class Strict(BaseModel):
@@ -300,6 +300,12 @@ class FixedPointConfig(Strict):
     angle_tol: float = Field(1e-3, gt=0.0, description="|Δθ| between consecutive sections, rad.")
     rate_tol: float = Field(1e-2, gt=0.0, description="|Δθ̇| between consecutive sections, rad/s.")
     refine_rtol: float = Field(1e-11, gt=0.0, description="Integrator rtol of the refinement.")
+    settled_tol: float = Field(
+        1e-3,
+        gt=0.0,
+        description="Learning stops when the greedy episode's last post-heel-strike section "
+        "lies within this of the gait's s* (∞-norm over θ1, θ3 in rad and θ̇1, θ̇3 in rad/s).",
+    )
     require_stable: bool = Field(
         True,
         description="Reward only a gait whose multipliers all lie inside the unit circle "
@@ -317,7 +323,12 @@ class LearnGaitConfig(Strict):
     traces: Literal["accumulating", "replacing"] = Field("accumulating", description="Trace kind.")
     energy_bins: EnergyBins = Field(EnergyBins(), description="Binning of the state K.")
     actions: ActionSetConfig = Field(ActionSetConfig(), description="The discrete action set.")
-    trials: int = Field(3000, ge=1, description="Most trials before giving up.")
+    trials: int = Field(
+        10000,
+        ge=1,
+        description="Most trials before giving up (most seeds settle within 2,000; 2 of 24 "
+        "measured needed 3,445 and 6,994).",
+    )
     steps_per_trial: int = Field(40, ge=2, description="Step cap of one trial.")
     fixed_point: FixedPointConfig = Field(FixedPointConfig(), description="Gait detection.")
     episode_steps: int = Field(15, ge=1, description="Steps of the greedy episode kept.")
@@ -501,6 +512,29 @@ def _marks(node: yaml.Node, path: tuple = ()) -> dict[tuple, tuple[int, int]]:
     return out
 
 
+def _duplicates(node: yaml.Node, source: str, path: tuple = ()) -> list[str]:
+    """A key given twice in one mapping (YAML would silently keep the second): one line per
+    repeat, naming both lines."""
+    out: list[str] = []
+    if isinstance(node, yaml.MappingNode):
+        seen: dict[Any, int] = {}
+        for key, value in node.value:
+            name = ".".join(str(p) for p in (*path, key.value))
+            line = key.start_mark.line + 1
+            if key.value in seen:
+                out.append(
+                    f"{source}:{line}:{key.start_mark.column + 1}: {name}: given twice (lines "
+                    f"{seen[key.value]} and {line}); keep one"
+                )
+            else:
+                seen[key.value] = line
+            out.extend(_duplicates(value, source, (*path, key.value)))
+    elif isinstance(node, yaml.SequenceNode):
+        for i, item in enumerate(node.value):
+            out.extend(_duplicates(item, source, (*path, i)))
+    return out
+
+
 def _where(marks: dict[tuple, tuple[int, int]], loc: tuple) -> tuple[int, int]:
     """The mark of the deepest existing prefix of a pydantic error location."""
     for n in range(len(loc), -1, -1):
@@ -523,6 +557,9 @@ def parse_experiment(text: str, source: str = "<string>") -> Experiment:
         raise ConfigError([f"{source}:1:1: yaml: {exc}"]) from None
     if not isinstance(data, dict):
         raise ConfigError([f"{source}:1:1: (root): expected a mapping of experiment fields"])
+    repeated = _duplicates(node, source)
+    if repeated:
+        raise ConfigError(repeated)
     marks = _marks(node)
     try:
         return Experiment.model_validate(data)
@@ -543,12 +580,35 @@ def parse_experiment(text: str, source: str = "<string>") -> Experiment:
         raise ConfigError(problems) from None
 
 
-BUNDLED = Path(__file__).resolve().parents[1] / "experiments"
+def bundled_experiment(name: str) -> Path:
+    """A bundled experiment's file by its name (``paper-flat``)."""
+    from . import bundled
+
+    return bundled.experiment(name)
+
+
+def resolve_experiment(path: str | Path) -> Path:
+    """An experiment file by its path, or, when no such file exists and the argument is a bare
+    name, the bundled experiment of that name (``pdwctl simulate paper-flat``)."""
+    from . import bundled
+
+    p = Path(path)
+    if p.exists() or p.parent != Path(".") or p.suffix in (".yaml", ".yml"):
+        return p
+    if bundled.experiment(str(p)).is_file():
+        return bundled.experiment(str(p))
+    names = ", ".join(bundled.experiment_names())
+    raise ConfigError(
+        [
+            f"{p}: cannot read the experiment: no such file, and no bundled experiment of that "
+            f"name (bundled: {names})"
+        ]
+    )
 
 
 def load_experiment(path: str | Path) -> Experiment:
-    """Read and validate an experiment file."""
-    p = Path(path)
+    """Read and validate an experiment file (or a bundled experiment by its name)."""
+    p = resolve_experiment(path)
     try:
         text = p.read_text(encoding="utf-8")
     except FileNotFoundError:
@@ -558,13 +618,41 @@ def load_experiment(path: str | Path) -> Experiment:
     return parse_experiment(text, str(p))
 
 
-def apply_overrides(exp: Experiment, overrides: dict[str, Any]) -> Experiment:
-    """A copy with dotted-path fields replaced, validated again (sweeps, CLI options)."""
+def apply_overrides(
+    exp: Experiment, overrides: dict[str, Any], where: dict[str, str] | None = None
+) -> Experiment:
+    """A copy with dotted-path fields replaced, validated again (sweeps, CLI options).
+
+    Raises ConfigError with one line per problem, ``where[dotted]: dotted: message`` (``where``
+    names each override's origin, e.g. a sweep file's ``file:line:column``).
+    """
+    where = where or {}
     data = exp.model_dump(mode="json")
+    problems = []
     for dotted, value in overrides.items():
-        node = data
+        node: Any = data
         keys = dotted.split(".")
-        for k in keys[:-1]:
-            node = node[k]
-        node[keys[-1]] = value
-    return Experiment.model_validate(data)
+        origin = where.get(dotted, "override")
+        for depth, k in enumerate(keys):
+            if not isinstance(node, dict) or k not in node:
+                known = ", ".join(node) if isinstance(node, dict) else "(not a mapping)"
+                at = ".".join(keys[: depth + 1])
+                problems.append(f"{origin}: {dotted}: no experiment field {at} (there: {known})")
+                break
+            if depth == len(keys) - 1:
+                node[k] = value
+            else:
+                node = node[k]
+    if problems:
+        raise ConfigError(problems)
+    try:
+        return Experiment.model_validate(data)
+    except ValidationError as exc:
+        for err in exc.errors():
+            loc = ".".join(str(p) for p in err["loc"] if not str(p).startswith("function"))
+            dotted = next((d for d in overrides if loc == d or loc.startswith(d + ".")), loc)
+            value = overrides.get(dotted, "")
+            problems.append(
+                f"{where.get(dotted, 'override')}: {loc}: {err['msg']} (value {value!r})"
+            )
+        raise ConfigError(problems) from None

@@ -30,6 +30,16 @@ def source_commit() -> str | None:
     """The git commit of the code, where it runs from a checkout ("+dirty" if modified)."""
     here = Path(__file__).resolve().parent
     try:
+        top = subprocess.run(
+            ["git", "rev-parse", "--show-toplevel"],
+            cwd=here,
+            capture_output=True,
+            text=True,
+            timeout=5,
+        )
+        # an installed copy inside some other checkout (a venv in a clone) is no checkout
+        if top.returncode != 0 or Path(top.stdout.strip()).resolve() != here.parent:
+            return None
         sha = subprocess.run(
             ["git", "rev-parse", "HEAD"], cwd=here, capture_output=True, text=True, timeout=5
         )
@@ -161,6 +171,8 @@ def write_learning(f: h5py.File, learning: Any) -> None:
     g.attrs["trials"] = learning.trials
     g.attrs["seed"] = learning.seed
     g.attrs["trials_to_gait"] = learning.trials_to_gait or -1
+    if learning.settled_distance is not None:
+        g.attrs["settled_distance"] = learning.settled_distance
     g.attrs["interrupted"] = learning.interrupted
     if learning.rng_state is not None:
         g.attrs["rng_state"] = json.dumps(learning.rng_state)
@@ -190,6 +202,10 @@ def write_seed_table(f: h5py.File, rows: list[dict[str, Any]], stats: dict[str, 
     g.create_dataset("fixed_point", data=np.array([r["fixed_point"] for r in rows], dtype=float))
     g.create_dataset("max_multiplier", data=np.array([r["max_multiplier"] for r in rows]))
     g.create_dataset("residual", data=np.array([r["residual"] for r in rows]))
+    g.create_dataset("settled_distance", data=np.array([r["settled_distance"] for r in rows]))
+    g["settled_distance"].attrs["meaning"] = (
+        "∞-norm distance of the greedy episode's last post-heel-strike section from s*"
+    )
     for key, value in stats.items():
         g.attrs[key] = value
 
@@ -278,3 +294,25 @@ def write_telemetry(
     g.create_dataset("switches", data=np.array([r["switches"] for r in records], dtype=np.uint8))
     g.create_dataset("actuators", data=np.array([r["actuators"] for r in records]).reshape(-1, 6))
     g.attrs["frames"] = len(records)
+
+
+def _column(values: list[Any]) -> np.ndarray:
+    """A summary column as its natural HDF5 type: integers, floats, bools, else UTF-8 text."""
+    plain = [v.item() if isinstance(v, np.generic) else v for v in values]
+    if all(isinstance(v, bool) for v in plain):
+        return np.array(plain, dtype=bool)
+    if all(isinstance(v, int) and not isinstance(v, bool) for v in plain):
+        return np.array(plain, dtype=np.int64)
+    if all(isinstance(v, int | float) and not isinstance(v, bool) for v in plain):
+        return np.array(plain, dtype=float)
+    text = [v.decode() if isinstance(v, bytes) else str(v) for v in plain]
+    return np.array(text, dtype=h5py.string_dtype("utf-8"))
+
+
+def write_sweep_summary(path: Path, sweep_yaml: str, columns: dict[str, list[Any]]) -> None:
+    """``summary.h5`` of a sweep (kind ``sweep``): one dataset per column under ``/sweep``,
+    one row per run; axis values keep their type (an integer axis stays integer)."""
+    with result_file(path, "sweep", 0, sweep_yaml) as f:
+        g = f.create_group("sweep")
+        for name, values in columns.items():
+            g.create_dataset(name, data=_column(values))

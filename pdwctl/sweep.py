@@ -38,7 +38,7 @@ class SweepFile(Strict):
     )
     gait: str | None = Field(None, description="train-fal: the target gait file.")
     policy: str | None = Field(None, description="evaluate: the policy file.")
-    axes: dict[str, list[Any] | dict[str, list[float]]] = Field(
+    axes: dict[str, list[Any] | dict[str, list[int | float]]] = Field(
         description="Axis → values: a list, or {range: [start, stop, step]}. 'seed' is the "
         "command's seed; any other key is an experiment field by its dotted path."
     )
@@ -66,7 +66,7 @@ class Run:
 
     @property
     def slug(self) -> str:
-        parts = [f"{k.split('.')[-1]}={v}" for k, v in self.values.items()]
+        parts = [f"{k}={v}" for k, v in self.values.items()]
         return f"{self.index:04d}_" + re.sub(r"[^A-Za-z0-9=._-]+", "-", "_".join(parts))
 
 
@@ -89,6 +89,33 @@ def load_sweep(path: Path) -> SweepFile:
         raise ConfigError(
             [f"{path}: {'.'.join(map(str, e['loc']))}: {e['msg']}" for e in exc.errors()]
         ) from None
+
+
+def axis_marks(path: Path) -> dict[str, str]:
+    """``file:line:column`` of each axis key of a sweep file, for its error messages."""
+    from .config import _marks
+
+    marks = _marks(yaml.compose(path.read_text(encoding="utf-8"), Loader=yaml.SafeLoader))
+    return {
+        key[1]: f"{path}:{line}:{col}"
+        for key, (line, col) in marks.items()
+        if len(key) == 2 and key[0] == "axes"
+    }
+
+
+def checked_experiments(sweep_path: Path, sweep: SweepFile, exp: Experiment) -> None:
+    """Every run's experiment validates, or ConfigError naming the axis (file:line:column),
+    the field and the value, before any run starts."""
+    where = axis_marks(sweep_path)
+    problems: list[str] = []
+    for run in runs_of(sweep):
+        overrides = {k: v for k, v in run.values.items() if k != "seed"}
+        try:
+            apply_overrides(exp, overrides, where)
+        except ConfigError as exc:
+            problems.extend(p for p in exc.problems if p not in problems)
+    if problems:
+        raise ConfigError(problems)
 
 
 def runs_of(sweep: SweepFile) -> list[Run]:
@@ -241,7 +268,9 @@ def run_sweep(
         raise ConfigError([f"{sweep_path}: gait: train-fal needs a gait file"])
     if sweep.command == "evaluate" and policy is None:
         raise ConfigError([f"{sweep_path}: policy: evaluate needs a policy file"])
+    checked_experiments(sweep_path, sweep, exp)
     runs = runs_of(sweep)
+    (outdir / "runs").mkdir(parents=True, exist_ok=True)
     outcomes: dict[int, Outcome] = {}
     futures = {}
     for run in runs:
@@ -293,26 +322,18 @@ def write_summary(outdir: Path, sweep: SweepFile, outcomes: list[Outcome]) -> No
         w.writeheader()
         w.writerows(rows)
     tmp.replace(outdir / "summary.csv")
-    with results.result_file(
+    columns = {
+        "run": [r["run"] for r in rows],
+        "status": [r["status"] for r in rows],
+        "error": [r["error"] for r in rows],
+        **{f"axes/{a}": [r[a] for r in rows] for a in axes},
+        **{f"headline/{k}": [r[k] for r in rows] for k in keys},
+    }
+    results.write_sweep_summary(
         outdir / "summary.h5",
-        "sweep",
-        0,
         yaml.safe_dump(sweep.model_dump(mode="json"), sort_keys=False),
-    ) as f:
-        g = f.create_group("sweep")
-        g.create_dataset("run", data=np.array([r["run"] for r in rows], dtype="S64"))
-        g.create_dataset("status", data=np.array([r["status"] for r in rows], dtype="S8"))
-        g.create_dataset("error", data=np.array([r["error"][:200] for r in rows], dtype="S200"))
-        for a in axes:
-            g.create_dataset(f"axes/{a}", data=np.array([str(r[a]) for r in rows], dtype="S64"))
-        for k in keys:
-            vals = [r[k] for r in rows]
-            try:
-                g.create_dataset(f"headline/{k}", data=np.array(vals, dtype=float))
-            except (TypeError, ValueError):
-                g.create_dataset(
-                    f"headline/{k}", data=np.array([str(v) for v in vals], dtype="S64")
-                )
+        columns,
+    )
 
 
 def _plain(v: Any) -> Any:

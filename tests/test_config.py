@@ -12,7 +12,7 @@ from conftest import EXPERIMENTS, ROOT
 from typer.testing import CliRunner
 
 from pdwctl.cli import app
-from pdwctl.config import SCHEMA_PATH, json_schema, load_experiment, parse_experiment
+from pdwctl.config import json_schema, load_experiment, parse_experiment
 from pdwctl.errors import ConfigError
 
 GOOD = (EXPERIMENTS / "paper-flat.yaml").read_text()
@@ -41,6 +41,14 @@ BAD = {
     "missing field": (
         GOOD.replace("  theta1_dot: -1.56\n", ""),
         ":19:1: initial.theta1_dot: required field is missing",
+    ),
+    "a key given twice": (
+        GOOD + "name: other\n",
+        f":{GOOD.count(chr(10)) + 1}:1: name: given twice (lines 3 and {GOOD.count(chr(10)) + 1})",
+    ),
+    "a nested key given twice": (
+        GOOD.replace("gravity: 9.81", "gravity: 9.81\n  gravity: 3.0"),
+        ":14:3: robot.gravity: given twice (lines 13 and 14)",
     ),
 }
 
@@ -106,7 +114,8 @@ def test_bundled_experiments_validate(path):
 
 
 def test_committed_schema_is_current():
-    assert SCHEMA_PATH.read_text() == json_schema(), "run `pdwctl schema` and commit it"
-    schema = json.loads(SCHEMA_PATH.read_text())
+    committed = ROOT / "schemas" / "experiment.schema.json"
+    assert committed.read_text() == json_schema(), "run `pdwctl schema` and commit it"
+    schema = json.loads(committed.read_text())
     mass = schema["$defs"]["LinkConfig"]["properties"]["mass"]
     assert "kg" in mass["description"]

@@ -89,7 +89,7 @@ def test_a_failed_run_is_recorded_and_the_others_finish(tmp_path):
     spec = sweep_file(tmp_path, "find-gait", {"initial.theta1_dot": [-1.56, -0.3]})
     out = tmp_path / "out"
     result = CliRunner().invoke(app, ["sweep", str(spec), "-o", str(out)])
-    assert result.exit_code == 6
+    assert result.exit_code == 7
     status = {r["initial.theta1_dot"]: (r["status"], r["error"]) for r in rows(out)}
     assert status["-1.56"][0] == "done"
     assert status["-0.3"][0] == "failed" and "falls_backward" in status["-0.3"][1]
@@ -127,3 +127,46 @@ def test_a_killed_sweep_resumes_with_only_the_missing_runs(tmp_path):
     again = CliRunner().invoke(app, ["sweep", str(spec), "-o", str(out)])
     assert again.exit_code == 0
     assert again.stdout.startswith(f"{8 - finished} done, {finished} skipped")
+
+
+def test_a_typo_in_an_axis_is_refused_before_any_run(tmp_path):
+    spec = sweep_file(tmp_path, "simulate", {"robot.trnk.mass": [0.5]})
+    out = tmp_path / "out"
+    result = CliRunner().invoke(app, ["sweep", str(spec), "-o", str(out)])
+    assert result.exit_code == 1, result.output
+    line = result.stderr.strip()
+    assert len(line.splitlines()) == 1 and "Traceback" not in result.output
+    assert line.startswith(f"{spec}:") and "robot.trnk.mass: no experiment field robot.trnk" in line
+    assert not out.exists()
+
+
+def test_a_bad_axis_value_is_refused_with_its_place_not_run(tmp_path):
+    spec = sweep_file(tmp_path, "find-gait", {"robot.trunk.mass": [0.5, -1]})
+    out = tmp_path / "out"
+    result = CliRunner().invoke(app, ["sweep", str(spec), "-o", str(out)])
+    assert result.exit_code == 1
+    assert (
+        "robot.trunk.mass: Input should be greater than or equal to 0 (value -1)" in result.stderr
+    )
+    assert result.stderr.startswith(f"{spec}:")  # file:line:column of the axis
+    assert not (out / "summary.csv").exists()
+
+
+def test_integer_axes_stay_integers_and_names_use_the_whole_path(tmp_path):
+    import h5py
+
+    spec = sweep_file(tmp_path, "find-gait", {"seed": {"range": [0, 2]}, "robot.trunk.mass": [0.5]})
+    out = tmp_path / "out"
+    result = CliRunner().invoke(app, ["sweep", str(spec), "-o", str(out)])
+    assert result.exit_code == 0, result.output
+    names = sorted(p.name for p in (out / "runs").glob("*.h5"))
+    # (the helper's YAML sorts the axes: robot.trunk.mass comes first)
+    assert names == ["0000_robot.trunk.mass=0.5_seed=0.h5", "0001_robot.trunk.mass=0.5_seed=1.h5"]
+    assert [r["seed"] for r in rows(out)] == ["0", "1"]
+    with h5py.File(out / "summary.h5") as f:
+        seed = f["sweep/axes/seed"]
+        assert seed.dtype.kind == "i" and seed[()].tolist() == [0, 1]
+        assert f["sweep/axes/robot.trunk.mass"][()].tolist() == [0.5, 0.5]
+        run = f["sweep/run"]
+        assert h5py.check_string_dtype(run.dtype).encoding == "utf-8"
+        assert run.asstr()[0] == "0000_robot.trunk.mass=0.5_seed=0"
