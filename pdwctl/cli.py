@@ -13,7 +13,7 @@ import numpy as np
 import typer
 
 from . import config
-from .errors import PdwctlError
+from .errors import NoGaitError, PdwctlError, RunsFailedError
 
 app = typer.Typer(
     name="pdwctl",
@@ -24,7 +24,13 @@ app = typer.Typer(
 )
 
 F = TypeVar("F", bound=Callable[..., Any])
-ExpArg = Annotated[Path, typer.Argument(help="Experiment YAML file.", show_default=False)]
+ExpArg = Annotated[
+    Path,
+    typer.Argument(
+        help="Experiment YAML file, or a bundled experiment's name (paper-flat, ...).",
+        show_default=False,
+    ),
+]
 OutOpt = Annotated[Path | None, typer.Option("-o", "--output", help="Result file to write.")]
 
 
@@ -201,6 +207,12 @@ def learn_gait(
         )
         raise typer.Exit(130)
     typer.echo(f"-> {out}")
+    if best.gait is None:
+        raise NoGaitError(
+            f"no gait: the greedy policy did not settle onto a stable gait within "
+            f"{exp.learn_gait.trials} trials (learn_gait.trials); the file holds what was learned, "
+            f"raise learn_gait.trials and continue with --resume {out}"
+        )
 
 
 def _write_learned(out: Path, exp: config.Experiment, best: Any, walk: Any, runs: Any) -> None:
@@ -595,7 +607,10 @@ def emulate(
 @reported
 def monitor(
     port: PortOpt,
-    duration: Annotated[float, typer.Option(min=0.0, help="Seconds to record.")],
+    duration: Annotated[
+        float,
+        typer.Option(min=0.001, help="Seconds of telemetry to record, by the device's clock."),
+    ],
     output: Annotated[Path, typer.Option("-o", "--output", help="HDF5 file to write.")],
     period: Annotated[int, typer.Option(min=1, max=65535, help="Frame period, ms.")] = 10,
     experiment: Annotated[
@@ -607,29 +622,39 @@ def monitor(
     baud: BaudOpt = 115200,
     timeout: TimeoutOpt = 1.0,
     retries: RetriesOpt = 5,
+    wait: Annotated[
+        float, typer.Option(min=0.01, help="Longest silence before and between frames, s.")
+    ] = 5.0,
 ) -> None:
     """Record the device's TELEMETRY stream, and the image it runs, into HDF5 (kind
-    telemetry)."""
+    telemetry). Exit 15 if the device sends no frame."""
     from . import results
     from .deploy.host import Host, open_port
     from .deploy.host import monitor as record
     from .deploy.telemetry import parse
 
-    exp = config.load_experiment(experiment or config.BUNDLED / "paper-flat.yaml")
+    exp = config.load_experiment(experiment or config.bundled_experiment("paper-flat"))
     host = Host(open_port(port, baud, timeout), baud=baud, timeout=timeout, retries=retries)
     image = host.active_image()
-    with _bar(max(1, round(duration * 10)), "recording (0 frames)", time_left=True) as (bar, task):
+    with _bar(max(1, round(duration * 10)), "recording (0 frames)") as (bar, task):
 
         def on_frames(count: int, seconds: float) -> None:
             bar.update(
                 task, completed=round(seconds * 10), description=f"recording ({count} frames)"
             )
 
-        payloads = record(host, period, duration, on_frames)
+        payloads = record(host, period, duration, on_frames, wait)
     records = [parse(p) for p in payloads]
     with results.result_file(output, "telemetry", 0, exp.to_yaml()) as f:
         results.write_telemetry(f, records, image)
-    typer.echo(f"{len(records)} telemetry frames in {duration:g} s -> {output}")
+    span = (records[-1]["time_ms"] - records[0]["time_ms"] + period) / 1000
+    if span < duration - 1e-9:
+        typer.echo(
+            f"warning: the stream stopped after {span:g} s of the {duration:g} s asked for "
+            f"(no frame for {wait:g} s)",
+            err=True,
+        )
+    typer.echo(f"{len(records)} telemetry frames, {span:g} s -> {output}")
 
 
 @app.command()
@@ -668,7 +693,7 @@ def sweep(
         f"{counts['failed']} failed -> {out}/summary.csv"
     )
     if counts["failed"]:
-        raise typer.Exit(6)
+        raise typer.Exit(RunsFailedError.exit_code)
 
 
 @app.command()

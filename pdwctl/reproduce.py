@@ -16,18 +16,16 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from . import __version__, results
-from .errors import PdwctlError
+from . import __version__, bundled, results
+from .errors import RunsFailedError
 from .sweep import Outcome, run_sweep
-
-ROOT = Path(__file__).resolve().parent.parent
 
 FULL = {
     "gait_seeds": 10,
     "fal_seeds": 5,
     "floors": 200,
     "fal_trials": 100,
-    "gait_trials": 3000,
+    "gait_trials": 10000,
     "moderate_trials": 400,
 }
 QUICK = {
@@ -35,21 +33,17 @@ QUICK = {
     "fal_seeds": 2,
     "floors": 20,
     "fal_trials": 30,
-    "gait_trials": 3000,
+    "gait_trials": 10000,
     "moderate_trials": 100,
 }
 MODERATE = "uniform_-0.01_0.01"
-
-
-class ReproduceError(PdwctlError):
-    exit_code = 6
 
 
 def _checked(stage: str, outcomes: list[Outcome]) -> list[Outcome]:
     """A stage's outcomes, or the first failure as an error."""
     failed = [o for o in outcomes if o.status == "failed"]
     if failed:
-        raise ReproduceError(f"{stage} run {failed[0].run.slug} failed: {failed[0].error}")
+        raise RunsFailedError(f"{stage} run {failed[0].run.slug} failed: {failed[0].error}")
     return outcomes
 
 
@@ -92,7 +86,7 @@ def reproduce(outdir: Path, executor: Executor, quick: bool = False) -> Path:
     size = QUICK if quick else FULL
     t0 = time.monotonic()
     outdir.mkdir(parents=True, exist_ok=True)
-    exp = yaml.safe_load((ROOT / "experiments" / "paper-flat.yaml").read_text())
+    exp = yaml.safe_load(bundled.experiment("paper-flat").read_text(encoding="utf-8"))
     exp["learn_gait"] = {"trials": size["gait_trials"]}
     exp["fal"] = {"trials": size["fal_trials"]}
     exp["evaluate"] = {"terrains": size["floors"]}
@@ -103,7 +97,7 @@ def reproduce(outdir: Path, executor: Executor, quick: bool = False) -> Path:
     )
     found = [f for f in gait_files if _has(f, "gait")]
     if not found:
-        raise ReproduceError("no learn-gait seed found a gait: nothing to train FAL on")
+        raise RunsFailedError("no learn-gait seed found a gait: nothing to train FAL on")
     target = found[0]
     fal_files = _stage(
         outdir,
@@ -131,7 +125,7 @@ def reproduce(outdir: Path, executor: Executor, quick: bool = False) -> Path:
 def _moderate(outdir: Path, executor: Executor, size: dict, target: Path) -> list[Path]:
     """Beyond the paper: FAL where it can work (experiments/fal-moderate.yaml, ±1 cm floors),
     every seed evaluated on held-out ±1 cm floors."""
-    exp = yaml.safe_load((ROOT / "experiments" / "fal-moderate.yaml").read_text())
+    exp = yaml.safe_load(bundled.experiment("fal-moderate").read_text(encoding="utf-8"))
     exp["fal"]["trials"] = size["moderate_trials"]
     exp["evaluate"] = {"terrains": size["floors"], "ranges": [[-0.01, 0.01]]}
     base = outdir / "experiment-moderate.yaml"

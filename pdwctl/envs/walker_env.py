@@ -28,8 +28,6 @@ from ..walker import model as m
 from ..walker.simulate import Engine, Stepper, section_of
 from ..walker.terrain import Terrain
 
-BUNDLED = Path(__file__).resolve().parents[2] / "experiments" / "paper-flat.yaml"
-
 
 class WalkerPhaseEnv(gym.Env):
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 25}
@@ -50,7 +48,7 @@ class WalkerPhaseEnv(gym.Env):
         self.exp = (
             experiment
             if isinstance(experiment, Experiment)
-            else load_experiment(experiment or BUNDLED)
+            else load_experiment(experiment or "paper-flat")
         )
         self.reward_kind = reward
         self.max_steps = max_steps

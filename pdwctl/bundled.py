@@ -1,0 +1,38 @@
+"""Where pdwctl finds the files it ships: the bundled experiments, sweeps and the schema.
+
+The one place that knows the layout. In a wheel they sit inside the package, under
+``pdwctl/_bundled/`` (pyproject.toml maps the repository's top-level ``experiments/`` and
+``schemas/`` there); in a source checkout (an editable install, or running from the tree)
+they are those top-level folders themselves.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+_HERE = Path(__file__).resolve().parent
+
+
+def folder(name: str) -> Path:
+    """A bundled folder (``experiments`` or ``schemas``): the installed copy, else the
+    checkout's."""
+    installed = _HERE / "_bundled" / name
+    return installed if installed.is_dir() else _HERE.parent / name
+
+
+def experiments() -> Path:
+    return folder("experiments")
+
+
+def schema() -> Path:
+    return folder("schemas") / "experiment.schema.json"
+
+
+def experiment_names() -> list[str]:
+    """The bundled experiments, by the name ``pdwctl simulate NAME`` takes."""
+    return sorted(p.stem for p in experiments().glob("*.yaml"))
+
+
+def experiment(name: str) -> Path:
+    """A bundled experiment's file by its name (``paper-flat``)."""
+    return experiments() / f"{name}.yaml"

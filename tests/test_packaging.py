@@ -1,0 +1,91 @@
+"""A regular install: the wheel carries the bundled experiments and the schema, and pdwctl runs
+from it outside the source tree (no editable install, no checkout to lean on)."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import sysconfig
+import tomllib
+from pathlib import Path
+
+import h5py
+import pytest
+from conftest import ROOT
+
+
+def test_the_wheels_package_list_is_the_tree():
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))
+    listed = set(project["tool"]["setuptools"]["packages"])
+    tree = {
+        ".".join(p.parent.relative_to(ROOT).parts) for p in (ROOT / "pdwctl").rglob("__init__.py")
+    }
+    assert tree == {p for p in listed if not p.startswith("pdwctl._bundled")}
+    mapped = project["tool"]["setuptools"]["package-dir"]
+    for package, folder in mapped.items():
+        assert package in listed and (ROOT / folder).is_dir()
+
+
+def test_bundled_experiments_are_found_by_name(tmp_path, monkeypatch):
+    from typer.testing import CliRunner
+
+    from pdwctl.cli import app
+
+    monkeypatch.chdir(tmp_path)  # nowhere near the tree
+    result = CliRunner().invoke(app, ["validate", "compass-gait"])
+    assert result.exit_code == 0 and result.stdout.startswith("name: compass-gait")
+    result = CliRunner().invoke(app, ["validate", "no-such-experiment"])
+    assert result.exit_code == 1 and "bundled: compass-gait" in result.stderr
+    assert CliRunner().invoke(app, ["schema"]).exit_code == 0
+    assert (tmp_path / "schemas" / "experiment.schema.json").is_file()  # not inside the package
+
+
+@pytest.mark.slow
+def test_a_wheel_installed_elsewhere_runs_the_reproduction_outside_the_tree(tmp_path):
+    """Build the wheel once, install it (without -e) into a fresh venv that borrows this one's
+    dependencies, and run from a folder outside the tree."""
+    subprocess.run(
+        [sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "-w", str(tmp_path), str(ROOT)],
+        check=True,
+    )
+    (wheel,) = tmp_path.glob("pdwctl-*.whl")
+    venv = tmp_path / "venv"
+    subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
+    py = venv / "bin" / "python"
+    site = subprocess.run(
+        [py, "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout.strip()
+    # dependencies from this environment; pdwctl itself only from the wheel
+    Path(site, "_deps.pth").write_text(sysconfig.get_paths()["purelib"] + "\n")
+    subprocess.run([py, "-m", "pip", "install", "-q", "--no-deps", str(wheel)], check=True)
+    work = tmp_path / "elsewhere"
+    work.mkdir()
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
+    pdwctl = str(venv / "bin" / "pdwctl")
+
+    def run(*args: str) -> subprocess.CompletedProcess:
+        return subprocess.run(
+            [pdwctl, *args], cwd=work, env=env, capture_output=True, text=True, timeout=1800
+        )
+
+    where = subprocess.run(
+        [py, "-c", "import pdwctl; print(pdwctl.__file__)"],
+        cwd=work,
+        env=env,
+        text=True,
+        capture_output=True,
+        check=True,
+    ).stdout
+    assert where.startswith(site)
+    sim = run("simulate", "paper-flat")
+    assert sim.returncode == 0, sim.stderr
+    assert sim.stdout.startswith("15 steps")
+    rep = run("reproduce", "--quick", "-o", "q")
+    assert rep.returncode == 0, rep.stderr
+    assert (work / "q" / "REPORT.md").is_file()
+    with h5py.File(work / "results" / "paper-flat-simulation.h5") as f:
+        assert "source_commit" not in f.attrs  # an installed copy is no checkout
