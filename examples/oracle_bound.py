@@ -47,6 +47,7 @@ def main() -> None:
     ap.add_argument(
         "--ranges", default="-0.005:0.005,-0.01:0.01,-0.04:0.02", help="low:high,... in m"
     )
+    ap.add_argument("--kind", choices=("steps", "uniform"), default="steps", help="floor kind")
     args = ap.parse_args()
 
     exp = load_experiment(args.experiment)
@@ -76,7 +77,7 @@ def main() -> None:
         t0 = time.monotonic()
         g_ok, g_steps, d_ok, d_deep = 0, [], 0, []
         for k in range(args.floors):
-            h = Terrain(kind="uniform", low=low, high=high, seed=EVAL_SEED_BASE + k).footholds(
+            h = Terrain(kind=args.kind, low=low, high=high, seed=EVAL_SEED_BASE + k).footholds(
                 args.steps
             )
             s, n = goal.copy(), 0

@@ -1,10 +1,12 @@
-# The paper's robot on the uneven floor of section IV.B: footholds uniform in [-4, +2] cm.
+# The paper's robot on the uneven floor of section IV.B: each foothold's height changes from
+# the last one's by d in [-4, +2] cm (terrain kind `steps`, MODEL.md's reading of the paper).
 # Open loop, the hand-set gait of paper-flat.yaml soon falls here; train-fal is what it needs.
 name: paper-uneven
 description: >-
   Quasi-passive walker of "A Reinforcement Learning Based Dynamic Walking Control": trunk on
   the legs' bisector, kneed legs with 0.2 m curved feet, MACCEPA hips and knees (b = 0.1),
-  Table I parameters, footholds drawn uniformly from [-0.04, +0.02] m, open loop.
+  Table I parameters, foothold height changes drawn uniformly from [-0.04, +0.02] m, open
+  loop.
 robot:
   trunk: {mass: 0.5, length: 0.35, inertia: 0.005}
   thigh: {mass: 0.5, length: 0.3, inertia: 0.004}
@@ -14,7 +16,7 @@ robot:
   knee: working
 actuators: {hip_damping: 0.1, knee_damping: 0.1}
 contact: {friction: 0.8, scuff: fail, knee_cap: hold}
-terrain: {kind: uniform, low: -0.04, high: 0.02, seed: 1}
+terrain: {kind: steps, low: -0.04, high: 0.02, seed: 1}
 simulation: {steps: 15}
 initial:
   theta1: 0.345

@@ -119,14 +119,20 @@ class ContactConfig(Strict):
 class TerrainConfig(Strict):
     """Foothold heights per step; the initial stance and trailing footholds are at 0."""
 
-    kind: Literal["flat", "uniform", "list"] = Field(
+    kind: Literal["flat", "steps", "uniform", "list"] = Field(
         "flat",
-        description="'flat': every foothold at 0; 'uniform': each foothold after the first drawn "
-        "from [low, high] by a seeded generator; 'list': the heights given.",
+        description="'flat': every foothold at 0; 'steps' (the paper's floor): each foothold's "
+        "height changes from the last one's by d drawn from [low, high] by a seeded generator; "
+        "'uniform' (harder): each foothold after the first drawn from [low, high] on its own; "
+        "'list': the heights given.",
     )
-    low: float = Field(-0.04, description="Lowest foothold of 'uniform', m.")
-    high: float = Field(0.02, description="Highest foothold of 'uniform', m.")
-    seed: int = Field(0, ge=0, description="Seed of the 'uniform' floor's generator.")
+    low: float = Field(
+        -0.04, description="'steps': lowest height change; 'uniform': lowest foothold, m."
+    )
+    high: float = Field(
+        0.02, description="'steps': highest height change; 'uniform': highest foothold, m."
+    )
+    seed: int = Field(0, ge=0, description="Seed of the random floor's generator.")
     heights: list[float] | None = Field(
         None, description="'list': heights of footholds 1, 2, ... in m; later ones at 0."
     )
@@ -373,9 +379,36 @@ class FALConfig(Strict):
         description="Eq. 16's exp(−ΔE) − 1 is unbounded when a large error shrinks; rewards "
         "are capped here (a fall costs −1).",
     )
-    low: float = Field(-0.04, description="Training floors: lowest foothold, m.")
-    high: float = Field(0.02, description="Training floors: highest foothold, m.")
-    trials: int = Field(100, ge=1, description="Training trials (each on a fresh floor).")
+    kind: Literal["steps", "uniform"] = Field(
+        "steps",
+        description="Training floors' kind (MODEL.md, Terrain): 'steps', each foothold's height "
+        "changes from the last by d in [low, high] (the paper's floor); 'uniform', each foothold "
+        "in [low, high] on its own.",
+    )
+    low: float = Field(-0.04, description="Training floors: lowest d (see kind), m.")
+    high: float = Field(0.02, description="Training floors: highest d (see kind), m.")
+    floors: Literal["fresh", "fixed"] = Field(
+        "fresh",
+        description="'fresh': a new floor every trial, judged on held-out floors; 'fixed': one "
+        "floor (seed fixed_floor_seed) walked every trial, as the paper's Fig. 9 may show, "
+        "judged on that floor.",
+    )
+    fixed_floor_seed: int = Field(
+        0, ge=0, description="'fixed': the seed of the one floor (a terrain seed)."
+    )
+    rule_bases: Literal["shared", "per_phase", "per_phase_and_step"] = Field(
+        "shared",
+        description="'shared': one base of 81 rules acts at all three events (the paper); "
+        "'per_phase': each phase has its own 81 rules, initialised by eq. 17 from that phase's "
+        "own dynamics; 'per_phase_and_step': also one base per step of the trial (a step "
+        "counter as an input, steps past the cap use the last). Beyond the paper.",
+    )
+    decisions: Literal["every_event", "per_step"] = Field(
+        "every_event",
+        description="'every_event': U chosen at C, M and F (the paper); 'per_step': U chosen "
+        "at heel strike and held for the step, eq. 16 paid once a step. Beyond the paper.",
+    )
+    trials: int = Field(100, ge=1, description="Training trials.")
     steps_per_trial: int = Field(20, ge=1, description="Step cap of a trial.")
     learned_window: int = Field(20, ge=1, description="Trials of the moving average.")
     learned_success: float = Field(
@@ -393,10 +426,21 @@ class EvaluateConfig(Strict):
 
     terrains: int = Field(200, ge=1, description="Floors per floor range.")
     steps: int = Field(20, ge=1, description="Steps that count as success.")
-    ranges: list[tuple[float, float]] = Field(
-        [(0.0, 0.0), (-0.005, 0.005), (-0.01, 0.01), (-0.02, 0.02), (-0.04, 0.02)],
+    ranges: list[tuple[Literal["flat", "steps", "uniform"], float, float]] = Field(
+        [
+            ("flat", 0.0, 0.0),
+            ("steps", -0.005, 0.005),
+            ("steps", -0.01, 0.01),
+            ("steps", -0.02, 0.02),
+            ("steps", -0.04, 0.02),
+            ("uniform", -0.005, 0.005),
+            ("uniform", -0.01, 0.01),
+            ("uniform", -0.02, 0.02),
+            ("uniform", -0.04, 0.02),
+        ],
         min_length=1,
-        description="Floor ranges (low, high), m; (0, 0) is flat.",
+        description="Floor ranges [kind, low, high] (kinds as terrain.kind, m); results name "
+        "them kind_low_high, or 'flat'.",
     )
     baseline_rate_gain: float = Field(
         -0.5,

@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from .config import Experiment
+from .config import Experiment, parse_experiment
 from .learning.train_fal import TargetGait, apply_offsets, greedy_controller
 from .walker import model as m
 from .walker.simulate import Engine, expand, section_of, servo_work, simulate
@@ -22,8 +22,18 @@ from .walker.terrain import Terrain
 EVAL_SEED_BASE = 1_000_000_000
 
 
-def range_name(low: float, high: float) -> str:
-    return "flat" if low == high == 0.0 else f"uniform_{low:g}_{high:g}"
+def range_name(kind: str, low: float, high: float) -> str:
+    """RESULTS.md's name of a floor range: ``steps_-0.04_0.02``, ``uniform_-0.01_0.01``,
+    ``flat``."""
+    return "flat" if kind == "flat" or low == high == 0.0 else f"{kind}_{low:g}_{high:g}"
+
+
+def held_out_floors(kind: str, low: float, high: float, seed: int, n: int) -> list[Terrain]:
+    """The evaluation's n held-out floors of one range (seeds disjoint from training)."""
+    if range_name(kind, low, high) == "flat":
+        return [Terrain() for _ in range(n)]
+    first = EVAL_SEED_BASE + seed * 10**6
+    return [Terrain(kind=kind, low=low, high=high, seed=first + i) for i in range(n)]
 
 
 def baseline_controller(
@@ -107,16 +117,19 @@ def evaluate(
         "baseline": baseline_controller(target, cfg.baseline_rate_gain, cfg.baseline_angle_gain),
     }
     if fal is not None:
-        controllers["fal"] = greedy_controller(fal["w"], fal["values"], fal["centres"], target)
+        # the policy's own rule bases and decision points, as it was trained
+        trained = (
+            parse_experiment(fal["config_yaml"], "policy:config_yaml").fal
+            if "config_yaml" in fal
+            else exp.fal
+        )
+        controllers["fal"] = greedy_controller(
+            fal["w"], fal["values"], fal["centres"], target, trained
+        )
     out: dict[str, dict[str, dict[str, Any]]] = {}
-    for low, high in cfg.ranges:
-        name = range_name(low, high)
-        floors = [
-            Terrain(kind="uniform", low=low, high=high, seed=EVAL_SEED_BASE + cfg.seed * 10**6 + i)
-            if (low, high) != (0.0, 0.0)
-            else Terrain()
-            for i in range(cfg.terrains)
-        ]
+    for kind, low, high in cfg.ranges:
+        name = range_name(kind, low, high)
+        floors = held_out_floors(kind, low, high, cfg.seed, cfg.terrains)
         out[name] = {}
         for cname, policy in controllers.items():
             s = score(engine, policy, target, floors, cfg.steps)

@@ -136,32 +136,48 @@ def _telemetry_plot(path: Path, outdir: Path, plt: Any) -> Path:
     return _save(fig, outdir / "telemetry.png", plt)
 
 
+def range_label(name: str) -> str:
+    """A floor range's name as a reader says it: ``steps_-0.04_0.02`` → "−4/+2 cm"."""
+    if name == "flat":
+        return "flat"
+    _, low, high = name.rsplit("_", 2)
+    lo, hi = 100 * float(low), 100 * float(high)
+    return f"±{hi:g} cm" if lo == -hi else f"{lo:+g}/{hi:+g} cm".replace("-", "−")
+
+
 def _evaluation_plot(path: Path, outdir: Path, plt: Any) -> Path:
-    """Success rate of each controller against the floor range."""
+    """Success rate of each controller against the floor range, one panel per floor kind
+    (flat floor first in each)."""
     with results.open_result(path, need="evaluation") as f:
         ev = f["evaluation"]
         ranges = list(ev)
         ctrls = sorted({c for r in ranges for c in ev[r]})
         rates = {
-            c: [float(ev[r][c].attrs["success_rate"]) if c in ev[r] else np.nan for r in ranges]
+            (r, c): float(ev[r][c].attrs["success_rate"]) if c in ev[r] else np.nan
+            for r in ranges
             for c in ctrls
         }
         n = int(ev.attrs.get("floors", 0))
-    order = np.argsort(
-        [0.0 if r == "flat" else float(r.split("_")[2]) - float(r.split("_")[1]) for r in ranges]
+    kinds = sorted({r.rsplit("_", 2)[0] for r in ranges if r != "flat"}) or ["flat"]
+    fig, axes = plt.subplots(
+        1, len(kinds), figsize=(5.2 * len(kinds), 4), dpi=120, sharey=True, squeeze=False
     )
-    fig, ax = plt.subplots(figsize=(7, 4), dpi=120)
-    labels = [ranges[i].replace("uniform_", "") for i in order]
-    for c in ctrls:
-        ax.plot(labels, [100 * rates[c][i] for i in order], marker="o", label=c)
-    ax.set(
-        xlabel="floor range (m)",
-        ylabel="success rate (%)",
-        ylim=(-3, 103),
-        title=f"Walks that reach the step count, {n} held-out floors per range",
-    )
-    ax.grid(alpha=0.3)
-    ax.legend()
+    for ax, kind in zip(axes[0], kinds, strict=True):
+        mine = [r for r in ranges if r.startswith(f"{kind}_")]
+        mine.sort(key=lambda r: float(r.split("_")[2]) - float(r.split("_")[1]))
+        shown = (["flat"] if "flat" in ranges else []) + mine
+        for c in ctrls:
+            ax.plot(
+                [range_label(r) for r in shown],
+                [100 * rates[r, c] for r in shown],
+                marker="o",
+                label=c,
+            )
+        ax.set(xlabel=f"floor range ({kind})", ylim=(-3, 103), title=f"{kind} floors")
+        ax.grid(alpha=0.3)
+    axes[0][0].set_ylabel("success rate (%)")
+    axes[0][-1].legend(loc="lower left", frameon=True)
+    fig.suptitle(f"Walks that reach the step count, {n} held-out floors per range")
     fig.tight_layout()
     return _save(fig, outdir / "success_by_floor.png", plt)
 

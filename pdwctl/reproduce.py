@@ -127,7 +127,7 @@ def _moderate(outdir: Path, executor: Executor, size: dict, target: Path) -> lis
     every seed evaluated on held-out ±1 cm floors."""
     exp = yaml.safe_load(bundled.experiment("fal-moderate").read_text(encoding="utf-8"))
     exp["fal"]["trials"] = size["moderate_trials"]
-    exp["evaluate"] = {"terrains": size["floors"], "ranges": [[-0.01, 0.01]]}
+    exp["evaluate"] = {"terrains": size["floors"], "ranges": [["uniform", -0.01, 0.01]]}
     base = outdir / "experiment-moderate.yaml"
     base.write_text(yaml.safe_dump(exp, sort_keys=False))
     seeds = {"seed": list(range(size["fal_seeds"]))}
@@ -191,10 +191,12 @@ def _report(
             last_steps.append(float(np.mean(h["learning/steps"][()][-20:])))
     with results.open_result(eval_file) as h:
         ev = h["evaluation"]
-        hard = "uniform_-0.04_0.02"
+        hard = "steps_-0.04_0.02"  # the paper's floor as MODEL.md reads it
         rate = {c: float(ev[hard][c].attrs["success_rate"]) for c in ev[hard]}
         steps = {c: float(ev[hard][c].attrs["mean_steps"]) for c in ev[hard]}
         n_floors = int(ev[hard]["fal"]["steps"].shape[0])
+        harder = "uniform_-0.04_0.02"
+        rate_u = {c: float(ev[harder][c].attrs["success_rate"]) for c in ev[harder]}
         sweep_rows = {r: {c: float(ev[r][c].attrs["success_rate"]) for c in ev[r]} for r in ev}
     mod_fal, mod_open = [], []
     for f in moderate:
@@ -235,12 +237,18 @@ def _report(
             f"of the last 20 trials {np.mean(last_steps):.1f}",
         ),
         (
-            "Walking on the −4/+2 cm floor (Figs. 9–11)",
+            "Walking on the −4/+2 cm floor (Figs. 9–11), `steps`: height changes in [−4, +2] cm",
             "walks it",
             f"FAL {rate.get('fal', 0):.0%} of {n_floors} held-out floors walk 20 steps "
             f"({steps.get('fal', 0):.2f} steps on average); open loop {rate['open_loop']:.0%} "
             f"({steps['open_loop']:.2f}); baseline {rate['baseline']:.0%} "
             f"({steps['baseline']:.2f})",
+        ),
+        (
+            "The same, `uniform`: each foothold in [−4, +2] cm (harder)",
+            "—",
+            f"FAL {rate_u.get('fal', 0):.0%}, open loop {rate_u['open_loop']:.0%}, baseline "
+            f"{rate_u['baseline']:.0%}",
         ),
         (
             "Beyond the paper: FAL where it can work",

@@ -245,6 +245,7 @@ def read_fal(path: str | Path) -> dict[str, Any]:
             "values": [f[f"fal/actions/{n}"][()] for n in names],
             "w": [f[f"fal/advantages/{n}"][()] for n in names],
             "gait": {k: f[f"gait/{k}"][()] for k in ("state", "actions", "fixed_point")},
+            "config_yaml": str(f.attrs["config_yaml"]),
         }
 
 

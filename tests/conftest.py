@@ -47,14 +47,16 @@ def learned_gait(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 @pytest.fixture(scope="session")
 def walking_policy(tmp_path_factory: pytest.TempPathFactory, learned_gait: Path) -> Path:
-    """A FAL policy that walks some uneven floors: reproduce's first FAL run (train-fal seed 0
-    on the learned gait), through the CLI."""
+    """A FAL policy that walks some uneven floors: reproduce's first fal-moderate run (train-fal
+    seed 0 of experiments/fal-moderate.yaml, 400 trials on ±1 cm floors, on the learned gait),
+    through the CLI. (The paper's setting, −4/+2 cm `steps` floors, gives a policy that walks
+    none of them, which would make the deploy tests compare 0 with 0.)"""
     from typer.testing import CliRunner
 
     from pdwctl.cli import app
 
     fal = tmp_path_factory.mktemp("walking") / "fal.h5"
-    exp = str(EXPERIMENTS / "paper-flat.yaml")
+    exp = str(EXPERIMENTS / "fal-moderate.yaml")
     args = ["train-fal", exp, "--gait", str(learned_gait), "--seed", "0", "-o", str(fal)]
     result = CliRunner().invoke(app, args)
     assert result.exit_code == 0, result.output

@@ -18,3 +18,27 @@ def test_list_floor_then_flat():
     np.testing.assert_array_equal(
         Terrain(kind="list", heights=(0.01, -0.02)).footholds(3), [0, 0, 0.01, -0.02, 0]
     )
+
+
+def test_steps_floor_changes_height_by_d_from_one_foothold_to_the_next():
+    """MODEL.md's `steps`: h_k = h_{k-1} + d_k, d_k uniform in [low, high]; the same draws as
+    `uniform` of the same seed, summed."""
+    steps = Terrain(kind="steps", low=-0.04, high=0.02, seed=3).footholds(200)
+    uniform = Terrain(kind="uniform", low=-0.04, high=0.02, seed=3).footholds(200)
+    d = np.diff(steps)[1:]
+    assert steps[0] == steps[1] == 0.0
+    np.testing.assert_allclose(d, uniform[2:], atol=1e-15)
+    assert np.all((d >= -0.04) & (d <= 0.02))
+    assert -2.6 < steps[-1] < -1.4  # drifts down by E[d] = -1 cm a step: about -2 m
+    a = Terrain(kind="steps", low=-0.01, high=0.01, seed=5)
+    np.testing.assert_array_equal(a.footholds(4), a.footholds(40)[:6])
+
+
+def test_evaluation_ranges_name_their_kind():
+    from pdwctl.evaluate import held_out_floors, range_name
+
+    assert range_name("steps", -0.04, 0.02) == "steps_-0.04_0.02"
+    assert range_name("uniform", -0.01, 0.01) == "uniform_-0.01_0.01"
+    assert range_name("flat", 0.0, 0.0) == range_name("steps", 0.0, 0.0) == "flat"
+    floors = held_out_floors("steps", -0.04, 0.02, 0, 3)
+    assert [f.kind for f in floors] == ["steps"] * 3 and floors[0].seed == 1_000_000_000

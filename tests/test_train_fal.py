@@ -9,6 +9,7 @@ from conftest import EXPERIMENTS
 from typer.testing import CliRunner
 
 from pdwctl.cli import app
+from pdwctl.walker.terrain import Terrain
 
 
 @pytest.fixture(scope="module")
@@ -26,7 +27,11 @@ def short_experiment(tmp_path, trials=15):
 
     data = yaml.safe_load((EXPERIMENTS / "paper-uneven.yaml").read_text())
     data["fal"] = {"trials": trials, "steps_per_trial": 6}
-    data["evaluate"] = {"terrains": 8, "steps": 6, "ranges": [[0, 0], [-0.005, 0.005]]}
+    data["evaluate"] = {
+        "terrains": 8,
+        "steps": 6,
+        "ranges": [["flat", 0, 0], ["steps", -0.005, 0.005], ["uniform", -0.005, 0.005]],
+    }
     p = tmp_path / "exp.yaml"
     p.write_text(yaml.safe_dump(data))
     return p
@@ -103,7 +108,7 @@ def test_evaluate_writes_every_controller_on_every_range(tmp_path, policy_file):
     with h5py.File(out) as f:
         ev = f["evaluation"]
         assert ev.attrs["floors"] == 8
-        assert set(ev) == {"flat", "uniform_-0.005_0.005"}
+        assert set(ev) == {"flat", "steps_-0.005_0.005", "uniform_-0.005_0.005"}
         for rng in ev:
             assert set(ev[rng]) == {"open_loop", "fal", "baseline"}
             for c in ev[rng].values():
@@ -145,7 +150,7 @@ def test_fal_trained_on_moderate_floors_walks_them_on_unseen_seeds(tmp_path, lea
     import yaml
 
     data = yaml.safe_load((EXPERIMENTS / "fal-moderate.yaml").read_text())
-    data["evaluate"] = {"terrains": 50, "ranges": [[-0.01, 0.01]]}
+    data["evaluate"] = {"terrains": 50, "ranges": [["uniform", -0.01, 0.01]]}
     exp = tmp_path / "exp.yaml"
     exp.write_text(yaml.safe_dump(data))
     rates = []
@@ -186,3 +191,61 @@ def test_flat_floor_check_tells_a_policy_that_breaks_the_gait(gait_file):
     assert flat_floor_check(exp, target, everywhere(zero)).steps == cfg.steps_per_trial
     hard_back = [0, zero[1], zero[2]]  # φ̄ hip −1.2 rad in every rule
     assert flat_floor_check(exp, target, everywhere(hard_back)).steps < cfg.steps_per_trial
+
+
+def test_a_fixed_floor_is_the_same_every_trial_and_fresh_ones_differ():
+    from conftest import experiment
+
+    from pdwctl.config import apply_overrides
+    from pdwctl.learning.train_fal import FALWalker, TargetGait
+
+    target = TargetGait(np.zeros((3, 4)), np.zeros((3, 6)), np.zeros(4))
+    fresh = FALWalker(experiment("paper-uneven"), target, 0)
+    assert fresh.floor(0).kind == "steps"  # LEARNING.md: the paper's floor
+    assert not np.array_equal(fresh.floor(0).footholds(5), fresh.floor(1).footholds(5))
+    exp = apply_overrides(
+        experiment("paper-uneven"), {"fal.floors": "fixed", "fal.fixed_floor_seed": 7}
+    )
+    fixed = FALWalker(exp, target, 3)
+    assert fixed.floor(0) == fixed.floor(99) == Terrain(kind="steps", seed=7)
+
+
+def test_rule_bases_give_each_phase_and_step_its_own_block():
+    from conftest import experiment
+
+    from pdwctl.config import apply_overrides
+    from pdwctl.learning.train_fal import block_of, block_truth_values, rule_blocks
+
+    cfg = experiment("paper-uneven").fal
+    assert rule_blocks(cfg) == 1 and block_of(cfg, 7, 3) == 0
+    cfg = apply_overrides(experiment("paper-uneven"), {"fal.rule_bases": "per_phase_and_step"}).fal
+    assert rule_blocks(cfg) == 60
+    assert block_of(cfg, 0, 1) == 0 and block_of(cfg, 2, 3) == 8 and block_of(cfg, 99, 1) == 57
+    alpha = block_truth_values(np.zeros(4), np.array(cfg.centres), 8, 60)
+    assert alpha.shape == (60 * 81,) and alpha.sum() == pytest.approx(1.0)
+    assert alpha[8 * 81 : 9 * 81].sum() == pytest.approx(1.0)
+
+
+def test_a_policy_with_per_phase_rules_is_not_exported_as_the_papers(tmp_path, gait_file):
+    import yaml
+
+    data = yaml.safe_load((EXPERIMENTS / "paper-uneven.yaml").read_text())
+    data["fal"] = {"trials": 2, "steps_per_trial": 4, "rule_bases": "per_phase"}
+    exp = tmp_path / "exp.yaml"
+    exp.write_text(yaml.safe_dump(data))
+    policy = tmp_path / "fal.h5"
+    args = ["train-fal", str(exp), "--gait", str(gait_file), "-o", str(policy)]
+    assert CliRunner().invoke(app, args).exit_code == 0
+    with h5py.File(policy) as f:
+        assert f["fal/advantages/phi_hip"].shape == (243, 7)
+    result = CliRunner().invoke(app, ["export", str(policy), "-o", str(tmp_path / "x.pdwc")])
+    assert result.exit_code == 6 and "81 rules" in result.stderr
+    ev = tmp_path / "ev.h5"
+    data["evaluate"] = {"terrains": 2, "steps": 4, "ranges": [["steps", -0.005, 0.005]]}
+    plain = tmp_path / "plain.yaml"  # evaluated under another experiment: the policy's own rules
+    data["fal"] = {"trials": 2}
+    plain.write_text(yaml.safe_dump(data))
+    result = CliRunner().invoke(
+        app, ["evaluate", str(plain), "--policy", str(policy), "-o", str(ev)]
+    )
+    assert result.exit_code == 0, result.output

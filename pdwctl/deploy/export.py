@@ -9,7 +9,7 @@ import numpy as np
 
 from .. import results
 from ..config import DeployConfig, Experiment, JointCalibration, parse_experiment
-from ..errors import ResultFileError
+from ..errors import ImageError, ResultFileError
 from .image import Controller, Joint, encode
 
 
@@ -44,6 +44,12 @@ def controller_from(path: str | Path, deploy: DeployConfig | None = None) -> Con
         has_fal = "fal" in f
     cal = deploy or exp.deploy
     joints = tuple(joint(j) for j in (cal.hip0, cal.hip1, cal.knee0, cal.knee1))
+    if has_fal and (exp.fal.rule_bases != "shared" or exp.fal.decisions != "every_event"):
+        raise ImageError(
+            f"{path}: the policy was trained with fal.rule_bases {exp.fal.rule_bases!r} and "
+            f"fal.decisions {exp.fal.decisions!r}; the image (PROTOCOL.md 1.0) holds the paper's "
+            "one base of 81 rules acting at every event"
+        )
     if has_fal:
         fal = results.read_fal(path)
         values = fal["values"]

@@ -86,7 +86,7 @@ class WalkerPhaseEnv(gym.Env):
             )
         elif self.reward_kind == "fal":
             terrain = Terrain(
-                kind="uniform",
+                kind=self.exp.fal.kind,
                 low=self.exp.fal.low,
                 high=self.exp.fal.high,
                 seed=int(self.np_random.integers(2**31)),

@@ -21,7 +21,7 @@ from ..walker import hybrid as hy
 from ..walker.simulate import Engine, Stepper, section_of
 from ..walker.terrain import Terrain
 from .fal import FAL, init_advantages
-from .fuzzy import rule_centre, truth_values
+from .fuzzy import N_RULES, rule_centre, truth_values
 
 FLOOR_SEED_BASE = 1_000_000  # training floors: FLOOR_SEED_BASE · (seed + 1) + trial
 
@@ -78,12 +78,19 @@ class FALWalker:
         self.seed = seed
         self.fal = FAL(
             [np.array(cfg.phi_hip), np.array(cfg.k_hip), np.array(cfg.phi_knee)],
+            n_rules=N_RULES * rule_blocks(cfg),
             beta=cfg.beta,
             gamma=cfg.gamma,
             lam=cfg.lam,
             big_gamma=cfg.big_gamma,
             epsilon=cfg.epsilon,
             rng=self.rng,
+        )
+
+    def alpha(self, step: int, phase: int, err: np.ndarray) -> np.ndarray:
+        """The rules' truth values for a state error at the event starting ``phase``."""
+        return block_truth_values(
+            err, self.centres, block_of(self.cfg, step, phase), rule_blocks(self.cfg)
         )
 
     def error(self, phase: int, y: np.ndarray) -> np.ndarray:
@@ -100,29 +107,46 @@ class FALWalker:
         """Eq. 17 by 81 × (7 + 7 + 3) one-phase simulations from the rules' centres."""
         if self.cfg.init == "zero":
             return
-        flat = np.zeros(3)
         zero_u = [
             lr.values.tolist().index(0.0) if 0.0 in lr.values else 0 for lr in self.fal.learners
         ]
 
         def errors(rule: int, k: int, j: int) -> float:
-            e0 = rule_centre(rule, self.centres)
+            block, local = divmod(rule, N_RULES)
+            phase = block % 3 + 1 if self.cfg.rule_bases != "shared" else 1
+            e0 = rule_centre(local, self.centres)
             u = np.array([self.fal.learners[i].values[zero_u[i]] for i in range(3)])
             u[k] = self.fal.learners[k].values[j]
-            st = Stepper(self.engine, self.target.state[0] - e0, flat)
-            if st.advance(apply_offsets(self.target.actions[0], u)) != hy.OK:
+            st = self._at_event(phase, self.target.state[phase - 1] - e0)
+            if st is None or st.advance(apply_offsets(self.target.actions[phase - 1], u)) != hy.OK:
                 return self.cfg.fail_error
             return self.norm(self.error(st.phase, st.y))
 
         init_advantages(errors, self.fal.learners)
 
+    def _at_event(self, phase: int, section: np.ndarray) -> Stepper | None:
+        """A stepper at the event that starts ``phase`` with the section state ``section``, on
+        flat floor: walk the target gait up to that event, then set the section state (the
+        contact of the gait; the swing knee as the gait has it there)."""
+        st = Stepper(self.engine, self.target.fixed_point, np.zeros(3))
+        while st.phase != phase:
+            if st.advance(self.target.actions[st.phase - 1]) != hy.OK:
+                return None
+        if phase == 1:
+            return Stepper(self.engine, section, np.zeros(3))
+        st.y = st.y.copy()
+        st.y[0], st.y[1], st.y[3], st.y[4] = section
+        return st
+
     def floor(self, trial: int) -> Terrain:
-        return Terrain(
-            kind="uniform",
-            low=self.cfg.low,
-            high=self.cfg.high,
-            seed=FLOOR_SEED_BASE * (self.seed + 1) + trial,
+        """The floor of a training trial: fresh per trial, or the one fixed floor."""
+        cfg = self.cfg
+        seed = (
+            cfg.fixed_floor_seed
+            if cfg.floors == "fixed"
+            else FLOOR_SEED_BASE * (self.seed + 1) + trial
         )
+        return Terrain(kind=cfg.kind, low=cfg.low, high=cfg.high, seed=seed)
 
     def trial(self, terrain: Terrain) -> tuple[float, int]:
         """One learning walk over ``terrain``; returns (return, steps)."""
@@ -131,37 +155,80 @@ class FALWalker:
         self.fal.reset()
         total = 0.0
         e_last = None
+        per_step = self.cfg.decisions == "per_step"
+        u = np.zeros(3)
         while True:
             phase = st.phase
-            err = self.error(phase, st.y)
-            alpha = truth_values(err, self.centres)
-            e_now = self.norm(err)
-            if e_last is not None:
-                r = self.reward(e_now, e_last)
-                self.fal.update(r, alpha)
-                total += r
-            u = self.fal.act(alpha)
+            decide = phase == 1 or not per_step
+            if decide:
+                err = self.error(phase, st.y)
+                alpha = self.alpha(st.step, phase, err)
+                e_now = self.norm(err)
+                if e_last is not None:
+                    r = self.reward(e_now, e_last)
+                    self.fal.update(r, alpha)
+                    total += r
+                u = self.fal.act(alpha)
             if st.advance(apply_offsets(self.target.actions[phase - 1], u)) != hy.OK:
                 self.fal.update(-1.0, None)
                 return total - 1.0, st.step
             if st.step >= cap:
                 err = self.error(st.phase, st.y)
                 r = self.reward(self.norm(err), e_now)
-                self.fal.update(r, truth_values(err, self.centres))
+                self.fal.update(r, self.alpha(st.step, st.phase, err))
                 return total + r, st.step
-            e_last = e_now
+            if decide:
+                e_last = e_now
+
+
+def rule_blocks(cfg: Any) -> int:
+    """How many bases of 81 rules ``fal.rule_bases`` gives: 1, 3, or 3 per step of a trial."""
+    return {"shared": 1, "per_phase": 3, "per_phase_and_step": 3 * cfg.steps_per_trial}[
+        cfg.rule_bases
+    ]
+
+
+def block_of(cfg: Any, step: int, phase: int) -> int:
+    """The rule base acting at the event that starts ``phase`` of step ``step``."""
+    if cfg.rule_bases == "shared":
+        return 0
+    if cfg.rule_bases == "per_phase":
+        return phase - 1
+    return 3 * min(step, cfg.steps_per_trial - 1) + phase - 1
+
+
+def block_truth_values(
+    err: np.ndarray, centres: np.ndarray, block: int, n_blocks: int
+) -> np.ndarray:
+    """α of every rule: the 81 truth values in the acting block, 0 in the others."""
+    alpha = truth_values(err, centres)
+    if n_blocks == 1:
+        return alpha
+    out = np.zeros(n_blocks * N_RULES)
+    out[block * N_RULES : (block + 1) * N_RULES] = alpha
+    return out
 
 
 def greedy_controller(
-    w: list[np.ndarray], values: list[np.ndarray], centres: np.ndarray, target: TargetGait
+    w: list[np.ndarray],
+    values: list[np.ndarray],
+    centres: np.ndarray,
+    target: TargetGait,
+    cfg: Any = None,
 ) -> Callable[[int, int, np.ndarray, np.ndarray], np.ndarray]:
-    """The trained policy: every rule's best local action, U = Σ α p*."""
+    """The trained policy: every rule's best local action, U = Σ α p*, with the rule bases and
+    decision points of ``cfg`` (an ``exp.fal``; None: the paper's, one shared base)."""
     best = [v[np.argmax(wk, axis=1)] for wk, v in zip(w, values, strict=True)]
+    per_step = cfg is not None and cfg.decisions == "per_step"
+    held = {"u": np.zeros(3)}
 
     def policy(step: int, phase: int, y: np.ndarray, par: np.ndarray) -> np.ndarray:
-        alpha = truth_values(target.state[phase - 1] - section_of(y), centres)
-        u = np.array([alpha @ b for b in best])
-        return apply_offsets(target.actions[phase - 1], u)
+        if phase == 1 or not per_step:
+            block = 0 if cfg is None else block_of(cfg, step, phase)
+            alpha = truth_values(target.state[phase - 1] - section_of(y), centres)
+            rows = slice(block * N_RULES, (block + 1) * N_RULES)
+            held["u"] = np.array([alpha @ b[rows] for b in best])
+        return apply_offsets(target.actions[phase - 1], held["u"])
 
     return policy
 
@@ -216,7 +283,7 @@ def greedy_walk(exp: Experiment, target: TargetGait, run: FALRun) -> Any:
 
     walker = FALWalker(exp, target, run.seed)
     values = [lr.values for lr in walker.fal.learners]
-    policy = greedy_controller(run.w, values, walker.centres, target)
+    policy = greedy_controller(run.w, values, walker.centres, target, exp.fal)
     return simulate(
         walker.engine,
         policy,
@@ -235,7 +302,7 @@ def flat_floor_check(exp: Experiment, target: TargetGait, w: list[np.ndarray]) -
     cfg = exp.fal
     engine = Engine(exp.to_walker(), exp.to_settings())
     values = [np.array(cfg.phi_hip), np.array(cfg.k_hip), np.array(cfg.phi_knee)]
-    policy = greedy_controller(w, values, np.array(cfg.centres, dtype=float), target)
+    policy = greedy_controller(w, values, np.array(cfg.centres, dtype=float), target, cfg)
     return simulate(
         engine, policy, target.fixed_point, Terrain(), cfg.steps_per_trial, record=False
     )
