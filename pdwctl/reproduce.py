@@ -27,6 +27,8 @@ FULL = {
     "fal_trials": 100,
     "gait_trials": 10000,
     "moderate_trials": 400,
+    "bound_floors": 20,  # per range, for the search bounds (a depth-first search takes seconds)
+    "fixed_floors": 10,
 }
 QUICK = {
     "gait_seeds": 3,
@@ -35,7 +37,17 @@ QUICK = {
     "fal_trials": 30,
     "gait_trials": 10000,
     "moderate_trials": 100,
+    "bound_floors": 2,
+    "fixed_floors": 1,
 }
+# the search bounds' floor ranges; the fixed-floor claim takes its floors from the second
+BOUND_RANGES = (
+    ("steps", -0.01, 0.01),
+    ("steps", -0.04, 0.02),
+    ("uniform", -0.01, 0.01),
+    ("uniform", -0.04, 0.02),
+)
+PAPER_FLOOR = ("steps", -0.04, 0.02)
 MODERATE = "uniform_-0.01_0.01"
 
 
@@ -111,11 +123,14 @@ def reproduce(outdir: Path, executor: Executor, quick: bool = False) -> Path:
         0
     ]
     moderate = _moderate(outdir, executor, size, target)
+    bounds = _bounds(base, executor, size, target)
+    fixed = _fixed(outdir, base, executor, size, target, bounds)
     figures = _figures(outdir, target, fal_files, eval_file)
     report = outdir / "REPORT.md"
     text = _report(
         gait_files, target, fal_files, eval_file, moderate, figures, time.monotonic() - t0, quick
     )
+    text += _bounds_section(bounds, fixed, size)
     tmp = report.with_name(".REPORT.md.part")
     tmp.write_text(text)
     tmp.replace(report)
@@ -146,6 +161,116 @@ def _moderate(outdir: Path, executor: Executor, size: dict, target: Path) -> lis
         )[0]
         for p in policies
     ]
+
+
+def bound_task(exp_yaml: str, gait_file: str, kind: str, low: float, high: float, k: int) -> dict:
+    """The three searches of pdwctl/search.py on held-out floor k of one range (a pool task)."""
+    from .config import parse_experiment
+    from .evaluate import held_out_floors
+    from .learning.train_fal import target_from
+    from .search import StepSearch
+
+    exp = parse_experiment(exp_yaml, "reproduce")
+    search = StepSearch(exp, target_from(results.read_gait(gait_file)))
+    n = exp.evaluate.steps
+    floor = held_out_floors(kind, low, high, 0, k + 1)[k]
+    h = floor.footholds(n)
+    dfs = search.depth_first(h, n)
+    blind = search.without_foresight(h, n, kind, low, high, np.random.default_rng(k))
+    return {
+        "seed": floor.seed,
+        "greedy": search.greedy(h, n).walked,
+        "depth_first": dfs.walked,
+        "without_foresight": blind.walked,
+    }
+
+
+def _bounds(base: Path, executor: Executor, size: dict, target: Path) -> dict[tuple, list[dict]]:
+    """The search bounds on the first held-out floors of every range in BOUND_RANGES."""
+    exp_yaml = base.read_text(encoding="utf-8")
+    jobs = {
+        (r, k): executor.submit(bound_task, exp_yaml, str(target), *r, k)
+        for r in BOUND_RANGES
+        for k in range(size["bound_floors"])
+    }
+    out: dict[tuple, list[dict]] = {r: [] for r in BOUND_RANGES}
+    for (r, _), job in jobs.items():
+        out[r].append(job.result())
+    return out
+
+
+def _fixed(
+    outdir: Path, base: Path, executor: Executor, size: dict, target: Path, bounds: dict
+) -> list[Path]:
+    """The paper's claim read as one fixed floor learned over and over (fal.floors fixed):
+    on the first held-out `steps` −4/+2 cm floors that the depth-first search walks, every FAL
+    seed trains on that floor alone; its /trajectory is the greedy walk of that floor."""
+    seeds = [b["seed"] for b in bounds[PAPER_FLOOR] if b["depth_first"]][: size["fixed_floors"]]
+    if not seeds:
+        return []
+    exp = yaml.safe_load(base.read_text(encoding="utf-8"))
+    exp["fal"] = {**exp.get("fal", {}), "floors": "fixed"}
+    fixed_base = outdir / "experiment-fixed.yaml"
+    fixed_base.write_text(yaml.safe_dump(exp, sort_keys=False))
+    axes = {"fal.fixed_floor_seed": seeds, "seed": list(range(size["fal_seeds"]))}
+    return _stage(
+        outdir, "train-fal", fixed_base, executor, axes, "fixed/train-fal", gait=str(target)
+    )
+
+
+def _bounds_section(bounds: dict, fixed: list[Path], size: dict) -> str:
+    """REPORT.md's part on the search bounds and the fixed-floor claim."""
+    from .evaluate import range_name
+    from .plots import range_label
+
+    lines = [
+        "",
+        "## What any controller over FAL's action set could walk (search bounds)",
+        "",
+        f"pdwctl/search.py on the first {size['bound_floors']} held-out floors of each range, "
+        "around the target gait, 20 steps: with foresight of the floor (greedy, depth first "
+        "with 4 children and 15,000 step simulations), and without it (the offset whose step "
+        "succeeds on most of 6 sampled next footholds).",
+        "",
+        "| floor | greedy, foresight | depth first, foresight | without foresight |",
+        "| --- | --- | --- | --- |",
+    ]
+    for r, rows in bounds.items():
+        name = range_name(*r)
+        cells = [
+            f"{sum(b[k] for b in rows)}/{len(rows)}"
+            for k in ("greedy", "depth_first", "without_foresight")
+        ]
+        lines.append(f"| {r[0]} {range_label(name)} | " + " | ".join(cells) + " |")
+    lines += ["", "## The paper's claim on one fixed floor (`fal.floors: fixed`)", ""]
+    if not fixed:
+        lines.append("No held-out floor that the depth-first search walks: nothing to train on.")
+        return "\n".join(lines) + "\n"
+    per_floor: dict[int, list[tuple[int, int]]] = {}
+    for f in fixed:
+        with results.open_result(f) as h:
+            cfg = yaml.safe_load(str(h.attrs["config_yaml"]))["fal"]
+            walked = int(h["trajectory"].attrs["steps"]) >= cfg["steps_per_trial"]
+            per_floor.setdefault(cfg["fixed_floor_seed"], []).append(
+                (walked, int(h["learning"].attrs["learned_at"]))
+            )
+    lines += [
+        "Floors: the first held-out `steps` −4/+2 cm floors (seeds from 1,000,000,000 on) that "
+        f"the depth-first search walks; {size['fal_seeds']} FAL seeds each, "
+        f"{size['fal_trials']} trials on that floor alone. The paper: learned within 100 trials.",
+        "",
+        "| floor seed | seeds whose greedy policy walks its 20 steps | learned at (80 % of 20 "
+        "consecutive trials) |",
+        "| --- | --- | --- |",
+    ]
+    for seed, runs in per_floor.items():
+        at = [a for _, a in runs if a > 0]
+        lines.append(
+            f"| {seed} | {sum(w for w, _ in runs)}/{len(runs)} | "
+            + (f"mean {np.mean(at):.0f} ({len(at)} seeds)" if at else "never")
+            + " |"
+        )
+    return "\n".join(lines) + "\n"
 
 
 def _has(path: Path, group: str) -> bool:

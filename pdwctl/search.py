@@ -7,6 +7,11 @@ all three phases of it). ``greedy`` keeps the child that lands nearest the targe
 state (distance scaled by the partition widths); ``depth_first`` backtracks over the best
 ``branch`` children per step within ``budget`` step simulations. A floor the search cannot
 walk is beyond FAL's action set around that gait, whatever it learns.
+
+``without_foresight`` is the reactive counterpart: it knows the robot's whole state and the
+floor's distribution but not the floor ahead; at each step it takes the offset whose step
+succeeds on most of ``samples`` next footholds drawn from that distribution (ties: nearest
+the target), then walks the real floor with it.
 """
 
 from __future__ import annotations
@@ -79,3 +84,36 @@ class StepSearch:
             return any(dfs(c, n + 1) for c in self.children(s, heights[n : n + 3])[:branch])
 
         return SearchResult(dfs(self.target.fixed_point.copy(), 0), deepest)
+
+    def without_foresight(
+        self,
+        heights: np.ndarray,
+        steps: int,
+        kind: str,
+        low: float,
+        high: float,
+        rng: np.random.Generator,
+        samples: int = 6,
+    ) -> SearchResult:
+        goal = self.target.fixed_point
+        s, n = goal.copy(), 0
+        while n < steps:
+            here = heights[n : n + 2]
+            draws = rng.uniform(low, high, size=samples)
+            nexts = here[1] + draws if kind == "steps" else draws
+            best, best_key = None, None
+            for u in self.offsets:
+                ok, near = 0, np.inf
+                for h in nexts:
+                    s1 = self.step(s, np.r_[here, h], u)
+                    if s1 is not None:
+                        ok += 1
+                        near = min(near, float(np.sum(((s1 - goal) / self.widths) ** 2)))
+                key = (-ok, near)
+                if best_key is None or key < best_key:
+                    best, best_key = u, key
+            s1 = self.step(s, heights[n : n + 3], best)
+            if s1 is None:
+                break
+            s, n = s1, n + 1
+        return SearchResult(n >= steps, n)
