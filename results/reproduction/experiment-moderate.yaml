@@ -35,6 +35,7 @@ terrain:
   high: 0.01
   seed: 1
 fal:
+  kind: uniform
   low: -0.01
   high: 0.01
   trials: 400
@@ -71,5 +72,6 @@ actions:
 evaluate:
   terrains: 200
   ranges:
-  - - -0.01
+  - - uniform
+    - -0.01
     - 0.01

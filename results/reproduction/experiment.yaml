@@ -61,7 +61,7 @@ actions:
   - 0.12
   - 0.0
 learn_gait:
-  trials: 3000
+  trials: 10000
 fal:
   trials: 100
 evaluate:
