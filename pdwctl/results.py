@@ -46,8 +46,17 @@ def source_commit() -> str | None:
         if sha.returncode != 0:
             return None
         dirty = subprocess.run(
-            ["git", "status", "--porcelain", "--untracked-files=no"],
-            cwd=here,
+            # results/ holds outputs (a committed reproduction rewrites itself): not code
+            [
+                "git",
+                "status",
+                "--porcelain",
+                "--untracked-files=no",
+                "--",
+                ".",
+                ":(exclude)results",
+            ],
+            cwd=here.parent,
             capture_output=True,
             text=True,
             timeout=5,
