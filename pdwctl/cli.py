@@ -673,27 +673,35 @@ def sweep(
     spec = load_sweep(sweep_file)
     out = outdir or Path("results") / "sweeps" / spec.name
     executor, client = make_executor(workers, scheduler)
-    counts = {"done": 0, "skipped": 0, "failed": 0}
+    counts = {"done": 0, "skipped": 0, "failed": 0, "interrupted": 0, "replaced": 0}
     try:
         with _bar(len(runs_of(spec)), "runs") as (bar, task):
 
             def on_done(o: Any) -> None:
                 counts[o.status] += 1
+                counts["replaced"] += o.error.startswith("replaced")
                 bar.advance(task)
                 if o.status == "failed":
                     typer.echo(f"run {o.run.slug} failed: {o.error}", err=True)
+                if o.status == "interrupted":
+                    typer.echo(f"run {o.run.slug} was interrupted: a re-run redoes it", err=True)
 
             run_sweep(sweep_file, out, executor, on_done)
     finally:
         executor.shutdown()
         if client is not None:
             client.close()
+    replaced = f" ({counts['replaced']} replaced stale or interrupted results)"
     typer.echo(
-        f"{counts['done']} done, {counts['skipped']} skipped (already complete), "
-        f"{counts['failed']} failed -> {out}/summary.csv"
+        f"{counts['done']} done{replaced if counts['replaced'] else ''}, {counts['skipped']} "
+        f"skipped (already complete), {counts['failed']} failed"
+        + (f", {counts['interrupted']} interrupted" if counts["interrupted"] else "")
+        + f" -> {out}/summary.csv"
     )
     if counts["failed"]:
         raise typer.Exit(RunsFailedError.exit_code)
+    if counts["interrupted"]:
+        raise typer.Exit(130)
 
 
 @app.command()

@@ -53,7 +53,7 @@ MODERATE = "uniform_-0.01_0.01"
 
 def _checked(stage: str, outcomes: list[Outcome]) -> list[Outcome]:
     """A stage's outcomes, or the first failure as an error."""
-    failed = [o for o in outcomes if o.status == "failed"]
+    failed = [o for o in outcomes if o.status in ("failed", "interrupted")]
     if failed:
         raise RunsFailedError(f"{stage} run {failed[0].run.slug} failed: {failed[0].error}")
     return outcomes

@@ -3,13 +3,18 @@
 A sweep file names a base experiment, a command and axes (``seed`` or any experiment field
 by its dotted path, each a list or a range). Every combination is one task; tasks return
 their results and only the driver writes files (atomically, so a complete file means a
-finished run and a re-run skips it). A failed run is recorded with its error.
+finished run). Every run file carries a fingerprint of its command, resolved experiment, axis
+values and input files: a re-run skips a run only when that fingerprint matches and the run was
+not interrupted; a stale or interrupted result is run again. A failed run is recorded with its
+error.
 """
 
 from __future__ import annotations
 
 import csv
+import hashlib
 import itertools
+import json
 import re
 import traceback
 from collections.abc import Callable
@@ -156,6 +161,7 @@ def task(
         from .learning.gait import GaitLearner, learn_gait
 
         r = learn_gait(exp, seed)
+        out["interrupted"] = r.interrupted
         learner = GaitLearner(exp, seed)
         learner.q.q_[...] = r.q
         out.update(learning=r, episode=learner.episode(exp.learn_gait.episode_steps))
@@ -169,6 +175,7 @@ def task(
 
         target = target_from(results.read_gait(gait))
         run = train_fal(exp, target, seed)
+        out["interrupted"] = run.interrupted
         out.update(
             episode=greedy_walk(exp, target, run),
             fal=run,
@@ -206,6 +213,8 @@ def write_run(path: Path, res: dict[str, Any]) -> None:
         "evaluate": "evaluation",
     }[res["command"]]
     with results.result_file(path, kind, res["seed"], res["config_yaml"]) as f:
+        f.attrs["run_fingerprint"] = res.get("fingerprint", "")
+        f.attrs["run_interrupted"] = bool(res.get("interrupted", False))
         if res["command"] == "simulate":
             results.write_trajectory(f, res["expanded"], res["walk"], res["outcome"])
         elif res["command"] == "find-gait":
@@ -244,12 +253,29 @@ def _write_episode(f: Any, res: dict[str, Any]) -> None:
     )
 
 
-def is_complete(path: Path) -> bool:
+def fingerprint(command: str, resolved_yaml: str, values: dict[str, Any], inputs: dict) -> str:
+    """What makes a run's result valid: its command, its resolved experiment, its axis values
+    and the bytes of its input files (a regenerated gait is a new input)."""
+    h = hashlib.sha256()
+    spec = {"command": command, "experiment": resolved_yaml, "values": values}
+    h.update(json.dumps(spec, sort_keys=True, default=str).encode())
+    for name, path in sorted(inputs.items()):
+        if path is not None:
+            h.update(name.encode())
+            h.update(Path(path).read_bytes())
+    return h.hexdigest()
+
+
+def run_state(path: Path, expected: str) -> str:
+    """``complete`` (a finished run of this very fingerprint), ``missing``, ``stale`` (another
+    experiment, command or input) or ``interrupted`` (stopped before its end)."""
     try:
-        with results.open_result(path):
-            return True
+        with results.open_result(path) as f:
+            if str(f.attrs.get("run_fingerprint", "")) != expected:
+                return "stale"
+            return "interrupted" if bool(f.attrs.get("run_interrupted", False)) else "complete"
     except results.ResultFileError:
-        return False
+        return "missing"
 
 
 def run_sweep(
@@ -273,20 +299,34 @@ def run_sweep(
     (outdir / "runs").mkdir(parents=True, exist_ok=True)
     outcomes: dict[int, Outcome] = {}
     futures = {}
+    prints: dict[int, str] = {}
+    replaced: dict[int, str] = {}
     for run in runs:
         path = outdir / "runs" / f"{run.slug}.h5"
-        if is_complete(path):
+        overrides = {k: v for k, v in run.values.items() if k != "seed"}
+        resolved = apply_overrides(exp, overrides).to_yaml() if overrides else exp.to_yaml()
+        prints[run.index] = fingerprint(
+            sweep.command, resolved, run.values, {"gait": gait, "policy": policy}
+        )
+        state = run_state(path, prints[run.index])
+        if state == "complete":
             outcomes[run.index] = Outcome(run, "skipped", _headline(path))
             if on_done:
                 on_done(outcomes[run.index])
             continue
+        if state in ("stale", "interrupted"):
+            replaced[run.index] = state
         futures[executor.submit(task, sweep.command, exp.to_yaml(), run.values, gait, policy)] = run
     for fut in as_completed(futures):
         run = futures[fut]
         try:
             res = fut.result()
+            res["fingerprint"] = prints[run.index]
             write_run(outdir / "runs" / f"{run.slug}.h5", res)
-            outcomes[run.index] = Outcome(run, "done", res["headline"])
+            status = "interrupted" if res.get("interrupted") else "done"
+            outcomes[run.index] = Outcome(run, status, res["headline"])
+            if run.index in replaced:
+                outcomes[run.index].error = f"replaced a {replaced[run.index]} result"
         except Exception as exc:  # a failed run is recorded, the others go on
             msg = "".join(traceback.format_exception_only(type(exc), exc)).strip()
             outcomes[run.index] = Outcome(run, "failed", error=msg)

@@ -170,3 +170,56 @@ def test_integer_axes_stay_integers_and_names_use_the_whole_path(tmp_path):
         run = f["sweep/run"]
         assert h5py.check_string_dtype(run.dtype).encoding == "utf-8"
         assert run.asstr()[0] == "0000_robot.trunk.mass=0.5_seed=0"
+
+
+def test_a_changed_experiment_or_command_redoes_the_run_instead_of_keeping_it(tmp_path):
+    import h5py
+
+    spec = sweep_file(tmp_path, "simulate", {"seed": [0]})
+    out = tmp_path / "out"
+    runner = CliRunner()
+    assert runner.invoke(app, ["sweep", str(spec), "-o", str(out)]).exit_code == 0
+    again = runner.invoke(app, ["sweep", str(spec), "-o", str(out)])
+    assert again.stdout.startswith("0 done, 1 skipped")  # the same sweep: nothing to redo
+    base = yaml.safe_load((tmp_path / "base.yaml").read_text())
+    base["robot"]["gravity"] = 3.0
+    (tmp_path / "base.yaml").write_text(yaml.safe_dump(base))
+    changed = runner.invoke(app, ["sweep", str(spec), "-o", str(out)])
+    assert changed.exit_code == 0
+    assert changed.stdout.startswith("1 done (1 replaced stale or interrupted results), 0 skipped")
+    (run,) = (out / "runs").glob("*.h5")
+    with h5py.File(run) as f:
+        assert "gravity: 3.0" in f.attrs["config_yaml"]
+    other = sweep_file(tmp_path, "find-gait", {"seed": [0]})  # another command (and g 9.81)
+    result = runner.invoke(app, ["sweep", str(other), "-o", str(out)])
+    assert result.stdout.startswith("1 done (1 replaced"), result.output
+    with h5py.File(run) as f:
+        assert f.attrs["kind"] == "gait"
+
+
+def test_an_interrupted_run_is_not_complete(tmp_path, monkeypatch):
+    """A run whose learner stopped on Ctrl-C is recorded as interrupted, not done, and a re-run
+    does it again."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    from pdwctl.learning import gait
+    from pdwctl.sweep import run_sweep
+
+    spec = sweep_file(tmp_path, "learn-gait", {"seed": [0, 1]}, learn_gait={"trials": 3})
+    out = tmp_path / "out"
+    real = gait.learn_gait
+
+    def stopped(exp, seed, *args, **kw):
+        r = real(exp, seed, *args, **kw)
+        r.interrupted = seed == 1  # as if Ctrl-C had reached this run's worker
+        return r
+
+    monkeypatch.setattr(gait, "learn_gait", stopped)
+    with ThreadPoolExecutor(1) as pool:
+        first = run_sweep(spec, out, pool)
+    assert [o.status for o in first] == ["done", "interrupted"]
+    assert [r["status"] for r in rows(out)] == ["done", "interrupted"]
+    monkeypatch.setattr(gait, "learn_gait", real)
+    with ThreadPoolExecutor(1) as pool:
+        second = run_sweep(spec, out, pool)
+    assert [o.status for o in second] == ["skipped", "done"]
