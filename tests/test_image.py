@@ -14,6 +14,7 @@ from typer.testing import CliRunner
 
 from pdwctl.cli import app
 from pdwctl.deploy.image import (
+    HEADER_SIZE,
     Controller,
     ImageError,
     Joint,
@@ -67,7 +68,11 @@ def controllers():
         ),
         arr(12),
         arr(18),
-        arr(12),
+        st.lists(
+            st.lists(st.integers(-32768, 32767), min_size=3, max_size=3, unique=True).map(sorted),
+            min_size=4,
+            max_size=4,
+        ).map(lambda c: np.array(c, dtype=float) / 1024),  # strong partitions: centres increase
         arr(7),
         arr(7),
         arr(3),
@@ -181,3 +186,95 @@ def test_c_header_compiles_and_holds_the_tables(tmp_path):
     )
     out = subprocess.run([str(tmp_path / "m")], capture_output=True, text=True, check=True)
     assert out.stdout.split() == ["1536", "1229", "0"]
+
+
+def broken_images(good: bytes) -> dict[str, bytes]:
+    """Images with valid CRCs but broken structure (issue 13's four, and more)."""
+    d = decode(good)
+    head = bytearray(good[:HEADER_SIZE])
+
+    def build(body: bytes, dims: bytes | None = None) -> bytes:
+        h = bytearray(head)
+        if dims is not None:
+            h[20:28] = dims
+        struct.pack_into("<I", h, 8, HEADER_SIZE + len(body) + 4)
+        struct.pack_into("<H", h, 28, crc16_ccitt_false(bytes(h[:28])))
+        image = bytes(h) + body
+        return image + struct.pack("<I", crc32(image))
+
+    body = good[HEADER_SIZE:-4]
+    rec = lambda kind, payload: struct.pack("<BBH", kind, 0, len(payload)) + payload  # noqa: E731
+    gait = rec(1, d.records[1])
+    rest = body[len(gait) :]
+    return {
+        "no records": build(b""),
+        "n_phases 9": build(body, bytes([9, 4, 3, 81, 7, 7, 3, 0])),
+        "a length past the end": build(body[:-2] + b"\0\0"[:0] + struct.pack("<BBH", 9, 0, 400)),
+        "records cut off": build(body[: len(body) // 2]),
+        "no GAIT record": build(rest),
+        "GAIT twice": build(gait + body),
+        "a short RULES record": build(
+            body.replace(rec(4, d.records[4]), rec(4, d.records[4][:-4]))
+        ),
+        "a rule beyond its action set": build(
+            body.replace(rec(4, d.records[4]), rec(4, bytes([200]) + d.records[4][1:]))
+        ),
+    }
+
+
+def sample_controller() -> Controller:
+    """Table II's partition and Table III's action sets around an all-zero gait."""
+    zero = Joint(20000, 60000, 1000, 10000, 1500, 300, 1500, 20, 900, 2100)
+    return Controller(
+        np.zeros((3, 4)),
+        np.zeros((3, 6)),
+        np.array([[-0.08, 0, 0.08], [-0.08, 0, 0.08], [-0.24, 0, 0.24], [-0.24, 0, 0.24]]),
+        np.array([-1.2, -0.6, -0.2, 0.0, 0.2, 0.6, 1.2]),
+        np.array([-0.8, -0.4, -0.2, 0.0, 0.2, 0.4, 0.8]),
+        np.array([-0.4, 0.0, 0.4]),
+        np.zeros((81, 3), dtype=int),
+        (zero,) * 4,
+    )
+
+
+def test_an_image_with_valid_crcs_but_broken_records_is_refused_on_both_sides(tmp_path):
+    """Refused by the local check, never committed by the device (BAD_IMAGE at COMMIT, after
+    a clean upload and read-back), and the previous image stays active, after a reset too."""
+    from test_deploy import Bench
+
+    from pdwctl.deploy.device import Faults, Flash
+    from pdwctl.deploy.host import DeviceRefusedError
+
+    good = encode(sample_controller(), 0)
+    assert decode(good).dimensions == (3, 4, 3, 81, 7, 7, 3, 0)
+    for name, bad in broken_images(good).items():
+        with pytest.raises(ImageError):
+            decode(bad)
+        bench = Bench(tmp_path, Faults(), Flash())
+        host = bench.host()
+        host.flash(good)
+        with pytest.raises(DeviceRefusedError, match="BAD_IMAGE"):
+            host.flash(bad, check=False)
+        assert bench.device.active == 0, name
+        bench.device.boot()
+        assert bench.device.active == 0, name
+        assert decode(bench.device.active_image()).generation == 1, name
+
+
+def test_action_sets_of_other_sizes_read_back_as_they_were():
+    ctrl = sample_controller()
+    small = Controller(
+        ctrl.gait_state,
+        ctrl.gait_actions,
+        ctrl.centres,
+        np.array([-0.6, 0.0, 0.6]),
+        np.array([-0.4, 0.0, 0.4]),
+        np.array([0.0]),
+        np.zeros((81, 3), dtype=int),
+        ctrl.joints,
+    )
+    d = decode(encode(small, 0))
+    assert d.dimensions[4:7] == (3, 3, 1)
+    back = controller_of(d)
+    for name in ("phi_hip", "k_hip", "phi_knee"):  # to Q10's resolution
+        np.testing.assert_allclose(getattr(back, name), getattr(small, name), atol=0.5 / 1024)

@@ -132,6 +132,8 @@ def encode(ctrl: Controller, created: int) -> bytes:
             ("phi_knee", ctrl.phi_knee),
         )
     )
+    if (np.diff(np.asarray(ctrl.centres, dtype=float), axis=1) <= 0).any():
+        raise ImageError("partition: every input's three centres must increase")
     limits = (len(ctrl.phi_hip), len(ctrl.k_hip), len(ctrl.phi_knee))
     rules = np.asarray(ctrl.rules, dtype=np.int64)
     if rules.shape != (81, 3) or (rules < 0).any() or (rules >= np.array(limits)).any():
@@ -149,10 +151,12 @@ def encode(ctrl: Controller, created: int) -> bytes:
             REC_CALIBRATION, b"".join(j.pack(n) for j, n in zip(ctrl.joints, JOINTS, strict=True))
         )
     size = HEADER_SIZE + len(body) + 4
+    if max(limits) > 255:
+        raise ImageError("an action set of more than 255 values does not fit the dimensions")
     head = (
         MAGIC
         + struct.pack("<BBHIII", FORMAT_MAJOR, FORMAT_MINOR, HEADER_SIZE, size, 0, created)
-        + bytes(DIMENSIONS)
+        + bytes((*DIMENSIONS[:4], *limits, 0))  # the policy's own action-set sizes
     )
     head += struct.pack("<HH", crc16_ccitt_false(head), 0)
     image = head + body
@@ -192,13 +196,63 @@ def decode(image: bytes) -> Decoded:
         raise ImageError(f"image size field {size} but {len(image)} bytes")
     if struct.unpack_from("<I", image, size - 4)[0] != crc32(image[:-4]):
         raise ImageError("image CRC-32 mismatch")
+    if hsize != HEADER_SIZE:
+        raise ImageError(f"header size {hsize}, PROTOCOL.md's is {HEADER_SIZE}")
+    dims = tuple(image[20:28])
+    if dims[:4] != DIMENSIONS[:4] or dims[7] != 0 or min(dims[4:7]) < 1:
+        raise ImageError(
+            f"dimensions {list(dims)}: expected 3 phases, 4 inputs, 3 memberships, 81 rules, "
+            "at least one value per action set, reserved 0"
+        )
     records: dict[int, bytes] = {}
     at = hsize
-    while at < size - 4:
-        kind, _, length = struct.unpack_from("<BBH", image, at)
+    end = size - 4
+    while at < end:
+        if at + 4 > end:
+            raise ImageError(f"a record header at byte {at} runs into the CRC-32 trailer")
+        kind, zero, length = struct.unpack_from("<BBH", image, at)
+        if zero != 0 or length % 2:
+            raise ImageError(
+                f"record at byte {at}: malformed header (type {kind}, length {length})"
+            )
+        if at + 4 + length > end:
+            raise ImageError(
+                f"record type {kind} at byte {at}: length {length} runs past the image's end"
+            )
+        if kind in records:
+            raise ImageError(f"record type {kind} appears twice")
         records[kind] = image[at + 4 : at + 4 + length]
         at += 4 + length
-    return Decoded(major, minor, size, gen, created, tuple(image[20:28]), records)
+    d = Decoded(major, minor, size, gen, created, dims, records)
+    _check_records(d)
+    return d
+
+
+def _check_records(d: Decoded) -> None:
+    """Every record a device needs present once with the length the dimensions give, and its
+    contents usable: a device must never commit what it could not run."""
+    n1, n2, n3 = d.dimensions[4:7]
+    need = {
+        REC_GAIT: ("GAIT", 3 * 10 * 2),
+        REC_PARTITION: ("PARTITION", 4 * 3 * 2),
+        REC_ACTIONS: ("ACTIONS", 2 * (n1 + n2 + n3)),
+        REC_RULES: ("RULES", 81 * 3 + 1),
+    }
+    for kind, (name, length) in need.items():
+        if kind not in d.records:
+            raise ImageError(f"no {name} record: a device could not run this image")
+        if len(d.records[kind]) != length:
+            raise ImageError(
+                f"{name} record of {len(d.records[kind])} bytes; the dimensions give {length}"
+            )
+    if REC_CALIBRATION in d.records and len(d.records[REC_CALIBRATION]) != 4 * 20:
+        raise ImageError(f"CALIBRATION record of {len(d.records[REC_CALIBRATION])} bytes, not 80")
+    centres = np.frombuffer(d.records[REC_PARTITION], dtype="<i2").astype(np.int32).reshape(4, 3)
+    if (np.diff(centres, axis=1) <= 0).any():
+        raise ImageError("PARTITION: every input's three centres must increase")
+    rules = np.frombuffer(d.records[REC_RULES][:243], dtype=np.uint8).reshape(81, 3)
+    if (rules >= np.array([n1, n2, n3])).any():
+        raise ImageError("RULES: a local action index beyond its action set")
 
 
 def controller_of(d: Decoded) -> Controller:
