@@ -19,7 +19,7 @@ from pdwctl.deploy import frames as fr
 from pdwctl.deploy.device import Device, Faults, Flash
 from pdwctl.deploy.emulator import serve
 from pdwctl.deploy.host import DeviceRefusedError, Host, VersionRefusedError, open_port
-from pdwctl.deploy.image import HEADER_SIZE, crc16_ccitt_false, crc32, decode
+from pdwctl.deploy.image import HEADER_SIZE, crc16_ccitt_false, crc32, decode, stamp
 from pdwctl.errors import ImageError
 
 
@@ -374,3 +374,66 @@ def test_a_terminated_emulator_removes_its_link(tmp_path):
     proc.terminate()
     assert proc.wait(timeout=60) == 0
     assert not link.is_symlink()
+
+
+def small_device(bench: Bench, max_payload: int = 64, major: int = 1, hello: bytes | None = None):
+    """The emulated device, made to report another HELLO and to refuse payloads above its max."""
+    execute = bench.device._execute
+    seen: list[int] = []
+
+    def narrower(cmd: int, p: bytes):
+        seen.append(len(p))
+        if len(p) > max_payload:
+            return fr.BAD_LEN, b""
+        status, out = execute(cmd, p)
+        if cmd == fr.HELLO:
+            out = hello if hello is not None else bytes([major, 0, max_payload]) + out[3:]
+        return status, out
+
+    bench.device._execute = narrower
+    return seen
+
+
+def test_the_host_heeds_the_devices_max_payload(tmp_path, images):
+    bench = Bench(tmp_path, Faults(), Flash())
+    seen = small_device(bench, max_payload=64)
+    result = bench.host().flash(images[0][1])
+    assert result["active"] == 0 and max(seen) <= 64
+    assert decode(bench.host().read_slot(0)) == decode(stamp(images[0][1], 1))
+
+
+def test_a_device_of_another_protocol_major_is_refused_before_any_write(tmp_path, images):
+    bench = Bench(tmp_path, Faults(), Flash())
+    small_device(bench, major=2)
+    with pytest.raises(VersionRefusedError, match=r"protocol 2\.0"):
+        bench.host().flash(images[0][1])
+    assert bench.device.upload is None and bench.device.active == 0xFF
+
+
+def test_a_short_hello_is_an_error_not_a_traceback(tmp_path, images):
+    bench = Bench(tmp_path, Faults(), Flash())
+    small_device(bench, hello=b"\x01")
+    img = tmp_path / "a.pdwc"
+    img.write_bytes(images[0][1])
+    result = flash_cli(img, bench.link)
+    assert result.exit_code == 13 and "HELLO reply has 1 bytes" in result.stderr
+
+
+def test_erased_slots_do_not_count_as_generation_0xffffffff(tmp_path, images):
+    """A device that reports an erased slot as it reads, generation 0xFFFFFFFF, uncommitted."""
+    bench = Bench(tmp_path, Faults(), Flash())
+    erased = struct.pack("<IIB", 0xFFFFFFFF, 0xFFFFFFFF, 0)
+    small_device(bench, max_payload=128, hello=bytes([1, 0, 128, 0xFF]) + erased * 2 + b"dev")
+    result = bench.host().flash(images[0][1])
+    assert result["generation"] == 1 and result["active"] == 0
+
+
+def test_the_success_line_prints_the_images_own_crc(tmp_path, images):
+    bench = Bench(tmp_path, Faults(), Flash())
+    img = tmp_path / "a.pdwc"
+    img.write_bytes(images[0][1])
+    result = flash_cli(img, bench.link)
+    assert result.exit_code == 0, result.output
+    stamped = stamp(images[0][1], 1)
+    assert f"CRC-32 {stamped[-4:][::-1].hex()}" in result.stdout
+    assert "2144df1c" not in result.stdout  # the residue over image and trailer

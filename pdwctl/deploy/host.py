@@ -19,6 +19,7 @@ from ..errors import (
 from . import frames as fr
 from .image import crc32, decode, stamp
 
+PROTOCOL_MAJOR = 1
 DATA_CHUNK = 124
 READ_CHUNK = 120
 FLASH_BYTES = 65536  # the 2407A's 32K words: no image is larger
@@ -99,8 +100,22 @@ class Host:
         return None
 
     def hello(self) -> dict[str, Any]:
+        """The device's HELLO, checked: a reply too short for PROTOCOL.md's fields, or of
+        another protocol major, is refused."""
         p = self.request(fr.HELLO)
+        if len(p) < 22:
+            raise DeviceRefusedError(
+                f"the device's HELLO reply has {len(p)} bytes, PROTOCOL.md's has at least 22: "
+                "is it a pdwctl controller, and at this baud rate?"
+            )
         major, minor, max_payload, active = struct.unpack_from("<BBBB", p)
+        if major != PROTOCOL_MAJOR:
+            raise VersionRefusedError(
+                f"the device speaks protocol {major}.{minor}; this pdwctl speaks "
+                f"{PROTOCOL_MAJOR}.x: update pdwctl or the firmware"
+            )
+        if max_payload < 8:
+            raise DeviceRefusedError(f"the device's max payload {max_payload} is too small")
         slots = [
             dict(
                 zip(
@@ -150,15 +165,21 @@ class Host:
         if check:
             decode(image)
         info = self.hello()
-        generation = max(s["generation"] for s in info["slots"]) + 1
+        # erased flash reads 0xFFFFFFFF: only the generations of committed slots count
+        generation = max([s["generation"] for s in info["slots"] if s["committed"]] or [0]) + 1
+        if generation > 0xFFFFFFFF:
+            raise DeviceRefusedError(
+                "the device's slots hold generation 0xFFFFFFFF: no newer one fits in 32 bits"
+            )
+        chunk = min(DATA_CHUNK, info["max_payload"] - 4)  # DATA carries its offset, u32
         image = stamp(image, generation)
         crc = crc32(image)  # of the whole file, trailer included: what END answers
         (trailer,) = struct.unpack_from("<I", image, len(image) - 4)  # "the image CRC-32"
         slot = self.request(fr.BEGIN, struct.pack("<II", len(image), trailer), timeout=5.0)[0]
-        for offset in range(0, len(image), DATA_CHUNK):
-            self.request(fr.DATA, struct.pack("<I", offset) + image[offset : offset + DATA_CHUNK])
+        for offset in range(0, len(image), chunk):
+            self.request(fr.DATA, struct.pack("<I", offset) + image[offset : offset + chunk])
             if progress:
-                progress(min(offset + DATA_CHUNK, len(image)), len(image))
+                progress(min(offset + chunk, len(image)), len(image))
         (device_crc,) = struct.unpack("<I", self.request(fr.END))
         if device_crc != crc:
             raise VerifyMismatchError(
@@ -166,8 +187,9 @@ class Host:
                 "check the cable and the baud rate, then flash again"
             )
         back = b""
-        for offset in range(0, len(image), READ_CHUNK):
-            n = min(READ_CHUNK, len(image) - offset)
+        read_chunk = min(READ_CHUNK, info["max_payload"] - 1)  # the reply's status byte
+        for offset in range(0, len(image), read_chunk):
+            n = min(read_chunk, len(image) - offset)
             back += self.request(fr.READ, struct.pack("<BIB", slot, offset, n))
         if back != image:
             raise VerifyMismatchError("read-back differs from the image: the flash did not take it")
@@ -177,7 +199,7 @@ class Host:
         return {
             "slot": slot,
             "generation": generation,
-            "crc32": crc,
+            "crc32": trailer,  # the image's own CRC-32 (its trailer), as PROTOCOL.md names it
             "active": active,
             "resends": self.resends,
             "bytes": len(image),
