@@ -24,7 +24,8 @@ SCHEMA_PATH = Path("schemas") / "experiment.schema.json"  # `pdwctl schema`'s de
 
 
 class Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    # every number finite: NaN would switch checks off (hip_height_min: NaN never falls)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 Mass = Annotated[float, Field(ge=0.0)]
@@ -420,6 +421,12 @@ class FALConfig(Strict):
     )
     seed: int = Field(0, ge=0, description="Seed of exploration and training floors.")
 
+    @model_validator(mode="after")
+    def _floor_range(self) -> FALConfig:
+        if self.low > self.high:
+            raise ValueError(f"low ({self.low}) must not exceed high ({self.high})")
+        return self
+
 
 class EvaluateConfig(Strict):
     """Monte Carlo evaluation on held-out floors (seeds disjoint from training)."""
@@ -453,6 +460,13 @@ class EvaluateConfig(Strict):
         "(tuned with the rate gain on training-range floors, never the held-out ones).",
     )
     seed: int = Field(0, ge=0, description="Seed of the held-out floors.")
+
+    @model_validator(mode="after")
+    def _floor_ranges(self) -> EvaluateConfig:
+        for i, (kind, low, high) in enumerate(self.ranges):
+            if low > high:
+                raise ValueError(f"ranges[{i}] ({kind}): low ({low}) must not exceed high ({high})")
+        return self
 
 
 class JointCalibration(Strict):

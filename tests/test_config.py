@@ -119,3 +119,26 @@ def test_committed_schema_is_current():
     schema = json.loads(committed.read_text())
     mass = schema["$defs"]["LinkConfig"]["properties"]["mass"]
     assert "kg" in mass["description"]
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "field"),
+    [
+        ("theta1: 0.345", "theta1: .nan", "initial.theta1"),
+        ("gravity: 9.81", "gravity: .inf", "robot.gravity"),
+        ("thigh: {mass: 0.5", "thigh: {mass: .inf", "robot.thigh.mass"),
+        ("phase2: [9.54", "phase2: [.nan", "actions.phase2.0"),
+    ],
+)
+def test_every_number_is_finite(tmp_path, old, new, field):
+    assert old in GOOD
+    with pytest.raises(ConfigError) as err:
+        parse_experiment(GOOD.replace(old, new), "x.yaml")
+    assert any(f": {field}: " in p and "finite" in p for p in err.value.problems), err.value
+
+
+def test_floor_ranges_run_from_low_to_high():
+    with pytest.raises(ConfigError, match=r"fal: .*low \(0.02\) must not exceed high"):
+        parse_experiment(GOOD + "fal: {low: 0.02, high: -0.04}\n", "x.yaml")
+    with pytest.raises(ConfigError, match=r"ranges\[0\] \(steps\): low"):
+        parse_experiment(GOOD + "evaluate: {ranges: [[steps, 0.01, -0.01]]}\n", "x.yaml")
