@@ -52,8 +52,14 @@ def reported(fn: F) -> F:
     return wrapper  # type: ignore[return-value]
 
 
-def _default_output(exp: config.Experiment, kind: str) -> Path:
-    return Path("results") / f"{exp.name}-{kind}.h5"
+def _output(exp: config.Experiment, kind: str, given: Path | None) -> Path:
+    """The result file to write (``results/<experiment>-<kind>.h5`` unless given), checked
+    before any work starts, so a long run never ends unable to write."""
+    from . import results
+
+    out = given if given is not None else Path("results") / f"{exp.name}-{kind}.h5"
+    results.check_writable(out)
+    return out
 
 
 @contextmanager
@@ -129,9 +135,9 @@ def simulate(
     if gait is not None:
         exp = config.apply_overrides(exp, gait_overrides(results.read_gait(gait)))
     n = steps or exp.simulation.steps
+    out = _output(exp, "simulation", output)
     with _step_progress(n, "walking") as on_step:
         sim = run_simulation(exp, n, on_step)
-    out = output or _default_output(exp, "simulation")
     with results.result_file(out, "simulation", 0, exp.to_yaml()) as f:
         results.write_trajectory(f, sim.expanded, sim.walk, sim.outcome)
     typer.echo(f"{summary_line(sim.outcome)} -> {out}")
@@ -145,8 +151,8 @@ def find_gait(experiment: ExpArg, output: OutOpt = None) -> None:
     from .run import gait_lines, run_find_gait
 
     exp = config.load_experiment(experiment)
+    out = _output(exp, "gait", output)
     gait = run_find_gait(exp)
-    out = output or _default_output(exp, "gait")
     with results.result_file(out, "gait", 0, exp.to_yaml()) as f:
         results.write_gait(f, gait)
     for line in gait_lines(gait):
@@ -172,7 +178,7 @@ def learn_gait(
 
     exp = config.load_experiment(experiment)
     first = exp.learn_gait.seed if seed is None else seed
-    out = output or _default_output(exp, "learn-gait")
+    out = _output(exp, "learn-gait", output)
     previous = None
     if resume is not None:
         state = results.read_learning(resume)
@@ -277,6 +283,7 @@ def train_fal(
     exp = config.load_experiment(experiment)
     s = exp.fal.seed if seed is None else seed
     target = target_from(results.read_gait(gait))
+    out = _output(exp, "fal", output)
     if seeds == 1:
         with _trial_progress(exp.fal.trials) as on_trial:
             runs = [train(exp, target, s, on_trial)]
@@ -289,7 +296,6 @@ def train_fal(
     walker = FALWalker(exp, target, s)
     values = [lr.values for lr in walker.fal.learners]
     walk = greedy_walk(exp, target, run)  # over an uneven floor, for Figs. 9–10
-    out = output or _default_output(exp, "fal")
     _write_policy(out, exp, s, run, walker, values, target, walk, runs if seeds > 1 else None)
     for r in runs[1:] if seeds > 1 else []:
         typer.echo(
@@ -375,6 +381,7 @@ def evaluate(
     fal = results.read_fal(policy) if has_fal else None
     target = target_from(fal["gait"] if fal else results.read_gait(policy))
     cfg = exp.evaluate
+    out = _output(exp, "evaluation", output)
     n_jobs = len(cfg.ranges) * (3 if fal else 2)
     with _bar(n_jobs, "evaluating") as (bar, task):
         table = run_eval(exp, target, fal, lambda *_: bar.advance(task))
@@ -386,7 +393,6 @@ def evaluate(
         "baseline": f"swing-hip equilibrium offset -({cfg.baseline_rate_gain} x stance-rate "
         f"error + {cfg.baseline_angle_gain} x stance-angle error)",
     }
-    out = output or _default_output(exp, "evaluation")
     with results.result_file(out, "evaluation", cfg.seed, exp.to_yaml()) as f:
         results.write_evaluation(f, table, attrs)
     typer.echo(
@@ -634,6 +640,7 @@ def monitor(
     from .deploy.telemetry import parse
 
     exp = config.load_experiment(experiment or config.bundled_experiment("paper-flat"))
+    results.check_writable(output)
     host = Host(open_port(port, baud, timeout), baud=baud, timeout=timeout, retries=retries)
     image = host.active_image()
     with _bar(max(1, round(duration * 10)), "recording (0 frames)") as (bar, task):

@@ -496,7 +496,11 @@ class DeployConfig(Strict):
 class Experiment(Strict):
     """A pdwctl experiment: a walker, its floor, how to simulate it, and what it does."""
 
-    name: str = Field(description="Short name, used in result file names.")
+    name: str = Field(
+        pattern=r"^[A-Za-z0-9][A-Za-z0-9._-]{0,63}$",
+        description="Short name, used in result file names: letters, digits, '.', '_', '-' "
+        "(no folders: results/<name>-<kind>.h5 stays under results/).",
+    )
     description: str = Field("", description="What the experiment is, with its sources.")
     robot: RobotConfig = Field(RobotConfig(), description="The walker.")
     actuators: ActuatorConfig = Field(ActuatorConfig(), description="Actuator dampers.")

@@ -3,6 +3,7 @@ exit code of each: the table the README prints (``EXIT_CODES``).
 
 PdwctlError
 ├── ConfigError          an experiment, sweep or calibration file that does not validate
+├── OutputPathError      an output path that cannot take a result (checked first)
 ├── NotAchievedError     the command ran, but did not achieve what it is for
 │   └── NoGaitError      no gait: none near the start, or none learned within the trials
 ├── ResultFileError      a result file that is missing, foreign or lacks what is needed
@@ -38,6 +39,12 @@ class ConfigError(PdwctlError):
     def __init__(self, problems: list[str]) -> None:
         self.problems = problems
         super().__init__("\n".join(problems))
+
+
+class OutputPathError(PdwctlError):
+    """A result could not be written where asked: checked before the work starts."""
+
+    exit_code = 1
 
 
 class NotAchievedError(PdwctlError):
@@ -103,7 +110,8 @@ class NoTelemetryError(LinkError):
 EXIT_CODES: dict[int, str] = {
     0: "success",
     ConfigError.exit_code: "bad input: an experiment, sweep or calibration file (or an option "
-    "value) that does not validate; one line per problem, file:line:column: field: message",
+    "value, or an output path) that does not validate; one line per problem, "
+    "file:line:column: field: message",
     USAGE: "usage: an unknown command or option, or a missing argument",
     NotAchievedError.exit_code: "ran, but did not succeed: no gait near the start (find-gait), "
     "or none learned within the trials (learn-gait)",

@@ -326,3 +326,22 @@ def write_sweep_summary(path: Path, sweep_yaml: str, columns: dict[str, list[Any
         g = f.create_group("sweep")
         for name, values in columns.items():
             g.create_dataset(name, data=_column(values))
+
+
+def check_writable(path: Path) -> None:
+    """OutputPathError unless a result can be written at ``path``: not a folder, not empty,
+    and its folder exists or can be made and takes a file (tried, then removed)."""
+    from .errors import OutputPathError
+
+    p = Path(path)
+    if str(path) in ("", ".") or p.name in ("", ".", ".."):
+        raise OutputPathError(f"{str(path)!r}: not a file name (-o wants a file path)")
+    if p.is_dir():
+        raise OutputPathError(f"{p}: is a folder; -o wants a file path")
+    try:
+        p.parent.mkdir(parents=True, exist_ok=True)
+        fd, probe = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".probe", dir=p.parent)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise OutputPathError(f"{p}: cannot write a result here ({exc.strerror})") from None

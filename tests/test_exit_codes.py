@@ -160,3 +160,37 @@ def test_14_no_such_port(tmp_path, image):
     path.write_bytes(image)
     result = run("flash", str(path), "--port", str(tmp_path / "ttyNONE"))
     assert result.exit_code == 14 and "no such device" in result.stderr
+
+
+def test_the_output_path_is_checked_before_the_work(tmp_path):
+    """A folder, an empty name, an unwritable place: exit 1 at once, nothing learned and lost."""
+    import os
+
+    folder = tmp_path / "a-folder"
+    folder.mkdir()
+    for bad in (str(folder), ""):
+        result = run("learn-gait", PAPER, "-o", bad)
+        assert result.exit_code == 1 and "Traceback" not in result.output, result.output
+    locked = tmp_path / "locked"
+    locked.mkdir()
+    os.chmod(locked, 0o500)
+    try:
+        # root writes anyway: then a place no one can write, /proc
+        writable = os.access(locked, os.W_OK)
+        target = "/proc/pdwctl-result.h5" if writable else str(locked / "r.h5")
+        result = run("learn-gait", PAPER, "-o", target)
+        assert result.exit_code == 1 and "cannot write a result here" in result.stderr
+        assert "trials" not in result.stdout  # refused before learning started
+    finally:
+        os.chmod(locked, 0o700)
+
+
+def test_an_experiment_name_cannot_leave_results(tmp_path):
+    bad = tmp_path / "escape.yaml"
+    bad.write_text(
+        (EXPERIMENTS / "paper-flat.yaml")
+        .read_text()
+        .replace("name: paper-flat", "name: ../../escaped")
+    )
+    result = run("validate", str(bad))
+    assert result.exit_code == 1 and ": name: String should match pattern" in result.stderr
