@@ -182,6 +182,7 @@ def learn_gait(
     previous = None
     if resume is not None:
         state = results.read_learning(resume)
+        _check_resume(resume, state, exp, seeds)
         first = state["seed"]
         previous = GaitLearning(
             seed=first,
@@ -218,6 +219,38 @@ def learn_gait(
             f"no gait: the greedy policy did not settle onto a stable gait within "
             f"{exp.learn_gait.trials} trials (learn_gait.trials); the file holds what was learned, "
             f"raise learn_gait.trials and continue with --resume {out}"
+        )
+
+
+def _check_resume(path: Path, state: dict, exp: config.Experiment, seeds: int) -> None:
+    """A run resumes only what it can continue exactly: one seed, the same experiment (the
+    trial cap may be raised), a run that has not finished."""
+    if seeds != 1:
+        raise config.ConfigError([f"{path}: --resume continues one seed's run; drop --seeds"])
+    if state["trials_to_gait"] > 0:
+        raise config.ConfigError(
+            [
+                f"{path}: nothing to resume: that run found its gait at trial "
+                f"{state['trials_to_gait']}"
+            ]
+        )
+    before = config.parse_experiment(state["config_yaml"], f"{path}:config_yaml")
+    same = config.apply_overrides(before, {"learn_gait.trials": exp.learn_gait.trials})
+    if same != exp:
+        a, b = same.model_dump(), exp.model_dump()
+        differ = sorted(k for k in a if a[k] != b[k])
+        raise config.ConfigError(
+            [
+                f"{path}: learned with another experiment (it differs in {', '.join(differ)}); "
+                "resume with the experiment the file holds (`pdwctl validate` shows it)"
+            ]
+        )
+    if len(state["returns"]) >= exp.learn_gait.trials:
+        raise config.ConfigError(
+            [
+                f"{path}: its {len(state['returns'])} trials reach learn_gait.trials "
+                f"({exp.learn_gait.trials}): raise it to continue"
+            ]
         )
 
 

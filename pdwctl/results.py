@@ -159,8 +159,13 @@ def open_result(path: str | Path, need: str | None = None) -> h5py.File:
     if "format_version" not in f.attrs:
         f.close()
         raise ResultFileError(f"{p}: not a pdwctl result (no format_version attribute)")
-    if int(f.attrs["format_version"]) != FORMAT_VERSION:
-        version = int(f.attrs["format_version"])
+    raw = f.attrs["format_version"]
+    try:
+        version = int(raw)
+    except (TypeError, ValueError):
+        f.close()
+        raise ResultFileError(f"{p}: format_version {raw!r} is not a version number") from None
+    if version != FORMAT_VERSION:
         f.close()
         raise ResultFileError(f"{p}: format_version {version}, this pdwctl reads {FORMAT_VERSION}")
     if need and need not in f:
@@ -191,13 +196,23 @@ def read_learning(path: str | Path) -> dict[str, Any]:
     """What ``--resume`` needs from a learn-gait file."""
     with open_result(path, need="learning") as f:
         g = f["learning"]
+        returns = _array(f, "learning/return", (None,))
+        n = returns.shape[0]
+        try:
+            rng = json.loads(g.attrs["rng_state"]) if "rng_state" in g.attrs else None
+            seed = int(g.attrs["seed"])
+        except (KeyError, TypeError, ValueError):
+            raise ResultFileError(
+                f"{path}: /learning lacks a readable seed or generator state"
+            ) from None
         return {
-            "q": g["q_table"][()],
-            "returns": g["return"][()].tolist(),
-            "steps": g["steps"][()].tolist(),
-            "success": g["success"][()].tolist(),
-            "seed": int(g.attrs["seed"]),
-            "rng_state": json.loads(g.attrs["rng_state"]) if "rng_state" in g.attrs else None,
+            "q": _array(f, "learning/q_table", (None, None)),
+            "returns": returns.tolist(),
+            "steps": _array(f, "learning/steps", (n,)).tolist(),
+            "success": _array(f, "learning/success", (n,)).tolist(),
+            "seed": seed,
+            "rng_state": rng,
+            "trials_to_gait": int(g.attrs.get("trials_to_gait", -1)),
             "config_yaml": str(f.attrs["config_yaml"]),
         }
 
@@ -219,10 +234,33 @@ def write_seed_table(f: h5py.File, rows: list[dict[str, Any]], stats: dict[str, 
         g.attrs[key] = value
 
 
+def _array(f: h5py.File, name: str, shape: tuple[int | None, ...], finite: bool = True) -> Any:
+    """Dataset ``name`` of an open result, checked: present, of ``shape`` (None: any length),
+    finite where numbers must be; ResultFileError naming the file and the dataset if not."""
+    where = f"{f.filename}: /{name}"
+    if name not in f or not isinstance(f[name], h5py.Dataset):
+        raise ResultFileError(f"{where} is missing")
+    data = f[name][()]
+    got = np.shape(data)
+    if len(got) != len(shape) or any(
+        n is not None and n != g for n, g in zip(shape, got, strict=True)
+    ):
+        want = "×".join("N" if n is None else str(n) for n in shape) or "a scalar"
+        raise ResultFileError(f"{where} has shape {got}, expected {want}")
+    numeric = np.issubdtype(np.asarray(data).dtype, np.number)
+    if finite and numeric and not np.all(np.isfinite(data)):
+        raise ResultFileError(f"{where} holds NaN or infinity")
+    return data
+
+
 def read_gait(path: str | Path) -> dict[str, np.ndarray]:
-    """A result file's ``/gait``: state (3, 4), actions (3, 6) and fixed point (4,)."""
+    """A result file's ``/gait``: state (3, 4), actions (3, 6) and fixed point (4,), checked."""
     with open_result(path, need="gait") as f:
-        return {k: f[f"gait/{k}"][()] for k in ("state", "actions", "fixed_point")}
+        return {
+            "state": _array(f, "gait/state", (3, 4)),
+            "actions": _array(f, "gait/actions", (3, 6)),
+            "fixed_point": _array(f, "gait/fixed_point", (4,)),
+        }
 
 
 def write_fal(
@@ -249,11 +287,22 @@ def read_fal(path: str | Path) -> dict[str, Any]:
     """A policy file's ``/fal`` and its ``/gait``."""
     with open_result(path, need="fal") as f:
         names = ("phi_hip", "k_hip", "phi_knee")
+        values = [_array(f, f"fal/actions/{n}", (None,)) for n in names]
+        w = [
+            _array(f, f"fal/advantages/{n}", (None, v.size))
+            for n, v in zip(names, values, strict=True)
+        ]
+        if len({a.shape[0] for a in w}) != 1 or w[0].shape[0] % 81:
+            raise ResultFileError(f"{path}: /fal/advantages tables of {[a.shape for a in w]} rows")
         return {
-            "centres": f["fal/centres"][()],
-            "values": [f[f"fal/actions/{n}"][()] for n in names],
-            "w": [f[f"fal/advantages/{n}"][()] for n in names],
-            "gait": {k: f[f"gait/{k}"][()] for k in ("state", "actions", "fixed_point")},
+            "centres": _array(f, "fal/centres", (4, 3)),
+            "values": values,
+            "w": w,
+            "gait": {
+                "state": _array(f, "gait/state", (3, 4)),
+                "actions": _array(f, "gait/actions", (3, 6)),
+                "fixed_point": _array(f, "gait/fixed_point", (4,)),
+            },
             "config_yaml": str(f.attrs["config_yaml"]),
         }
 

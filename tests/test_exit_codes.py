@@ -194,3 +194,72 @@ def test_an_experiment_name_cannot_leave_results(tmp_path):
     )
     result = run("validate", str(bad))
     assert result.exit_code == 1 and ": name: String should match pattern" in result.stderr
+
+
+@pytest.fixture(scope="module")
+def gait_file(tmp_path_factory):
+    out = tmp_path_factory.mktemp("g") / "g.h5"
+    assert run("find-gait", PAPER, "-o", str(out)).exit_code == 0
+    return out
+
+
+def spoiled(tmp_path, gait_file, how):
+    import shutil
+
+    import h5py
+    import numpy as np
+
+    p = tmp_path / "spoiled.h5"
+    shutil.copy(gait_file, p)
+    with h5py.File(p, "r+") as f:
+        if how == "format_version abc":
+            f.attrs["format_version"] = "abc"
+        elif how == "no /gait/actions":
+            del f["gait/actions"]
+        elif how == "wrong shape":
+            del f["gait/state"]
+            f["gait/state"] = np.zeros((2, 4))
+        elif how == "NaN gait":
+            f["gait/fixed_point"][0] = np.nan
+    return p
+
+
+@pytest.mark.parametrize(
+    "how", ["format_version abc", "no /gait/actions", "wrong shape", "NaN gait"]
+)
+def test_a_malformed_result_is_exit_4_with_a_message(tmp_path, gait_file, how):
+    bad = spoiled(tmp_path, gait_file, how)
+    for args in (
+        ["simulate", PAPER, "--gait", str(bad), "-o", str(tmp_path / "s.h5")],
+        ["train-fal", PAPER, "--gait", str(bad), "-o", str(tmp_path / "f.h5")],
+        ["evaluate", PAPER, "--policy", str(bad), "-o", str(tmp_path / "e.h5")],
+    ):
+        result = run(*args)
+        assert result.exit_code == 4, (how, args[0], result.output)
+        assert str(bad) in result.stderr and "Traceback" not in result.output
+
+
+def test_resume_refuses_what_it_cannot_continue_exactly(tmp_path):
+    import yaml
+
+    data = yaml.safe_load((EXPERIMENTS / "paper-flat.yaml").read_text())
+    data["learn_gait"] = {"trials": 3}
+    exp = tmp_path / "exp.yaml"
+    exp.write_text(yaml.safe_dump(data))
+    part = tmp_path / "part.h5"
+    assert run("learn-gait", str(exp), "-o", str(part)).exit_code == 3  # 3 trials, no gait
+    out = str(tmp_path / "more.h5")
+    two = run("learn-gait", str(exp), "--resume", str(part), "--seeds", "2", "-o", out)
+    assert two.exit_code == 1 and "drop --seeds" in two.stderr
+    at_cap = run("learn-gait", str(exp), "--resume", str(part), "-o", out)
+    assert at_cap.exit_code == 1 and "raise it to continue" in at_cap.stderr
+    data["robot"] = {**data.get("robot", {}), "gravity": 9.0}
+    data["learn_gait"] = {"trials": 5}
+    other = tmp_path / "other.yaml"
+    other.write_text(yaml.safe_dump(data))
+    changed = run("learn-gait", str(other), "--resume", str(part), "-o", out)
+    assert changed.exit_code == 1 and "differs in robot" in changed.stderr
+    gait = tmp_path / "gait.h5"
+    assert run("learn-gait", PAPER, "--seed", "6", "-o", str(gait)).exit_code == 0  # 5 trials
+    done = run("learn-gait", PAPER, "--resume", str(gait), "-o", out)
+    assert done.exit_code == 1 and "nothing to resume" in done.stderr
