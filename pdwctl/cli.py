@@ -48,6 +48,13 @@ def reported(fn: F) -> F:
         except KeyboardInterrupt:
             typer.echo("pdwctl: interrupted; nothing was written", err=True)
             raise typer.Exit(130) from None
+        except SystemError as exc:
+            # Ctrl-C inside compiled code surfaces as a SystemError whose context is the
+            # KeyboardInterrupt: the same interruption, no traceback
+            if isinstance(exc.__context__ or exc.__cause__, KeyboardInterrupt):
+                typer.echo("pdwctl: interrupted; nothing was written", err=True)
+                raise typer.Exit(130) from None
+            raise
 
     return wrapper  # type: ignore[return-value]
 

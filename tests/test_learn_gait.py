@@ -184,3 +184,46 @@ def test_an_explicit_action_list_is_learned_over():
     run = learn_gait(exp, 0)
     assert run.gait is not None and run.gait.stable
     np.testing.assert_array_equal(run.gait.actions, hand)  # the hand-set gait is in the list
+
+
+def test_a_second_ctrl_c_mid_trial_keeps_every_trial_done(monkeypatch):
+    """The first Ctrl-C asks to stop after the trial; a second one interrupts the trial itself.
+    What is kept then is exactly the state after the last complete trial."""
+    from pdwctl.config import apply_overrides
+    from pdwctl.learning.gait import GaitLearner
+
+    exp = apply_overrides(experiment("paper-flat"), {"learn_gait.trials": 4})
+    straight = learn_gait(exp, 3)
+    real = GaitLearner.trial
+    calls = {"n": 0}
+
+    def interrupted_fifth(self):
+        calls["n"] += 1
+        if calls["n"] == 5:
+            real(self)  # runs part of its work (here: all of it), then the Ctrl-C lands
+            raise KeyboardInterrupt
+        return real(self)
+
+    monkeypatch.setattr(GaitLearner, "trial", interrupted_fifth)
+    exp8 = apply_overrides(exp, {"learn_gait.trials": 8})
+    cut = learn_gait(exp8, 3)
+    assert cut.interrupted and cut.trials == 4
+    np.testing.assert_array_equal(cut.q, straight.q)
+    assert cut.rng_state == straight.rng_state
+
+
+def test_ctrl_c_inside_compiled_code_is_an_interruption_not_a_traceback():
+    import typer
+
+    from pdwctl.cli import reported
+
+    @reported
+    def compiled():
+        try:
+            raise KeyboardInterrupt
+        except KeyboardInterrupt as exc:  # as numba's dispatcher reports it
+            raise SystemError("<numba function> returned a result with an exception set") from exc
+
+    with pytest.raises(typer.Exit) as stop:
+        compiled()
+    assert stop.value.exit_code == 130

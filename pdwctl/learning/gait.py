@@ -240,7 +240,14 @@ def learn_gait(
             if stop.requested:
                 out.interrupted = True
                 break
-            ret, steps, gait, _ = learner.trial()
+            q_before, rng_before = learner.q.q_.copy(), learner.rng.bit_generator.state
+            try:
+                ret, steps, gait, _ = learner.trial()
+            except KeyboardInterrupt:  # a second Ctrl-C, mid-trial: keep the trials done
+                learner.q.q_[...] = q_before
+                learner.rng.bit_generator.state = rng_before
+                out.interrupted = True
+                break
             out.returns.append(ret)
             out.steps.append(steps)
             out.success.append(gait is not None)

@@ -249,7 +249,14 @@ def train_fal(
             if stop.requested:
                 run.interrupted = True
                 break
-            ret, steps = walker.trial(walker.floor(trial))
+            w_before = [lr.w_.copy() for lr in walker.fal.learners]
+            try:
+                ret, steps = walker.trial(walker.floor(trial))
+            except KeyboardInterrupt:  # a second Ctrl-C, mid-trial: keep the trials done
+                for lr, w in zip(walker.fal.learners, w_before, strict=True):
+                    lr.w_[...] = w
+                run.interrupted = True
+                break
             run.returns.append(ret)
             run.steps.append(steps)
             run.success.append(steps >= cfg.steps_per_trial)
