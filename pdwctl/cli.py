@@ -128,7 +128,9 @@ def schema(
 def simulate(
     experiment: ExpArg,
     output: OutOpt = None,
-    steps: Annotated[int | None, typer.Option("--steps", min=1, help="Override steps.")] = None,
+    steps: Annotated[
+        int | None, typer.Option("--steps", min=1, max=100_000, help="Override steps.")
+    ] = None,
     gait: Annotated[
         Path | None,
         typer.Option(help="Replay the /gait of a result file: its actions from its fixed point."),
@@ -141,7 +143,11 @@ def simulate(
     exp = config.load_experiment(experiment)
     if gait is not None:
         exp = config.apply_overrides(exp, gait_overrides(results.read_gait(gait)))
-    n = steps or exp.simulation.steps
+    if steps is not None:  # validated with the rest: the record must fit
+        exp = config.apply_overrides(
+            exp, {"simulation.steps": steps}, {"simulation.steps": "--steps"}
+        )
+    n = exp.simulation.steps
     out = _output(exp, "simulation", output)
     with _step_progress(n, "walking") as on_step:
         sim = run_simulation(exp, n, on_step)

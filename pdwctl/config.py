@@ -23,6 +23,9 @@ from .walker.terrain import Terrain
 SCHEMA_PATH = Path("schemas") / "experiment.schema.json"  # `pdwctl schema`'s default output
 
 
+MAX_RECORD_SAMPLES = 2e7  # a recorded walk's worst case, ~5 GB: refused before allocating
+
+
 class Strict(BaseModel):
     # every number finite: NaN would switch checks off (hip_height_min: NaN never falls)
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
@@ -89,6 +92,14 @@ class RobotConfig(Strict):
     def _foot_fits(self) -> RobotConfig:
         if self.foot.radius > self.thigh.length + self.shin.length:
             raise ValueError("foot.radius must not exceed the leg length (thigh + shin)")
+        shin = self.shin.mass + self.shin.inertia + self.foot.mass
+        if self.thigh.mass + self.thigh.inertia + shin <= 0 or (
+            self.knee == "working" and shin <= 0
+        ):
+            raise ValueError(
+                "every leg segment needs mass or inertia (a leg; with working knees its shin "
+                "and foot): a massless swing leg has no dynamics"
+            )
         return self
 
 
@@ -174,7 +185,7 @@ class FailureConfig(Strict):
         description="Fall when the hip is lower than this above the stance ground, m. "
         "Default: half the leg length.",
     )
-    step_time_limit: float = Field(3.0, gt=0.0, description="Longest step, s.")
+    step_time_limit: float = Field(3.0, gt=0.0, le=60.0, description="Longest step, s.")
     phase1: PhaseLimits = Field(PhaseLimits(), description="Limits at C.")
     phase2: PhaseLimits = Field(PhaseLimits(), description="Limits at M.")
     phase3: PhaseLimits = Field(PhaseLimits(), description="Limits at F.")
@@ -183,9 +194,11 @@ class FailureConfig(Strict):
 class SimulationConfig(Strict):
     rtol: float = Field(1e-10, gt=0.0, lt=1e-3, description="Relative tolerance of the integrator.")
     atol: float = Field(1e-11, gt=0.0, lt=1e-3, description="Absolute tolerance of the integrator.")
-    max_step: float = Field(0.05, gt=0.0, description="Largest integration step, s.")
-    record_rate: float = Field(1000.0, ge=0.0, description="Trajectory samples per second, Hz.")
-    steps: int = Field(15, ge=1, description="Steps to simulate.")
+    max_step: float = Field(0.05, gt=0.0, le=1.0, description="Largest integration step, s.")
+    record_rate: float = Field(
+        1000.0, ge=0.0, le=100_000.0, description="Trajectory samples per second, Hz."
+    )
+    steps: int = Field(15, ge=1, le=100_000, description="Steps to simulate.")
 
 
 class InitialConfig(Strict):
@@ -515,6 +528,17 @@ class Experiment(Strict):
     evaluate: EvaluateConfig = Field(EvaluateConfig(), description="Evaluation.")
     deploy: DeployConfig = Field(DeployConfig(), description="Controller image calibration.")
 
+    @model_validator(mode="after")
+    def _record_fits(self) -> Experiment:
+        worst = self.simulation.steps * self.failure.step_time_limit * self.simulation.record_rate
+        if worst > MAX_RECORD_SAMPLES:
+            raise ValueError(
+                f"simulation: steps × failure.step_time_limit × record_rate = {worst:.3g} samples "
+                f"at worst, over {MAX_RECORD_SAMPLES:.0e} (about 240 bytes each): lower "
+                "record_rate or steps"
+            )
+        return self
+
     def to_walker(self) -> WalkerParams:
         r = self.robot
         legs = r.thigh.length + r.shin.length
@@ -633,7 +657,7 @@ def parse_experiment(text: str, source: str = "<string>") -> Experiment:
             )
             line, col = _where(marks, loc)
             field = ".".join(str(p) for p in loc) or "(root)"
-            msg = err["msg"]
+            msg = err["msg"].removeprefix("Value error, ")
             if err["type"] == "extra_forbidden":
                 msg = "unknown field (not in the schema; see `pdwctl schema`)"
             elif err["type"] == "missing":
@@ -712,9 +736,11 @@ def apply_overrides(
     except ValidationError as exc:
         for err in exc.errors():
             loc = ".".join(str(p) for p in err["loc"] if not str(p).startswith("function"))
-            dotted = next((d for d in overrides if loc == d or loc.startswith(d + ".")), loc)
+            default = next(iter(overrides)) if overrides else loc
+            dotted = next((d for d in overrides if loc == d or loc.startswith(d + ".")), default)
             value = overrides.get(dotted, "")
+            msg = err["msg"].removeprefix("Value error, ")
             problems.append(
-                f"{where.get(dotted, 'override')}: {loc}: {err['msg']} (value {value!r})"
+                f"{where.get(dotted, 'override')}: {loc or dotted}: {msg} (value {value!r})"
             )
         raise ConfigError(problems) from None

@@ -142,3 +142,37 @@ def test_floor_ranges_run_from_low_to_high():
         parse_experiment(GOOD + "fal: {low: 0.02, high: -0.04}\n", "x.yaml")
     with pytest.raises(ConfigError, match=r"ranges\[0\] \(steps\): low"):
         parse_experiment(GOOD + "evaluate: {ranges: [[steps, 0.01, -0.01]]}\n", "x.yaml")
+
+
+@pytest.mark.parametrize(
+    ("extra", "field"),
+    [
+        ("failure: {step_time_limit: 1.0e+308}\n", "failure.step_time_limit"),
+        ("simulation: {steps: 15, record_rate: 1.0e+12}", "simulation.record_rate"),
+        ("simulation: {steps: 1000000000}", "simulation.steps"),
+        ("simulation: {steps: 50000}", "(root)"),  # within its range, but the record is not
+    ],
+)
+def test_values_that_would_crash_later_are_refused_now(extra, field):
+    text = (
+        GOOD.replace("simulation: {steps: 15}", extra) if extra.startswith("sim") else GOOD + extra
+    )
+    assert text != GOOD
+    with pytest.raises(ConfigError) as err:
+        parse_experiment(text, "x.yaml")
+    assert any(f": {field}: " in p for p in err.value.problems), err.value
+
+
+def test_a_massless_leg_is_refused():
+    text = GOOD.replace(
+        "shin: {mass: 0.5, length: 0.3, inertia: 0.004}",
+        "shin: {mass: 0, length: 0.3, inertia: 0}",
+    ).replace("foot: {mass: 0.1", "foot: {mass: 0")
+    assert "shin: {mass: 0," in text and "foot: {mass: 0," in text
+    with pytest.raises(ConfigError, match="every leg segment needs mass or inertia"):
+        parse_experiment(text, "x.yaml")
+
+
+def test_steps_on_the_command_line_are_checked_like_the_file():
+    result = CliRunner().invoke(app, ["simulate", "paper-flat", "--steps", "100000"])
+    assert result.exit_code == 1 and result.stderr.startswith("--steps: simulation.steps:")
