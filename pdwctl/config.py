@@ -630,9 +630,36 @@ def _where(marks: dict[tuple, tuple[int, int]], loc: tuple) -> tuple[int, int]:
     return (1, 1)
 
 
+MAX_ALIASES = 50  # an experiment needs few, if any; a billion-laughs file needs many
+MAX_DEPTH = 64
+
+
+def _guard(text: str, source: str) -> None:
+    """Refuse YAML that would expand or nest without bound, before composing it: the event
+    stream is read once, in time linear in the text (aliases are not followed)."""
+    aliases, depth, open_anchors = 0, 0, []
+    for ev in yaml.parse(text, Loader=yaml.SafeLoader):
+        where = f"{source}:{ev.start_mark.line + 1}:{ev.start_mark.column + 1}"
+        if isinstance(ev, yaml.AliasEvent):
+            aliases += 1
+            if ev.anchor in open_anchors:
+                raise ConfigError([f"{where}: yaml: alias *{ev.anchor} refers to itself"])
+            if aliases > MAX_ALIASES:
+                raise ConfigError([f"{where}: yaml: more than {MAX_ALIASES} aliases"])
+        elif isinstance(ev, yaml.CollectionStartEvent):
+            depth += 1
+            open_anchors.append(ev.anchor)
+            if depth > MAX_DEPTH:
+                raise ConfigError([f"{where}: yaml: nested deeper than {MAX_DEPTH} levels"])
+        elif isinstance(ev, yaml.CollectionEndEvent):
+            depth -= 1
+            open_anchors.pop()
+
+
 def parse_experiment(text: str, source: str = "<string>") -> Experiment:
     """Validate an experiment's YAML text; raise ConfigError with one line per problem."""
     try:
+        _guard(text, source)
         node = yaml.compose(text, Loader=yaml.SafeLoader)
         data = yaml.safe_load(text)
     except yaml.MarkedYAMLError as exc:

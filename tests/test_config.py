@@ -176,3 +176,28 @@ def test_a_massless_leg_is_refused():
 def test_steps_on_the_command_line_are_checked_like_the_file():
     result = CliRunner().invoke(app, ["simulate", "paper-flat", "--steps", "100000"])
     assert result.exit_code == 1 and result.stderr.startswith("--steps: simulation.steps:")
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        (
+            "a: &a [x,x,x,x,x,x,x,x,x]\n"
+            + "".join(
+                f"{c}: &{c} [{','.join(['*' + p] * 9)}]\n"
+                for p, c in zip("abcdefgh", "bcdefghi", strict=True)
+            ),
+            "more than 50 aliases",
+        ),
+        ("a: &a [1, *a]\n", "alias *a refers to itself"),
+        ("a: " + "[" * 3000 + "]" * 3000 + "\n", "nested deeper than 64 levels"),
+    ],
+    ids=["billion laughs", "self reference", "3000 brackets"],
+)
+def test_yaml_that_would_expand_or_nest_without_bound_is_refused_at_once(text, message):
+    """Before the guard: validate held a 1.5 KB alias file past 40 s at 1.3 GB; the other two
+    raised RecursionError."""
+    import re
+
+    with pytest.raises(ConfigError, match=re.escape(message)):
+        parse_experiment(text, "x.yaml")
