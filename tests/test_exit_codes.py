@@ -55,13 +55,19 @@ def test_2_usage():
     assert run("no-such-command").exit_code == errors.USAGE
 
 
-def test_3_learn_gait_without_a_gait_is_not_a_success(tmp_path):
+def three_trials(tmp_path):
+    """paper-flat with learn-gait capped at 3 trials (no gait that soon), as a file."""
     import yaml
 
     data = yaml.safe_load((EXPERIMENTS / "paper-flat.yaml").read_text())
     data["learn_gait"] = {"trials": 3}
     exp = tmp_path / "exp.yaml"
     exp.write_text(yaml.safe_dump(data))
+    return exp, data
+
+
+def test_3_learn_gait_without_a_gait_is_not_a_success(tmp_path):
+    exp, _ = three_trials(tmp_path)
     out = tmp_path / "lg.h5"
     result = run("learn-gait", str(exp), "-o", str(out))
     assert result.exit_code == 3, result.output
@@ -242,10 +248,7 @@ def test_a_malformed_result_is_exit_4_with_a_message(tmp_path, gait_file, how):
 def test_resume_refuses_what_it_cannot_continue_exactly(tmp_path):
     import yaml
 
-    data = yaml.safe_load((EXPERIMENTS / "paper-flat.yaml").read_text())
-    data["learn_gait"] = {"trials": 3}
-    exp = tmp_path / "exp.yaml"
-    exp.write_text(yaml.safe_dump(data))
+    exp, data = three_trials(tmp_path)
     part = tmp_path / "part.h5"
     assert run("learn-gait", str(exp), "-o", str(part)).exit_code == 3  # 3 trials, no gait
     out = str(tmp_path / "more.h5")
