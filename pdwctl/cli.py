@@ -701,6 +701,8 @@ def monitor(
     with results.result_file(output, "telemetry", 0, exp.to_yaml()) as f:
         results.write_telemetry(f, records, image)
     span = (records[-1]["time_ms"] - records[0]["time_ms"] + period) / 1000
+    for problem in host.problems:
+        typer.echo(f"warning: {problem}; the {len(records)} frames received are kept", err=True)
     if span < duration - 1e-9:
         typer.echo(
             f"warning: the stream stopped after {span:g} s of the {duration:g} s asked for "

@@ -127,14 +127,14 @@ class Bench:
 
     count = 0
 
-    def __init__(self, tmp: Path, faults: Faults, flash: Flash) -> None:
+    def __init__(self, tmp: Path, faults: Faults, flash: Flash, lifetime: float = 4.0) -> None:
         Bench.count += 1
         self.link = tmp / f"tty{Bench.count}"
         self.device = Device(flash)
         self.thread = threading.Thread(
             target=serve,
             args=(self.link, faults, self.device),
-            kwargs={"stop_after": 4.0},
+            kwargs={"stop_after": lifetime},
             daemon=True,
         )
         self.thread.start()
@@ -437,3 +437,39 @@ def test_the_success_line_prints_the_images_own_crc(tmp_path, images):
     stamped = stamp(images[0][1], 1)
     assert f"CRC-32 {stamped[-4:][::-1].hex()}" in result.stdout
     assert "2144df1c" not in result.stdout  # the residue over image and trailer
+
+
+def test_monitor_keeps_what_it_received_when_frames_go_wrong_or_the_device_goes_quiet(
+    tmp_path, images, monkeypatch
+):
+    """A frame of the wrong length is skipped with a warning (it was a traceback, nothing
+    written); a stop request that goes unanswered keeps the frames (it was exit 10)."""
+    from pdwctl.deploy import telemetry
+
+    real = telemetry.payload
+
+    def sometimes_long(samples, t):
+        p = real(samples, t)
+        return p + b"\0\0" if round(t * 1000) % 100 == 50 else p
+
+    monkeypatch.setattr(telemetry, "payload", sometimes_long)
+    bench = Bench(tmp_path, Faults(), Flash(), lifetime=60.0)
+    bench.host().flash(images[0][1])
+    handle = bench.device.handle
+
+    def quiet_at_the_end(frame):
+        if frame.cmd == fr.TELEMETRY and frame.payload == b"\0\0":
+            return b""  # the device went quiet: no reply to the stop request
+        return handle(frame)
+
+    bench.device.handle = quiet_at_the_end
+    out = tmp_path / "t.h5"
+    args = ["monitor", "--port", str(bench.link), "--duration", "1", "--retries", "0"]
+    result = CliRunner().invoke(app, [*args, "--timeout", "0.3", "-o", str(out)])
+    assert result.exit_code == 0, result.output
+    assert "a frame of 27 bytes, not 25, skipped" in result.stderr
+    assert "the stop request went unanswered" in result.stderr
+    import h5py
+
+    with h5py.File(out) as f:
+        assert 80 <= f["telemetry"].attrs["frames"] <= 90  # 100 ticks, every tenth skipped

@@ -10,6 +10,7 @@ from typing import Any
 
 from ..errors import (
     DeviceRefusedError,
+    LinkError,
     NoAnswerError,
     NoTelemetryError,
     PortError,
@@ -20,6 +21,9 @@ from . import frames as fr
 from .image import crc32, decode, stamp
 
 PROTOCOL_MAJOR = 1
+TELEMETRY_PAYLOAD = struct.calcsize(
+    "<IBB3hB6h"
+)  # time, phase, stance, φ1 φ3 φ4, switches, settings
 DATA_CHUNK = 124
 READ_CHUNK = 120
 FLASH_BYTES = 65536  # the 2407A's 32K words: no image is larger
@@ -44,6 +48,7 @@ class Host:
         self.seq = 0
         self.reader = fr.FrameReader()
         self.resends = 0
+        self.problems: list[str] = []  # what went wrong in a monitor record that was kept
 
     def request(self, cmd: int, payload: bytes = b"", timeout: float | None = None) -> bytes:
         """Send a request and return the reply's payload after the status byte."""
@@ -58,7 +63,12 @@ class Host:
                 self.reader.reset()
             if self.trace:
                 self.trace(fr.hexdump(">", frame))
-            self.port.write(frame)
+            try:
+                self.port.write(frame)
+            except OSError as exc:  # serial.SerialException is an OSError: the line dropped
+                raise NoAnswerError(
+                    f"the line dropped ({exc}): is the cable on the SCI port and the robot on?"
+                ) from None
             reply = self._reply(cmd, wait)
             if reply is None or reply.cmd == fr.BAD_CRC_REPLY or not reply.crc_ok:
                 continue
@@ -250,29 +260,44 @@ def monitor(
     recorded = 0.0
     heard = time.monotonic()
     done = span_ms <= 0
-    while not done and time.monotonic() - heard < wait:
-        try:
-            data = host.port.read(max(1, host.port.in_waiting or 1))
-        except OSError as exc:
-            raise NoAnswerError(f"the line dropped ({exc}) while monitoring") from None
-        for frame in host.reader.feed(data):
-            if frame.cmd != fr.TELEMETRY | fr.REPLY or not frame.crc_ok or len(frame.payload) < 4:
-                continue
-            heard = time.monotonic()
-            (t_ms,) = struct.unpack_from("<I", frame.payload)
-            first = t_ms if first is None else first
-            elapsed = (t_ms - first) & 0xFFFFFFFF  # the u32 ms clock may wrap
-            if elapsed >= span_ms:
-                done = True
+    problems: list[str] = []
+    try:
+        while not done and time.monotonic() - heard < wait:
+            try:
+                data = host.port.read(max(1, host.port.in_waiting or 1))
+            except OSError as exc:
+                problems.append(f"the line dropped ({exc})")
                 break
-            payloads.append(frame.payload)
-            recorded = elapsed / 1000.0
-        if on_frames:
-            on_frames(len(payloads), recorded)
-    host.request(fr.TELEMETRY, struct.pack("<H", 0))
+            for frame in host.reader.feed(data):
+                if frame.cmd != fr.TELEMETRY | fr.REPLY or not frame.crc_ok:
+                    continue
+                if len(frame.payload) != TELEMETRY_PAYLOAD:
+                    problems.append(
+                        f"a frame of {len(frame.payload)} bytes, not {TELEMETRY_PAYLOAD}, skipped"
+                    )
+                    continue
+                heard = time.monotonic()
+                (t_ms,) = struct.unpack_from("<I", frame.payload)
+                first = t_ms if first is None else first
+                elapsed = (t_ms - first) & 0xFFFFFFFF  # the u32 ms clock may wrap
+                if elapsed >= span_ms:
+                    done = True
+                    break
+                payloads.append(frame.payload)
+                recorded = elapsed / 1000.0
+            if on_frames:
+                on_frames(len(payloads), recorded)
+    except KeyboardInterrupt:  # Ctrl-C ends the record, and keeps it
+        problems.append("interrupted (Ctrl-C)")
+    try:
+        host.request(fr.TELEMETRY, struct.pack("<H", 0))
+    except LinkError as exc:
+        problems.append(f"the stop request went unanswered ({exc})")
     if not payloads:
         raise NoTelemetryError(
             f"the device acknowledged TELEMETRY but sent no frame within {wait:g} s: does the "
             "firmware stream telemetry, and is an image active?"
+            + (f" ({'; '.join(dict.fromkeys(problems))})" if problems else "")
         )
+    host.problems = list(dict.fromkeys(problems))
     return payloads
