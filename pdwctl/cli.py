@@ -500,10 +500,9 @@ def export(
 
 
 def _atomic_write(path: Path, data: bytes) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.part")
-    tmp.write_bytes(data)
-    tmp.replace(path)
+    from . import results
+
+    results.atomic_write(path, data)
 
 
 PortOpt = Annotated[str, typer.Option("--port", help="Device path or pyserial URL.")]

@@ -131,9 +131,7 @@ def reproduce(outdir: Path, executor: Executor, quick: bool = False) -> Path:
         gait_files, target, fal_files, eval_file, moderate, figures, time.monotonic() - t0, quick
     )
     text += _bounds_section(bounds, fixed, size)
-    tmp = report.with_name(".REPORT.md.part")
-    tmp.write_text(text)
-    tmp.replace(report)
+    results.atomic_write(report, text.encode("utf-8"))
     return report
 
 

@@ -394,3 +394,23 @@ def check_writable(path: Path) -> None:
         os.unlink(probe)
     except OSError as exc:
         raise OutputPathError(f"{p}: cannot write a result here ({exc.strerror})") from None
+
+
+def atomic_write(path: str | Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` through a temporary file of a unique name beside it, renamed
+    into place: concurrent writers never share a temporary file, and a failure leaves the old
+    file (and no temporary one)."""
+    target = Path(path)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".part", dir=target.parent)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
+        os.replace(tmp, target)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import csv
 import hashlib
+import io
 import itertools
 import json
 import re
@@ -356,12 +357,11 @@ def write_summary(outdir: Path, sweep: SweepFile, outcomes: list[Outcome]) -> No
         }
         rows.append(row)
     fields = ["run", *axes, "status", *keys, "error"]
-    tmp = outdir / ".summary.csv.part"
-    with tmp.open("w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=fields)
-        w.writeheader()
-        w.writerows(rows)
-    tmp.replace(outdir / "summary.csv")
+    text = io.StringIO(newline="")
+    w = csv.DictWriter(text, fieldnames=fields)
+    w.writeheader()
+    w.writerows(rows)
+    results.atomic_write(outdir / "summary.csv", text.getvalue().encode("utf-8"))
     columns = {
         "run": [r["run"] for r in rows],
         "status": [r["status"] for r in rows],

@@ -139,3 +139,31 @@ def test_plot_refuses_a_foreign_file(tmp_path):
     result = CliRunner().invoke(app, ["plot", str(p)])
     assert result.exit_code == 4  # not 2: that is click's usage error
     assert "not a pdwctl result" in result.stderr
+
+
+def test_atomic_writes_use_unique_temporary_names_and_leave_none(tmp_path, monkeypatch):
+    """export, --c-header, REPORT.md and the sweep summary shared one fixed temporary name."""
+    import os
+
+    from pdwctl import results
+
+    names = []
+    real = os.replace
+
+    def spy(src, dst):
+        names.append(os.path.basename(src))
+        return real(src, dst)
+
+    monkeypatch.setattr(os, "replace", spy)
+    for _ in range(2):
+        results.atomic_write(tmp_path / "a.bin", b"x")
+    assert len(set(names)) == 2 and (tmp_path / "a.bin").read_bytes() == b"x"
+
+    def refuse(src, dst):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(os, "replace", refuse)
+    with pytest.raises(OSError):
+        results.atomic_write(tmp_path / "a.bin", b"y")
+    assert (tmp_path / "a.bin").read_bytes() == b"x"
+    assert [p.name for p in tmp_path.iterdir()] == ["a.bin"]
