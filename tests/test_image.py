@@ -278,3 +278,59 @@ def test_action_sets_of_other_sizes_read_back_as_they_were():
     back = controller_of(d)
     for name in ("phi_hip", "k_hip", "phi_knee"):  # to Q10's resolution
         np.testing.assert_allclose(getattr(back, name), getattr(small, name), atol=0.5 / 1024)
+
+
+def _direct_upload(device, image: bytes) -> int:
+    """BEGIN, DATA…, END and COMMIT straight into the emulated device; COMMIT's status."""
+    from pdwctl.deploy import frames as fr
+
+    ex = device._execute
+    ex(fr.BEGIN, struct.pack("<II", len(image), struct.unpack_from("<I", image, len(image) - 4)[0]))
+    for off in range(0, len(image), 124):
+        ex(fr.DATA, struct.pack("<I", off) + image[off : off + 124])
+    ex(fr.END, b"")
+    slot = 1 if device.active == 0 else 0
+    status, _ = ex(fr.COMMIT, struct.pack("<BI", slot, decode_generation(image)))
+    return status
+
+
+def decode_generation(image: bytes) -> int:
+    return struct.unpack_from("<I", image, 12)[0]
+
+
+def recrc(image: bytearray) -> bytes:
+    """Restamp both CRCs, as a crafted image would carry them."""
+    struct.pack_into("<H", image, 28, crc16_ccitt_false(bytes(image[:28])))
+    body = bytes(image[:-4])
+    return body + struct.pack("<I", crc32(body))
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(st.tuples(st.integers(0, 10_000), st.integers(0, 255)), min_size=1, max_size=6))
+def test_mutated_images_with_valid_crcs_are_active_only_if_they_can_run(mutations):
+    """Random byte mutations anywhere but the CRCs, both CRCs then made valid: the device
+    commits the image exactly when decode accepts it, and an accepted image runs."""
+    from pdwctl.deploy.device import Device, Flash
+    from pdwctl.deploy.fixed import FixedPointController
+    from pdwctl.deploy.frames import OK
+
+    good = stamp(encode(sample_controller(), 0), 1)
+    image = bytearray(good)
+    for at, value in mutations:
+        at %= len(image) - 4
+        if at not in (28, 29):
+            image[at] = value
+    image = recrc(image)
+    try:
+        d = decode(image)
+    except ImageError:
+        d = None
+    device = Device(Flash())
+    status = _direct_upload(device, image)
+    assert (status == OK) == (d is not None)
+    if status == OK:
+        assert device.active is not None and device.active != 0xFF
+        fx = FixedPointController(controller_of(decode(device.active_image())))
+        fx.offsets(1, np.zeros(4))
+    else:
+        assert device.active == 0xFF
