@@ -151,6 +151,7 @@ def simulate(
     out = _output(exp, "simulation", output)
     with _step_progress(n, "walking") as on_step:
         sim = run_simulation(exp, n, on_step)
+    results.check_space(out, sim.expanded.t.size)
     with results.result_file(out, "simulation", 0, exp.to_yaml()) as f:
         results.write_trajectory(f, sim.expanded, sim.walk, sim.outcome)
     typer.echo(f"{summary_line(sim.outcome)} -> {out}")

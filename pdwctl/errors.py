@@ -10,6 +10,7 @@ PdwctlError
 ├── MissingExtraError    an optional dependency is not installed
 ├── ImageError           bytes that are not a valid controller image, or values it cannot hold
 ├── RunsFailedError      some runs of a sweep or a reproduction failed
+├── WriteError           a result that could not be written (disk full); the old file kept
 └── LinkError            the serial link (deploy, flash, monitor)
     ├── NoAnswerError
     ├── VerifyMismatchError
@@ -75,6 +76,12 @@ class RunsFailedError(PdwctlError):
     exit_code = 7
 
 
+class WriteError(PdwctlError):
+    """A result that could not be written (disk full, I/O error); the old file is kept."""
+
+    exit_code = 8
+
+
 class LinkError(PdwctlError):
     """A serial-link failure; each kind has its own exit code and says what to check."""
 
@@ -122,6 +129,8 @@ EXIT_CODES: dict[int, str] = {
     ImageError.exit_code: "not a valid controller image, or a policy the image cannot hold",
     RunsFailedError.exit_code: "some runs of a sweep or a reproduction failed (summary.csv and "
     "the message say which)",
+    WriteError.exit_code: "a result could not be written (disk full, I/O error); the old file "
+    "is kept and no temporary file is left",
     NoAnswerError.exit_code: "the device did not answer, or the line dropped",
     VerifyMismatchError.exit_code: "the device's CRC or read-back differs from the image",
     VersionRefusedError.exit_code: "the device refused the image's format version",

@@ -10,6 +10,7 @@ import contextlib
 import datetime as _dt
 import json
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -21,7 +22,7 @@ import h5py
 import numpy as np
 
 from . import __version__
-from .errors import ResultFileError
+from .errors import ResultFileError, WriteError
 
 FORMAT_VERSION = 1
 
@@ -92,10 +93,31 @@ def result_file(
         os.umask(umask)
         os.chmod(tmp, 0o666 & ~umask)
         os.replace(tmp, target)
+    except OSError as exc:  # disk full, I/O error: h5py's and the rename's
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        kept = "the old file is kept" if target.exists() else "nothing was written"
+        raise WriteError(f"{target}: could not write the result ({exc}); {kept}") from None
     except BaseException:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
         raise
+
+
+BYTES_PER_SAMPLE = 8 * (1 + 6 + 6 + 1 + 1 + 6 + 2 + 2 + 4)  # a /trajectory row, uncompressed
+
+
+def check_space(path: str | Path, samples: int) -> None:
+    """WriteError unless the folder of ``path`` has room for ``samples`` trajectory rows
+    (uncompressed, with a margin): refused before HDF5 runs out of disk half way."""
+    folder = Path(path).parent
+    need = int(samples * BYTES_PER_SAMPLE * 1.2) + 1_000_000
+    free = shutil.disk_usage(folder if folder.exists() else Path(".")).free
+    if free < need:
+        raise WriteError(
+            f"{path}: not enough disk: the result needs up to {need / 1e6:.0f} MB, "
+            f"{free / 1e6:.0f} MB are free"
+        )
 
 
 def write_trajectory(f: h5py.File, ex: Any, walk: Any, outcome: dict[str, Any]) -> None:

@@ -266,3 +266,32 @@ def test_resume_refuses_what_it_cannot_continue_exactly(tmp_path):
     assert run("learn-gait", PAPER, "--seed", "6", "-o", str(gait)).exit_code == 0  # 5 trials
     done = run("learn-gait", PAPER, "--resume", str(gait), "-o", out)
     assert done.exit_code == 1 and "nothing to resume" in done.stderr
+
+
+def test_8_a_full_disk_keeps_the_old_file_and_leaves_no_part(tmp_path, monkeypatch):
+    """Before: h5py tracebacks, then a segfault (exit 139), and a .part that kept the disk full.
+    Both ways a full disk shows: too little free space, and ENOSPC while writing."""
+    import errno
+    import shutil
+    from collections import namedtuple
+
+    from pdwctl import results
+
+    out = tmp_path / "sim.h5"
+    assert run("simulate", PAPER, "--steps", "2", "-o", str(out)).exit_code == 0
+    before = out.read_bytes()
+    usage = namedtuple("usage", "total used free")
+    monkeypatch.setattr(shutil, "disk_usage", lambda _p: usage(10**9, 10**9 - 10**5, 10**5))
+    full = run("simulate", PAPER, "--steps", "2", "-o", str(out))
+    assert full.exit_code == 8 and "not enough disk" in full.stderr
+    monkeypatch.undo()
+
+    def enospc(*args, **kw):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(results, "write_trajectory", enospc)
+    failed = run("simulate", PAPER, "--steps", "2", "-o", str(out))
+    assert failed.exit_code == 8 and "the old file is kept" in failed.stderr
+    assert "Traceback" not in failed.output
+    assert out.read_bytes() == before
+    assert [p.name for p in tmp_path.iterdir()] == ["sim.h5"]  # no .part left
