@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -49,8 +51,7 @@ def plot_result(path: Path, outdir: Path) -> list[Path]:
     """Every figure a result file supports: Figs. 6–8 of its trajectory, its learning curve
     (Fig. 11 for train-fal), its evaluation's success rate against floor range."""
     plt = _pyplot()
-    outdir.mkdir(parents=True, exist_ok=True)
-    with results.open_result(path) as f:
+    with results.open_result(path) as f:  # the folder is made by the first figure saved
         has_traj, has_eval = "trajectory" in f, "evaluation" in f
         has_tele = "telemetry" in f
         has_learning = "learning" in f
@@ -260,10 +261,17 @@ def _learning_curve(path: Path, outdir: Path, plt: Any) -> Path | None:
 
 
 def _save(fig: Any, path: Path, plt: Any) -> Path:
-    tmp = path.with_name(f".{path.name}.part.png")
-    fig.savefig(tmp)
-    plt.close(fig)
-    tmp.replace(path)
+    """A figure written whole or not at all (a temporary name beside it, then renamed)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part.png", dir=path.parent)
+    os.close(fd)
+    tmp = Path(name)
+    try:
+        fig.savefig(tmp)
+        tmp.replace(path)
+    finally:
+        plt.close(fig)
+        tmp.unlink(missing_ok=True)
     return path
 
 
@@ -333,10 +341,19 @@ def animate_result(path: Path, output: Path, fps: int = 25) -> Path:
 
     anim = FuncAnimation(fig, draw, frames=frames, blit=False)
     output.parent.mkdir(parents=True, exist_ok=True)
-    tmp = output.with_name(f".{output.name}.part.gif")
-    anim.save(tmp, writer=PillowWriter(fps=fps))
-    plt.close(fig)
-    tmp.replace(output)
+    fd, name = tempfile.mkstemp(prefix=f".{output.name}.", suffix=".part.gif", dir=output.parent)
+    os.close(fd)
+    tmp = Path(name)
+    try:
+        anim.save(tmp, writer=PillowWriter(fps=fps))
+        tmp.replace(output)
+    except OSError as exc:
+        from .errors import WriteError
+
+        raise WriteError(f"{output}: could not write the animation ({exc})") from None
+    finally:
+        plt.close(fig)
+        tmp.unlink(missing_ok=True)  # an error (or Ctrl-C) leaves no partial GIF
     return output
 
 

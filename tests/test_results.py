@@ -167,3 +167,30 @@ def test_atomic_writes_use_unique_temporary_names_and_leave_none(tmp_path, monke
         results.atomic_write(tmp_path / "a.bin", b"y")
     assert (tmp_path / "a.bin").read_bytes() == b"x"
     assert [p.name for p in tmp_path.iterdir()] == ["a.bin"]
+
+
+def test_plot_and_animate_leave_no_partial_files_or_empty_folders(sim_file, tmp_path, monkeypatch):
+    """animate left .X.gif.part.gif on error while saying nothing was written; plot made its
+    folder before finding it had nothing to draw."""
+    from matplotlib.animation import FuncAnimation
+
+    foreign = tmp_path / "x.h5"
+    with h5py.File(foreign, "w") as f:
+        f.attrs["format_version"] = 1
+        f["a"] = 1
+    figs = tmp_path / "figs"
+    assert CliRunner().invoke(app, ["plot", str(foreign), "-o", str(figs)]).exit_code == 4
+    assert not figs.exists()
+
+    def broken(self, *args, **kw):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(FuncAnimation, "save", broken)
+    import warnings
+
+    warnings.filterwarnings("ignore", "Animation was deleted")
+    gifs = tmp_path / "gifs"
+    gifs.mkdir()
+    result = CliRunner().invoke(app, ["animate", str(sim_file), "-o", str(gifs / "w.gif")])
+    assert result.exit_code == 8 and "could not write the animation" in result.stderr
+    assert list(gifs.iterdir()) == []
