@@ -119,10 +119,12 @@ def learn_many(
     exp: Experiment, seeds: list[int], workers: int, on_done: Callable[[Any], None] | None = None
 ) -> list[Any]:
     """Independent learn-gait seeds on a local process pool, in seed order."""
-    from concurrent.futures import ProcessPoolExecutor, as_completed
+    from concurrent.futures import as_completed
+
+    from .pool import process_pool
 
     results = {}
-    with ProcessPoolExecutor(max_workers=workers) as pool:
+    with process_pool(workers) as pool:
         futures = {pool.submit(learn_one, (exp, s)): s for s in seeds}
         for fut in as_completed(futures):
             res = fut.result()
@@ -190,9 +192,9 @@ def fal_many(
     on_done: Callable[[Any], None] | None = None,
 ) -> list[Any]:
     """Independent train-fal seeds on a local process pool, in seed order."""
-    from concurrent.futures import ProcessPoolExecutor
+    from .pool import process_pool
 
-    with ProcessPoolExecutor(max_workers=workers) as pool:
+    with process_pool(workers) as pool:
         runs = []
         for res in pool.map(fal_one, [(exp, target, s) for s in seeds]):
             runs.append(res)

@@ -19,7 +19,7 @@ import json
 import re
 import traceback
 from collections.abc import Callable
-from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
+from concurrent.futures import Executor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
@@ -30,6 +30,7 @@ from pydantic import Field, ValidationError, field_validator
 
 from . import results
 from .config import ConfigError, Experiment, Strict, apply_overrides, load_experiment
+from .pool import process_pool
 
 COMMANDS = ("simulate", "find-gait", "learn-gait", "train-fal", "evaluate")
 
@@ -387,7 +388,7 @@ def _plain(v: Any) -> Any:
 def make_executor(workers: int, scheduler: str | None) -> tuple[Executor, Any]:
     """A local process pool, or a Dask cluster's executor (returns the client to close)."""
     if scheduler is None:
-        return ProcessPoolExecutor(max_workers=workers), None
+        return process_pool(workers), None
     try:
         from distributed import Client
     except ImportError:

@@ -223,3 +223,48 @@ def test_an_interrupted_run_is_not_complete(tmp_path, monkeypatch):
     with ThreadPoolExecutor(1) as pool:
         second = run_sweep(spec, out, pool)
     assert [o.status for o in second] == ["skipped", "done"]
+
+
+@pytest.mark.slow
+def test_pool_workers_do_not_outlive_a_killed_driver(tmp_path):
+    """SIGKILL to the sweep's driver alone: its pool workers end too (they used to wait for
+    ever, 170 MB each)."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+    import uuid
+
+    from conftest import ROOT
+
+    spec = sweep_file(tmp_path, "learn-gait", {"seed": list(range(8))})
+    mark = uuid.uuid4().hex
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "pdwctl", "sweep", str(spec), "-o", str(tmp_path / "o")],
+        cwd=ROOT,
+        env={**os.environ, "PDWCTL_TEST_MARK": mark},
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+
+    def marked() -> list[int]:
+        pids = []
+        for pid in filter(str.isdigit, os.listdir("/proc")):
+            try:
+                with open(f"/proc/{pid}/environ", "rb") as fh:
+                    if f"PDWCTL_TEST_MARK={mark}".encode() in fh.read():
+                        pids.append(int(pid))
+            except OSError:
+                continue
+        return [p for p in pids if p != proc.pid]
+
+    while len(marked()) < 2 and proc.poll() is None:  # the driver and its two workers are up
+        time.sleep(0.1)
+    assert proc.poll() is None and marked()
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    deadline = time.monotonic() + 60  # a bound on waiting, not a speed being measured
+    while marked() and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert marked() == []
