@@ -136,7 +136,7 @@ def simulate(
         typer.Option(help="Replay the /gait of a result file: its actions from its fixed point."),
     ] = None,
 ) -> None:
-    """Walk the robot and write /trajectory and /events (RESULTS.md)."""
+    """Walk the robot and write /trajectory and /events (docs/results.md)."""
     from . import results
     from .run import gait_overrides, run_simulation, summary_line
 
@@ -475,7 +475,7 @@ def export(
         Path | None, typer.Option(help="A YAML deploy section (default: the file's own).")
     ] = None,
 ) -> None:
-    """The controller image of PROTOCOL.md (Q10 tables, records, CRCs)."""
+    """The controller image of docs/protocol.md (Q10 tables, records, CRCs)."""
     import yaml
 
     from .deploy.export import export_image
@@ -632,7 +632,7 @@ def emulate(
         float, typer.Option(min=0.01, help="TELEMETRY's device time per wall-clock second.")
     ] = 1.0,
 ) -> None:
-    """The device side of PROTOCOL.md on a pseudo-terminal, with fault injection."""
+    """The device side of docs/protocol.md on a pseudo-terminal, with fault injection."""
     from .deploy.device import Device, Faults, Flash
     from .deploy.emulator import serve
 

@@ -2,7 +2,7 @@
 
 Data flows one way: YAML → ``Experiment`` (validated here) → frozen parameter objects
 (``to_walker``, ``to_settings``, ...) → physics. Defaults are Table I of the paper and the
-choices of MODEL.md; every field carries its unit in its description, so the JSON schema and
+choices of docs/model.md; every field carries its unit in its description, so the JSON schema and
 an editor's hover show them.
 """
 
@@ -67,7 +67,7 @@ class FootConfig(Strict):
 
 
 class RobotConfig(Strict):
-    """Mechanical parameters (Table I of the paper and MODEL.md's defaults)."""
+    """Mechanical parameters (Table I of the paper and docs/model.md's defaults)."""
 
     trunk: LinkConfig = Field(
         LinkConfig(mass=0.5, length=0.35, inertia=0.005),
@@ -113,7 +113,7 @@ class ActuatorConfig(Strict):
 
 
 class ContactConfig(Strict):
-    """The unilateral, frictional contact rules of MODEL.md."""
+    """The unilateral, frictional contact rules of docs/model.md."""
 
     friction: float = Field(0.8, gt=0.0, description="Coulomb friction coefficient μ.")
     scuff: Literal["fail", "ignore"] = Field(
@@ -237,7 +237,7 @@ class ActionsConfig(Strict):
 
 
 class PhaseGrid(Strict):
-    """A grid of one phase's actions in MODEL.md's effective terms.
+    """A grid of one phase's actions in docs/model.md's effective terms.
 
     The hip springs act in parallel on one angle (φ3 ≡ −φ1), so only K = k1 + k3 and the
     effective equilibrium φ* = (k1 φ̄1 − k3 φ̄3) / K move the robot; an entry (K, φ*, k4, φ̄4)
@@ -334,7 +334,7 @@ class FixedPointConfig(Strict):
 
 
 class LearnGaitConfig(Strict):
-    """Stage 1: Watkins's Q(λ) finds the target gait on flat floor (LEARNING.md)."""
+    """Stage 1: Watkins's Q(λ) finds the target gait on flat floor (docs/learning.md)."""
 
     beta: float = Field(0.2, gt=0.0, le=1.0, description="Learning rate β.")
     epsilon: float = Field(0.1, ge=0.0, le=1.0, description="Exploration ε.")
@@ -395,9 +395,9 @@ class FALConfig(Strict):
     )
     kind: Literal["steps", "uniform"] = Field(
         "steps",
-        description="Training floors' kind (MODEL.md, Terrain): 'steps', each foothold's height "
-        "changes from the last by d in [low, high] (the paper's floor); 'uniform', each foothold "
-        "in [low, high] on its own.",
+        description="Training floors' kind (docs/model.md, Terrain): 'steps', each foothold's "
+        "height changes from the last by d in [low, high] (the paper's floor); 'uniform', each "
+        "foothold in [low, high] on its own.",
     )
     low: float = Field(-0.04, description="Training floors: lowest d (see kind), m.")
     high: float = Field(0.02, description="Training floors: highest d (see kind), m.")
@@ -483,7 +483,7 @@ class EvaluateConfig(Strict):
 
 
 class JointCalibration(Strict):
-    """MACCEPA calibration of one joint, as PROTOCOL.md's CALIBRATION record carries it."""
+    """MACCEPA calibration of one joint, as docs/protocol.md's CALIBRATION record carries it."""
 
     lever_b: float = Field(0.02, gt=0.0, le=0.065, description="Lever arm B, m.")
     lever_c: float = Field(0.06, gt=0.0, le=0.065, description="Lever arm C, m.")
