@@ -18,7 +18,6 @@ learning. Run:
 from __future__ import annotations
 
 import argparse
-import itertools
 import time
 from pathlib import Path
 
@@ -28,8 +27,9 @@ from pdwctl import results
 from pdwctl.config import load_experiment
 from pdwctl.evaluate import EVAL_SEED_BASE
 from pdwctl.learning.train_fal import apply_offsets, target_from
+from pdwctl.search import StepSearch
 from pdwctl.walker import hybrid as hy
-from pdwctl.walker.simulate import Engine, Stepper
+from pdwctl.walker.simulate import Stepper
 from pdwctl.walker.terrain import Terrain
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -38,7 +38,7 @@ ROOT = Path(__file__).resolve().parent.parent
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("gait", type=Path, help="learn-gait or find-gait result: the target gait")
-    ap.add_argument("--experiment", type=Path, default=ROOT / "experiments" / "paper-uneven.yaml")
+    ap.add_argument("--experiment", default="paper-uneven", help="file or bundled name")
     ap.add_argument("--floors", type=int, default=20)
     ap.add_argument("--steps", type=int, default=20)
     ap.add_argument("--budget", type=int, default=15000, help="step simulations per floor (dfs)")
@@ -52,22 +52,9 @@ def main() -> None:
 
     exp = load_experiment(args.experiment)
     target = target_from(results.read_gait(args.gait))
-    engine = Engine(exp.to_walker(), exp.to_settings())
-    cfg = exp.fal
-    offsets = [np.array(u) for u in itertools.product(cfg.phi_hip, cfg.k_hip, cfg.phi_knee)]
-    widths = np.array([c[2] - c[1] for c in cfg.centres])
+    search = StepSearch(exp, target)  # greedy and depth first per step: pdwctl/search.py
+    engine, offsets, widths = search.engine, search.offsets, search.widths
     goal = target.fixed_point
-
-    def step(section: np.ndarray, heights: np.ndarray, u: np.ndarray) -> np.ndarray | None:
-        st = Stepper(engine, section, np.r_[heights, 0.0])
-        for p in range(3):
-            if st.advance(apply_offsets(target.actions[p], u)) != hy.OK:
-                return None
-        return st.post_heel[-1]
-
-    def children(section: np.ndarray, heights: np.ndarray) -> list[np.ndarray]:
-        kids = [s for s in (step(section, heights, u) for u in offsets) if s is not None]
-        return sorted(kids, key=lambda s: float(np.sum(((s - goal) / widths) ** 2)))
 
     print(f"target gait {args.gait}; {len(offsets)} offsets; {args.floors} floors per range")
     print("| floors | greedy: walk 20 | mean steps | dfs: walk 20 | deepest (mean) | s |")
@@ -80,26 +67,15 @@ def main() -> None:
             h = Terrain(kind=args.kind, low=low, high=high, seed=EVAL_SEED_BASE + k).footholds(
                 args.steps
             )
-            s, n = goal.copy(), 0
-            while n < args.steps:
-                kids = children(s, h[n : n + 3])
-                if not kids:
-                    break
-                s, n = kids[0], n + 1
-            g_ok += n >= args.steps
-            g_steps.append(n)
+            greedy = search.greedy(h, args.steps)
+            g_ok += greedy.walked
+            g_steps.append(greedy.deepest)
+            if not args.per_phase:
+                dfs = search.depth_first(h, args.steps, args.branch, args.budget)
+                d_ok += dfs.walked
+                d_deep.append(dfs.deepest)
+                continue
             evals, deepest = 0, 0
-
-            def dfs(s: np.ndarray, n: int, h: np.ndarray = h) -> bool:
-                nonlocal evals, deepest
-                deepest = max(deepest, n)
-                if n == args.steps:
-                    return True
-                if evals + len(offsets) > args.budget:
-                    return False
-                evals += len(offsets)
-                kids = children(s, h[n : n + 3])[: args.branch]
-                return any(dfs(c, n + 1, h) for c in kids)
 
             def dfs_phase(st: Stepper) -> bool:
                 nonlocal evals, deepest
@@ -120,11 +96,7 @@ def main() -> None:
                 kids.sort(key=lambda kid: kid[0])
                 return any(dfs_phase(c) for _, c in kids[: args.branch])
 
-            if args.per_phase:
-                d_ok += dfs_phase(Stepper(engine, goal.copy(), h))
-                d_deep.append(deepest)
-                continue
-            d_ok += dfs(goal.copy(), 0)
+            d_ok += dfs_phase(Stepper(engine, goal.copy(), h))
             d_deep.append(deepest)
         print(
             f"| U({low * 100:+g}, {high * 100:+g}) cm | {g_ok}/{args.floors} | "

@@ -696,12 +696,12 @@ def monitor(
                 task, completed=round(seconds * 10), description=f"recording ({count} frames)"
             )
 
-        payloads = record(host, period, duration, on_frames, wait)
+        payloads, problems = record(host, period, duration, on_frames, wait)
     records = [parse(p) for p in payloads]
     with results.result_file(output, "telemetry", 0, exp.to_yaml()) as f:
         results.write_telemetry(f, records, image)
     span = (records[-1]["time_ms"] - records[0]["time_ms"] + period) / 1000
-    for problem in host.problems:
+    for problem in problems:
         typer.echo(f"warning: {problem}; the {len(records)} frames received are kept", err=True)
     if span < duration - 1e-9:
         typer.echo(

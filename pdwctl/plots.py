@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -261,17 +259,12 @@ def _learning_curve(path: Path, outdir: Path, plt: Any) -> Path | None:
 
 
 def _save(fig: Any, path: Path, plt: Any) -> Path:
-    """A figure written whole or not at all (a temporary name beside it, then renamed)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part.png", dir=path.parent)
-    os.close(fd)
-    tmp = Path(name)
+    """A figure written whole or not at all (``results.replacing``)."""
     try:
-        fig.savefig(tmp)
-        tmp.replace(path)
+        with results.replacing(path, ".part.png") as tmp:
+            fig.savefig(tmp)
     finally:
         plt.close(fig)
-        tmp.unlink(missing_ok=True)
     return path
 
 
@@ -340,20 +333,15 @@ def animate_result(path: Path, output: Path, fps: int = 25) -> Path:
         return [*lines.values(), *arcs, label]
 
     anim = FuncAnimation(fig, draw, frames=frames, blit=False)
-    output.parent.mkdir(parents=True, exist_ok=True)
-    fd, name = tempfile.mkstemp(prefix=f".{output.name}.", suffix=".part.gif", dir=output.parent)
-    os.close(fd)
-    tmp = Path(name)
     try:
-        anim.save(tmp, writer=PillowWriter(fps=fps))
-        tmp.replace(output)
+        with results.replacing(output, ".part.gif") as tmp:
+            anim.save(tmp, writer=PillowWriter(fps=fps))
     except OSError as exc:
         from .errors import WriteError
 
         raise WriteError(f"{output}: could not write the animation ({exc})") from None
     finally:
         plt.close(fig)
-        tmp.unlink(missing_ok=True)  # an error (or Ctrl-C) leaves no partial GIF
     return output
 
 

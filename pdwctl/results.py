@@ -68,16 +68,33 @@ def source_commit() -> str | None:
 
 
 @contextlib.contextmanager
+def replacing(path: str | Path, suffix: str = ".part") -> Iterator[Path]:
+    """A temporary file of a unique name beside ``path`` to write; renamed onto ``path`` when
+    the block ends without error, removed in every case: concurrent writers never share a
+    temporary file, and a failure (or Ctrl-C) leaves the old file and nothing else."""
+    target = Path(path)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    fd, name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=suffix, dir=target.parent)
+    os.close(fd)
+    tmp = Path(name)
+    try:
+        yield tmp
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
+        os.replace(tmp, target)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+@contextlib.contextmanager
 def result_file(
     path: str | Path, kind: str, seed: int, config_yaml: str, command: str | None = None
 ) -> Iterator[h5py.File]:
-    """Open a new result file with RESULTS.md's root attributes; rename into place on success."""
+    """Open a new result file with docs/results.md's root attributes; in place on success."""
     target = Path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".part", dir=target.parent)
-    os.close(fd)
     try:
-        with h5py.File(tmp, "w") as f:
+        with replacing(target) as tmp, h5py.File(tmp, "w") as f:
             f.attrs["format_version"] = FORMAT_VERSION
             f.attrs["pdwctl_version"] = __version__
             f.attrs["kind"] = kind
@@ -89,19 +106,9 @@ def result_file(
             if commit:
                 f.attrs["source_commit"] = commit
             yield f
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, target)
     except OSError as exc:  # disk full, I/O error: h5py's and the rename's
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
         kept = "the old file is kept" if target.exists() else "nothing was written"
         raise WriteError(f"{target}: could not write the result ({exc}); {kept}") from None
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-        raise
 
 
 BYTES_PER_SAMPLE = 8 * (1 + 6 + 6 + 1 + 1 + 6 + 2 + 2 + 4)  # a /trajectory row, uncompressed
@@ -419,20 +426,6 @@ def check_writable(path: Path) -> None:
 
 
 def atomic_write(path: str | Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` through a temporary file of a unique name beside it, renamed
-    into place: concurrent writers never share a temporary file, and a failure leaves the old
-    file (and no temporary one)."""
-    target = Path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".part", dir=target.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, target)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-        raise
+    """Write ``data`` to ``path`` whole or not at all (``replacing``)."""
+    with replacing(path) as tmp:
+        tmp.write_bytes(data)

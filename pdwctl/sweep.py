@@ -110,19 +110,21 @@ def axis_marks(path: Path) -> dict[str, str]:
     }
 
 
-def checked_experiments(sweep_path: Path, sweep: SweepFile, exp: Experiment) -> None:
-    """Every run's experiment validates, or ConfigError naming the axis (file:line:column),
-    the field and the value, before any run starts."""
+def checked_experiments(sweep_path: Path, sweep: SweepFile, exp: Experiment) -> dict[int, str]:
+    """Every run's resolved experiment as YAML, by run index; or, before any run starts,
+    ConfigError naming the axis (file:line:column), the field and the value."""
     where = axis_marks(sweep_path)
     problems: list[str] = []
+    resolved: dict[int, str] = {}
     for run in runs_of(sweep):
         overrides = {k: v for k, v in run.values.items() if k != "seed"}
         try:
-            apply_overrides(exp, overrides, where)
+            resolved[run.index] = apply_overrides(exp, overrides, where).to_yaml()
         except ConfigError as exc:
             problems.extend(p for p in exc.problems if p not in problems)
     if problems:
         raise ConfigError(problems)
+    return resolved
 
 
 def runs_of(sweep: SweepFile) -> list[Run]:
@@ -296,7 +298,7 @@ def run_sweep(
         raise ConfigError([f"{sweep_path}: gait: train-fal needs a gait file"])
     if sweep.command == "evaluate" and policy is None:
         raise ConfigError([f"{sweep_path}: policy: evaluate needs a policy file"])
-    checked_experiments(sweep_path, sweep, exp)
+    resolved = checked_experiments(sweep_path, sweep, exp)
     runs = runs_of(sweep)
     (outdir / "runs").mkdir(parents=True, exist_ok=True)
     outcomes: dict[int, Outcome] = {}
@@ -305,10 +307,8 @@ def run_sweep(
     replaced: dict[int, str] = {}
     for run in runs:
         path = outdir / "runs" / f"{run.slug}.h5"
-        overrides = {k: v for k, v in run.values.items() if k != "seed"}
-        resolved = apply_overrides(exp, overrides).to_yaml() if overrides else exp.to_yaml()
         prints[run.index] = fingerprint(
-            sweep.command, resolved, run.values, {"gait": gait, "policy": policy}
+            sweep.command, resolved[run.index], run.values, {"gait": gait, "policy": policy}
         )
         state = run_state(path, prints[run.index])
         if state == "complete":

@@ -48,7 +48,6 @@ class Host:
         self.seq = 0
         self.reader = fr.FrameReader()
         self.resends = 0
-        self.problems: list[str] = []  # what went wrong in a monitor record that was kept
 
     def request(self, cmd: int, payload: bytes = b"", timeout: float | None = None) -> bytes:
         """Send a request and return the reply's payload after the status byte."""
@@ -244,14 +243,15 @@ def monitor(
     duration: float,
     on_frames: Callable[[int, float], None] | None = None,
     wait: float = 5.0,
-) -> list[bytes]:
+) -> tuple[list[bytes], list[str]]:
     """Start TELEMETRY and collect ``duration`` seconds of it, by the frames' own clock.
 
     The record spans the device times [t0, t0 + duration) of the first frame's t0, so a slow
     start (a device that takes a while to begin streaming) costs no recorded time. ``wait`` s
     is the longest silence tolerated, before the first frame and between frames: after it the
     record ends with what arrived (NoTelemetryError if nothing did). ``on_frames(count,
-    seconds)`` reports progress in recorded device seconds.
+    seconds)`` reports progress in recorded device seconds. Returns the payloads and what
+    went wrong on the way (a record that ended early is kept, and says why).
     """
     host.request(fr.TELEMETRY, struct.pack("<H", period_ms))
     payloads: list[bytes] = []
@@ -299,5 +299,4 @@ def monitor(
             "firmware stream telemetry, and is an image active?"
             + (f" ({'; '.join(dict.fromkeys(problems))})" if problems else "")
         )
-    host.problems = list(dict.fromkeys(problems))
-    return payloads
+    return payloads, list(dict.fromkeys(problems))

@@ -76,9 +76,10 @@ class FALWalker:
         self.widths = self.centres[:, 2] - self.centres[:, 1]
         self.rng = np.random.default_rng(seed)
         self.seed = seed
+        self.blocks = rule_blocks(cfg)
         self.fal = FAL(
             [np.array(cfg.phi_hip), np.array(cfg.k_hip), np.array(cfg.phi_knee)],
-            n_rules=N_RULES * rule_blocks(cfg),
+            n_rules=N_RULES * self.blocks,
             beta=cfg.beta,
             gamma=cfg.gamma,
             lam=cfg.lam,
@@ -89,9 +90,7 @@ class FALWalker:
 
     def alpha(self, step: int, phase: int, err: np.ndarray) -> np.ndarray:
         """The rules' truth values for a state error at the event starting ``phase``."""
-        return block_truth_values(
-            err, self.centres, block_of(self.cfg, step, phase), rule_blocks(self.cfg)
-        )
+        return block_truth_values(err, self.centres, block_of(self.cfg, step, phase), self.blocks)
 
     def error(self, phase: int, y: np.ndarray) -> np.ndarray:
         return self.target.state[phase - 1] - section_of(y)
