@@ -41,6 +41,10 @@ class ConfigError(PdwctlError):
         self.problems = problems
         super().__init__("\n".join(problems))
 
+    def __reduce__(self) -> tuple:
+        # rebuilt from its problems, not its message, when it crosses a process boundary
+        return (type(self), (self.problems,))
+
 
 class OutputPathError(PdwctlError):
     """A result could not be written where asked: checked before the work starts."""

@@ -201,3 +201,13 @@ def test_yaml_that_would_expand_or_nest_without_bound_is_refused_at_once(text, m
 
     with pytest.raises(ConfigError, match=re.escape(message)):
         parse_experiment(text, "x.yaml")
+
+
+def test_a_config_error_crosses_a_process_boundary_whole():
+    """Sweep and --seeds workers raise ConfigError in a child; unpickled in the driver it must
+    keep its lines (it was rebuilt from its message, one character per line)."""
+    import pickle
+
+    err = pickle.loads(pickle.dumps(ConfigError(["a.yaml:1:1: x: bad", "a.yaml:2:1: y: bad"])))
+    assert err.problems == ["a.yaml:1:1: x: bad", "a.yaml:2:1: y: bad"]
+    assert str(err) == "a.yaml:1:1: x: bad\na.yaml:2:1: y: bad"
