@@ -422,8 +422,20 @@ class FALConfig(Strict):
         description="'every_event': U chosen at C, M and F (the paper); 'per_step': U chosen "
         "at heel strike and held for the step, eq. 16 paid once a step. Beyond the paper.",
     )
+    keep: Literal["last", "best"] = Field(
+        "best",
+        description="Which advantages the result keeps: 'last', those after the final trial "
+        "(the paper); 'best', the best of eq. 17's start and every validate_every trials, by "
+        "the greedy policy's mean steps on validation floors (fresh: validation_floors floors "
+        "of the training kind and range from their own seed stream; fixed: the floor itself). "
+        "Beyond the paper: training that erodes a good start keeps the start.",
+    )
+    validate_every: int = Field(10, ge=1, description="'best': trials between validations.")
+    validation_floors: int = Field(
+        10, ge=1, le=1000, description="'best', fresh floors: floors per validation."
+    )
     trials: int = Field(100, ge=1, description="Training trials.")
-    steps_per_trial: int = Field(20, ge=1, description="Step cap of a trial.")
+    steps_per_trial: int = Field(20, ge=1, le=10_000, description="Step cap of a trial.")
     learned_window: int = Field(20, ge=1, description="Trials of the moving average.")
     learned_success: float = Field(
         0.8,

@@ -346,6 +346,9 @@ def write_fal_learning(f: h5py.File, run: Any, runs: list | None = None) -> None
     g.attrs["seed"] = run.seed
     g.attrs["learned_at"] = run.learned_at or -1
     g.attrs["interrupted"] = run.interrupted
+    if run.validation:  # fal.keep 'best': which trial's advantages /fal holds, and why
+        g.create_dataset("validation", data=np.asarray(run.validation, dtype=float))
+        g.attrs["kept_at"] = run.kept_at
     if runs:
         g.create_dataset("seeds", data=np.array([r.seed for r in runs], dtype=np.int64))
         g.create_dataset("return_all", data=np.array([r.returns for r in runs], dtype=float))

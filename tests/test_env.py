@@ -102,7 +102,8 @@ def test_fal_through_the_env_gives_the_direct_paths_numbers():
     from pdwctl.learning.train_fal import target_from, train_fal
     from pdwctl.walker.simulate import Engine
 
-    exp = apply_overrides(experiment("paper-uneven"), {"fal.trials": 12})
+    # the env walks the learning loop; fal.keep's selection is the trainer's, above it
+    exp = apply_overrides(experiment("paper-uneven"), {"fal.trials": 12, "fal.keep": "last"})
     g = find_gait(
         Engine(exp.to_walker(), exp.to_settings()), exp.actions.array(), exp.initial.section()
     )

@@ -249,3 +249,31 @@ def test_a_policy_with_per_phase_rules_is_not_exported_as_the_papers(tmp_path, g
         app, ["evaluate", str(plain), "--policy", str(policy), "-o", str(ev)]
     )
     assert result.exit_code == 0, result.output
+
+
+def test_keep_best_holds_the_best_validated_advantages_never_worse_than_the_start(gait_file):
+    """fal.keep 'best' (the default): /fal holds the advantages of the best validation, which
+    is at least eq. 17's start; 'last' keeps the final trial's and validates nothing."""
+    from conftest import experiment
+
+    from pdwctl import results
+    from pdwctl.config import apply_overrides
+    from pdwctl.learning.train_fal import FALWalker, target_from, train_fal
+
+    target = target_from(results.read_gait(gait_file))
+    over = {"fal.trials": 25, "fal.validate_every": 10, "fal.validation_floors": 4}
+    exp = apply_overrides(experiment("paper-uneven"), over)
+    run = train_fal(exp, target, 11)
+    assert [t for t, _ in run.validation] == [0, 10, 20, 25]
+    scores = dict(run.validation)
+    assert scores[run.kept_at] == max(scores.values()) >= scores[0]
+    walker = FALWalker(exp, target, 11)
+    for lr, w in zip(walker.fal.learners, run.w, strict=True):
+        lr.w_[...] = w
+    assert walker.validate(walker.validation_floors()) == scores[run.kept_at]
+    seeds = {t.seed for t in walker.validation_floors()}
+    assert not seeds & {walker.floor(k).seed for k in range(25)}  # not a training floor
+
+    last = train_fal(apply_overrides(exp, {"fal.keep": "last"}), target, 11)
+    assert last.validation == [] and last.kept_at is None
+    assert last.steps == run.steps  # validation walks draw nothing from the learner's stream

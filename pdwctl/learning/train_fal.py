@@ -24,6 +24,9 @@ from .fal import FAL, init_advantages
 from .fuzzy import N_RULES, rule_centre, truth_values
 
 FLOOR_SEED_BASE = 1_000_000  # training floors: FLOOR_SEED_BASE · (seed + 1) + trial
+# validation floors of fal.keep 'best': VALIDATION_FLOOR_BASE + k, the same for every seed,
+# apart from training floors, evaluate's held-out floors (1e9 on) and the examples' (2e9 on)
+VALIDATION_FLOOR_BASE = 3_000_000_000
 
 
 @dataclass(frozen=True)
@@ -57,6 +60,9 @@ class FALRun:
     success: list[bool] = field(default_factory=list)
     learned_at: int | None = None
     interrupted: bool = False
+    # fal.keep 'best': (trial, greedy mean steps on the validation floors); 0 is eq. 17's start
+    validation: list[tuple[int, float]] = field(default_factory=list)
+    kept_at: int | None = None  # the trial whose advantages w holds (None: the last)
 
     @property
     def trials(self) -> int:
@@ -146,6 +152,31 @@ class FALWalker:
             else FLOOR_SEED_BASE * (self.seed + 1) + trial
         )
         return Terrain(kind=cfg.kind, low=cfg.low, high=cfg.high, seed=seed)
+
+    def validation_floors(self) -> list[Terrain]:
+        """The floors fal.keep 'best' judges on: the fixed floor itself, or fresh ones of the
+        training kind and range from their own seed stream."""
+        cfg = self.cfg
+        if cfg.floors == "fixed":
+            return [self.floor(0)]
+        return [
+            Terrain(kind=cfg.kind, low=cfg.low, high=cfg.high, seed=VALIDATION_FLOOR_BASE + k)
+            for k in range(cfg.validation_floors)
+        ]
+
+    def validate(self, floors: list[Terrain]) -> float:
+        """The greedy policy's mean steps over ``floors`` (each capped at steps_per_trial)."""
+        from ..walker.simulate import simulate
+
+        values = [lr.values for lr in self.fal.learners]
+        w = [lr.w_ for lr in self.fal.learners]
+        policy = greedy_controller(w, values, self.centres, self.target, self.cfg)
+        cap = self.cfg.steps_per_trial
+        walks = [
+            simulate(self.engine, policy, self.target.fixed_point, t, cap, record=False)
+            for t in floors
+        ]
+        return float(np.mean([min(walk.steps, cap) for walk in walks]))
 
     def trial(self, terrain: Terrain) -> tuple[float, int]:
         """One learning walk over ``terrain``; returns (return, steps)."""
@@ -243,6 +274,11 @@ def train_fal(
     walker.initialise()
     run = FALRun(seed=seed, w=[lr.w_ for lr in walker.fal.learners])
     cfg = exp.fal
+    keep_best = cfg.keep == "best"
+    if keep_best:
+        floors = walker.validation_floors()
+        run.validation.append((0, walker.validate(floors)))
+        best = (run.validation[0][1], 0, [lr.w_.copy() for lr in walker.fal.learners])
     with graceful_interrupt() as stop:
         for trial in range(cfg.trials):
             if stop.requested:
@@ -266,12 +302,20 @@ def train_fal(
                 and np.mean(window) >= cfg.learned_success
             ):
                 run.learned_at = trial + 1
+            if keep_best and ((trial + 1) % cfg.validate_every == 0 or trial + 1 == cfg.trials):
+                score = walker.validate(floors)
+                run.validation.append((trial + 1, score))
+                if score > best[0]:  # strictly better: a tie keeps the earlier advantages
+                    best = (score, trial + 1, [lr.w_.copy() for lr in walker.fal.learners])
             if on_trial:
                 try:
                     on_trial(trial + 1, ret, steps, run.success[-1])
                 except KeyboardInterrupt:
                     stop.requested = True
-    run.w = [lr.w_.copy() for lr in walker.fal.learners]
+    if keep_best:
+        run.kept_at, run.w = best[1], best[2]
+    else:
+        run.w = [lr.w_.copy() for lr in walker.fal.learners]
     return run
 
 
