@@ -48,6 +48,8 @@ BOUND_RANGES = (
     ("uniform", -0.04, 0.02),
 )
 PAPER_FLOOR = ("steps", -0.04, 0.02)
+STEPS_1CM = ("steps", -0.01, 0.01)
+MODERATE_RANGE = ("uniform", -0.01, 0.01)
 MODERATE = "uniform_-0.01_0.01"
 
 
@@ -122,6 +124,23 @@ def reproduce(outdir: Path, executor: Executor, quick: bool = False) -> Path:
     eval_file = _stage(outdir, "evaluate", base, executor, {"seed": [0]}, policy=str(fal_files[0]))[
         0
     ]
+    paper_exp = yaml.safe_load(base.read_text(encoding="utf-8"))
+    paper_exp["evaluate"] = {"terrains": size["floors"], "ranges": [list(PAPER_FLOOR)]}
+    paper_base = outdir / "experiment-paper.yaml"
+    paper_base.write_text(yaml.safe_dump(paper_exp, sort_keys=False))
+    paper_evals = [
+        _stage(
+            outdir,
+            "evaluate",
+            paper_base,
+            executor,
+            {"seed": [0]},
+            f"paper/evaluate-{p.stem}",
+            policy=str(p),
+        )[0]
+        for p in fal_files
+    ]
+    steps_1cm = _steps_1cm(outdir, executor, size, base, target)
     moderate = _moderate(outdir, executor, size, target)
     bounds = _bounds(base, executor, size, target)
     fixed = _fixed(outdir, base, executor, size, target, bounds)
@@ -130,6 +149,7 @@ def reproduce(outdir: Path, executor: Executor, quick: bool = False) -> Path:
     text = _report(
         gait_files, target, fal_files, eval_file, moderate, figures, time.monotonic() - t0, quick
     )
+    text += _fresh_section(paper_evals, steps_1cm, bounds)
     text += _bounds_section(bounds, fixed, size)
     results.atomic_write(report, text.encode("utf-8"))
     return report
@@ -140,12 +160,34 @@ def _moderate(outdir: Path, executor: Executor, size: dict, target: Path) -> lis
     every seed evaluated on held-out ±1 cm floors."""
     exp = yaml.safe_load(bundled.experiment("fal-moderate").read_text(encoding="utf-8"))
     exp["fal"]["trials"] = size["moderate_trials"]
-    exp["evaluate"] = {"terrains": size["floors"], "ranges": [["uniform", -0.01, 0.01]]}
-    base = outdir / "experiment-moderate.yaml"
+    return _train_and_evaluate(outdir, executor, size, target, exp, "moderate", MODERATE_RANGE)
+
+
+def _steps_1cm(outdir: Path, executor: Executor, size: dict, base: Path, target: Path) -> list:
+    """The issue's second fresh-floor claim: FAL trained as the paper's (100 trials) but on
+    fresh `steps` ±1 cm floors, every seed evaluated on held-out `steps` ±1 cm floors."""
+    exp = yaml.safe_load(base.read_text(encoding="utf-8"))
+    low, high = STEPS_1CM[1:]
+    exp["fal"] = {**exp.get("fal", {}), "kind": "steps", "low": low, "high": high}
+    return _train_and_evaluate(outdir, executor, size, target, exp, "steps-1cm", STEPS_1CM)
+
+
+def _train_and_evaluate(
+    outdir: Path,
+    executor: Executor,
+    size: dict,
+    target: Path,
+    exp: dict,
+    folder: str,
+    floor: tuple[str, float, float],
+) -> list[Path]:
+    """train-fal over the seeds with ``exp``, then each seed's policy evaluated on ``floor``."""
+    exp["evaluate"] = {"terrains": size["floors"], "ranges": [list(floor)]}
+    base = outdir / f"experiment-{folder}.yaml"
     base.write_text(yaml.safe_dump(exp, sort_keys=False))
     seeds = {"seed": list(range(size["fal_seeds"]))}
     policies = _stage(
-        outdir, "train-fal", base, executor, seeds, "moderate/train-fal", gait=str(target)
+        outdir, "train-fal", base, executor, seeds, f"{folder}/train-fal", gait=str(target)
     )
     return [
         _stage(
@@ -154,11 +196,23 @@ def _moderate(outdir: Path, executor: Executor, size: dict, target: Path) -> lis
             base,
             executor,
             {"seed": [0]},
-            f"moderate/evaluate-{p.stem}",
+            f"{folder}/evaluate-{p.stem}",
             policy=str(p),
         )[0]
         for p in policies
     ]
+
+
+def _per_seed(files: list[Path], floor: str) -> tuple[list[float], list[float], int]:
+    """Each evaluation's FAL and open-loop success rates on ``floor``, and its floor count."""
+    fal, open_loop, n = [], [], 0
+    for f in files:
+        with results.open_result(f) as h:
+            row = h["evaluation"][floor]
+            fal.append(float(row["fal"].attrs["success_rate"]))
+            open_loop.append(float(row["open_loop"].attrs["success_rate"]))
+            n = int(row["fal"]["steps"].shape[0])
+    return fal, open_loop, n
 
 
 def bound_task(exp_yaml: str, gait_file: str, kind: str, low: float, high: float, k: int) -> dict:
@@ -214,6 +268,44 @@ def _fixed(
     return _stage(
         outdir, "train-fal", fixed_base, executor, axes, "fixed/train-fal", gait=str(target)
     )
+
+
+def _fresh_section(paper: list[Path], steps_1cm: list[Path], bounds: dict) -> str:
+    """REPORT.md's per-seed fresh-floor claims, each beside open loop and the search bounds."""
+    from .evaluate import range_name
+    from .plots import range_label
+
+    lines = [
+        "",
+        "## Fresh floors, every seed (`fal.floors: fresh`)",
+        "",
+        "Each train-fal seed's policy on held-out floors it never saw, beside open loop on the "
+        "same floors, and what a search over FAL's action set walks on the first held-out "
+        "floors of the range (next section). The issue's bar: FAL beats open loop by at least "
+        "20 points on every seed.",
+        "",
+        "| floor | trained on | FAL, per seed | open loop | seeds ≥ open loop + 20 points "
+        "| search with foresight (greedy / depth first) | without foresight |",
+        "| --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for files, floor, trained in (
+        (paper, PAPER_FLOOR, "`steps` −4/+2 cm, 100 trials"),
+        (steps_1cm, STEPS_1CM, "`steps` ±1 cm, 100 trials"),
+    ):
+        fal, open_loop, n = _per_seed(files, range_name(*floor))
+        beat = sum(f >= o + 0.2 for f, o in zip(fal, open_loop, strict=True))
+        b = bounds.get(floor, [])
+        greedy, dfs, blind = (
+            f"{sum(r[k] for r in b)}/{len(b)}"
+            for k in ("greedy", "depth_first", "without_foresight")
+        )
+        lines.append(
+            f"| {floor[0]} {range_label(range_name(*floor))} ({n} floors) | {trained} | "
+            + ", ".join(f"{r:.0%}" for r in fal)
+            + f" | {np.mean(open_loop):.0%} | {beat}/{len(fal)} | "
+            f"{greedy} / {dfs} | {blind} |"
+        )
+    return "\n".join(lines) + "\n"
 
 
 def _bounds_section(bounds: dict, fixed: list[Path], size: dict) -> str:

@@ -1,0 +1,7 @@
+axes:
+  seed:
+  - 0
+command: evaluate
+experiment: ../../experiment-steps-1cm.yaml
+name: evaluate
+policy: ../train-fal/runs/0003_seed=3.h5
