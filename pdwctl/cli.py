@@ -14,6 +14,7 @@ import typer
 
 from . import config
 from .errors import NoGaitError, PdwctlError, RunsFailedError
+from .interrupt import graceful_interrupt
 
 app = typer.Typer(
     name="pdwctl",
@@ -72,6 +73,7 @@ def _output(exp: config.Experiment, kind: str, given: Path | None) -> Path:
 @contextmanager
 def _bar(total: int, what: str, time_left: bool = False) -> Iterator[tuple[Any, Any]]:
     """A rich progress bar on stderr when it is a terminal; silent elsewhere."""
+    from rich.console import Console
     from rich.progress import (
         BarColumn,
         MofNCompleteColumn,
@@ -87,6 +89,7 @@ def _bar(total: int, what: str, time_left: bool = False) -> Iterator[tuple[Any, 
         MofNCompleteColumn(),
         clock,
         transient=True,
+        console=Console(stderr=True),  # rich's default is stdout, which a user may redirect
         disable=not sys.stderr.isatty(),
     ) as bar:
         yield bar, bar.add_task(what, total=total)
@@ -149,12 +152,20 @@ def simulate(
         )
     n = exp.simulation.steps
     out = _output(exp, "simulation", output)
-    with _step_progress(n, "walking") as on_step:
-        sim = run_simulation(exp, n, on_step)
+    with (
+        graceful_interrupt("stopping after this step; Ctrl-C again to stop at once") as stop,
+        _step_progress(n, "walking") as on_step,
+    ):
+        sim = run_simulation(exp, n, on_step, lambda: stop.requested)
     results.check_space(out, sim.expanded.t.size)
     with results.result_file(out, "simulation", 0, exp.to_yaml()) as f:
         results.write_trajectory(f, sim.expanded, sim.walk, sim.outcome)
     typer.echo(f"{summary_line(sim.outcome)} -> {out}")
+    if sim.outcome["interrupted"]:
+        typer.echo(
+            f"interrupted after {sim.walk.steps} of {n} steps; the file holds them", err=True
+        )
+        raise typer.Exit(130)
 
 
 @app.command("find-gait")
@@ -430,8 +441,15 @@ def evaluate(
     cfg = exp.evaluate
     out = _output(exp, "evaluation", output)
     n_jobs = len(cfg.ranges) * (3 if fal else 2)
-    with _bar(n_jobs, "evaluating") as (bar, task):
-        table = run_eval(exp, target, fal, lambda *_: bar.advance(task))
+    with (
+        graceful_interrupt(
+            "stopping after this floor range's controller; Ctrl-C again to stop at once"
+        ) as stop,
+        _bar(n_jobs, "evaluating") as (bar, task),
+    ):
+        table = run_eval(exp, target, fal, lambda *_: bar.advance(task), lambda: stop.requested)
+    done = sum(len(c) for c in table.values())
+    table = {name: c for name, c in table.items() if c}
     first = EVAL_SEED_BASE + cfg.seed * 10**6
     attrs = {
         "floor_seeds": f"{first}..{first + cfg.terrains - 1}",
@@ -439,7 +457,11 @@ def evaluate(
         "steps_required": cfg.steps,
         "baseline": f"swing-hip equilibrium offset -({cfg.baseline_rate_gain} x stance-rate "
         f"error + {cfg.baseline_angle_gain} x stance-angle error)",
+        "interrupted": done < n_jobs,
     }
+    if done == 0:
+        typer.echo("interrupted before any evaluation finished; nothing was written", err=True)
+        raise typer.Exit(130)
     with results.result_file(out, "evaluation", cfg.seed, exp.to_yaml()) as f:
         results.write_evaluation(f, table, attrs)
     typer.echo(
@@ -463,6 +485,13 @@ def evaluate(
                 f"{r['cost_of_transport']:6.3f}  {fails}"
             )
     typer.echo(f"-> {out}")
+    if done < n_jobs:
+        typer.echo(
+            f"interrupted after {done} of {n_jobs} (floor range, controller) evaluations; the "
+            "file holds them",
+            err=True,
+        )
+        raise typer.Exit(130)
 
 
 @app.command()

@@ -108,8 +108,11 @@ def evaluate(
     target: TargetGait,
     fal: dict[str, np.ndarray] | None,
     on_done: Callable[[str, str], None] | None = None,
+    stop: Callable[[], bool] | None = None,
 ) -> dict[str, dict[str, dict[str, Any]]]:
-    """Per floor range and controller, the summary of RESULTS.md's /evaluation."""
+    """Per floor range and controller, the summary of RESULTS.md's /evaluation. ``stop`` is
+    asked after every (range, controller): True ends the evaluation with what is done (a
+    range left out whole, or in part: the controllers it has)."""
     cfg = exp.evaluate
     engine = Engine(exp.to_walker(), exp.to_settings())
     controllers: dict[str, Any] = {
@@ -136,4 +139,6 @@ def evaluate(
             out[name][cname] = {**s.summary(), "steps": s.steps, "failure": s.failures}
             if on_done:
                 on_done(name, cname)
+            if stop is not None and stop():
+                return out
     return out

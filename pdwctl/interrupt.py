@@ -8,6 +8,7 @@ of work (trials) and stop cleanly, keeping what they have.
 from __future__ import annotations
 
 import signal
+import sys
 import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -21,8 +22,16 @@ class StopRequest:
         self.requested = False
 
 
+# pool workers set this: the driver, not each of its workers, tells the user
+quiet = False
+
+
 @contextmanager
-def graceful_interrupt() -> Iterator[StopRequest]:
+def graceful_interrupt(
+    what: str = "stopping after the work in hand; Ctrl-C again to stop at once",
+) -> Iterator[StopRequest]:
+    """Within the block the first Ctrl-C sets ``requested`` and says ``what`` on stderr;
+    a second raises KeyboardInterrupt."""
     stop = StopRequest()
     if threading.current_thread() is not threading.main_thread():
         yield stop
@@ -32,6 +41,9 @@ def graceful_interrupt() -> Iterator[StopRequest]:
         if stop.requested:
             raise KeyboardInterrupt
         stop.requested = True
+        if not quiet:
+            sys.stderr.write(f"\npdwctl: {what}\n")
+            sys.stderr.flush()
 
     previous = signal.signal(signal.SIGINT, handler)
     try:

@@ -15,6 +15,9 @@ PR_SET_PDEATHSIG = 1
 
 
 def _die_with_parent(parent: int) -> None:
+    from . import interrupt
+
+    interrupt.quiet = True  # the driver says what a Ctrl-C does, not each worker
     try:
         import ctypes
 

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import contextlib
 import datetime as _dt
+import glob
 import json
 import os
 import shutil
@@ -74,7 +75,10 @@ def replacing(path: str | Path, suffix: str = ".part") -> Iterator[Path]:
     temporary file, and a failure (or Ctrl-C) leaves the old file and nothing else."""
     target = Path(path)
     target.parent.mkdir(parents=True, exist_ok=True)
-    fd, name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=suffix, dir=target.parent)
+    remove_stale_temporaries(target, suffix)
+    fd, name = tempfile.mkstemp(
+        prefix=f".{target.name}.{os.getpid()}.", suffix=suffix, dir=target.parent
+    )
     os.close(fd)
     tmp = Path(name)
     try:
@@ -85,6 +89,30 @@ def replacing(path: str | Path, suffix: str = ".part") -> Iterator[Path]:
         os.replace(tmp, target)
     finally:
         tmp.unlink(missing_ok=True)
+
+
+def remove_stale_temporaries(target: Path, suffix: str = ".part") -> list[Path]:
+    """Remove the temporaries that a killed writer of ``target`` left (SIGKILL, power loss):
+    their names carry the writer's process id, and a live writer's are left alone."""
+    removed = []
+    prefix = f".{target.name}."
+    for tmp in target.parent.glob(f"{glob.escape(prefix)}*{glob.escape(suffix)}"):
+        pid = tmp.name[len(prefix) :].split(".", 1)[0]
+        if not pid.isdigit() or _alive(int(pid)):
+            continue
+        tmp.unlink(missing_ok=True)
+        removed.append(tmp)
+    return removed
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's process
+        return True
+    return True
 
 
 @contextlib.contextmanager

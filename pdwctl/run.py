@@ -21,9 +21,13 @@ class Simulation:
 
 
 def run_simulation(
-    exp: Experiment, steps: int | None = None, on_step: Callable[[int, str], None] | None = None
+    exp: Experiment,
+    steps: int | None = None,
+    on_step: Callable[[int, str], None] | None = None,
+    stop: Callable[[], bool] | None = None,
 ) -> Simulation:
-    """Walk the experiment's robot from its initial state with its per-phase actions."""
+    """Walk the experiment's robot from its initial state with its per-phase actions;
+    ``stop`` (asked after every step) ends the walk early, and the outcome says so."""
     engine = Engine(exp.to_walker(), exp.to_settings())
     n = steps if steps is not None else exp.simulation.steps
     walk = simulate(
@@ -34,9 +38,13 @@ def run_simulation(
         n,
         stance_leg=exp.initial.stance_leg,
         on_step=on_step,
+        stop=stop,
     )
     ex = expand(walk)
-    return Simulation(walk, ex, outcome(engine, walk, ex))
+    done = outcome(engine, walk, ex)
+    if stop is not None:
+        done["interrupted"] = not walk.failure and walk.steps < n
+    return Simulation(walk, ex, done)
 
 
 def outcome(engine: Engine, walk: Walk, ex: Expanded) -> dict[str, Any]:

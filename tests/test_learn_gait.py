@@ -3,14 +3,12 @@
 from __future__ import annotations
 
 import signal
-import subprocess
-import sys
-import time
 
 import h5py
 import numpy as np
 import pytest
-from conftest import EXPERIMENTS, ROOT, experiment
+from conftest import EXPERIMENTS, experiment
+from signals import signal_when
 from typer.testing import CliRunner
 
 from pdwctl.cli import app
@@ -148,17 +146,12 @@ def test_interrupted_run_resumes_to_the_same_result():
 def test_ctrl_c_keeps_a_valid_file_and_says_how_to_resume(tmp_path):
     exp = small(tmp_path, trials=100000, fixed_point={"angle_tol": 1e-12, "rate_tol": 1e-12})
     out = tmp_path / "partial.h5"
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "pdwctl", "learn-gait", str(exp), "-o", str(out)],
-        cwd=ROOT,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
+    # the signal goes once the progress bar shows a finished trial: no sleep to guess it
+    code, _, err = signal_when(
+        ["learn-gait", str(exp), "-o", str(out)], b"best walk", [signal.SIGINT]
     )
-    time.sleep(8)
-    proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 130, err
+    assert code == 130, err
+    assert "Traceback" not in err
     assert "--resume" in err
     with h5py.File(out) as f:
         assert f["learning"].attrs["interrupted"]

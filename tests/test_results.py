@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import h5py
 import numpy as np
 import pytest
@@ -194,3 +196,37 @@ def test_plot_and_animate_leave_no_partial_files_or_empty_folders(sim_file, tmp_
     result = CliRunner().invoke(app, ["animate", str(sim_file), "-o", str(gifs / "w.gif")])
     assert result.exit_code == 8 and "could not write the animation" in result.stderr
     assert list(gifs.iterdir()) == []
+
+
+def test_a_killed_writers_temporary_is_removed_by_the_next_write(tmp_path):
+    """SIGKILL leaves the temporary (no finally runs); the next write of the same file removes
+    it, and leaves a live writer's alone."""
+    import os
+    import signal
+    import subprocess
+    import sys
+
+    target = tmp_path / "run.h5"
+    target.write_bytes(b"old")
+    code = (
+        "import sys, time\n"
+        "from pdwctl import results\n"
+        f"with results.replacing({str(target)!r}) as tmp:\n"
+        "    tmp.write_bytes(b'half')\n"
+        "    print(tmp, flush=True)\n"
+        "    time.sleep(600)\n"
+    )
+    child = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
+    left = Path(child.stdout.readline().strip())
+    assert left.exists()
+    live = tmp_path / f".run.h5.{os.getpid()}.abc.part"  # a live writer's (ours)
+    live.write_bytes(b"")
+    child.send_signal(signal.SIGKILL)
+    child.wait()
+    assert left.exists() and target.read_bytes() == b"old"  # the kill left it
+
+    with results.replacing(target) as tmp:
+        tmp.write_bytes(b"new")
+    assert target.read_bytes() == b"new"
+    assert not left.exists()
+    assert live.exists()

@@ -304,11 +304,13 @@ def simulate(
     stance_leg: int = 0,
     record: bool = True,
     on_step: Callable[[int, str], None] | None = None,
+    stop: Callable[[], bool] | None = None,
 ) -> Walk:
     """Walk up to ``n_steps`` steps from a post-heel-strike ``section`` state.
 
     ``actions`` is either fixed per-phase settings (3, 6) or a policy
-    ``(step, phase, y, par) -> action`` asked at every event.
+    ``(step, phase, y, par) -> action`` asked at every event. ``stop`` is asked after every
+    completed step: True ends the walk there (Ctrl-C), the steps done kept.
     """
     st = Stepper(engine, section, terrain.footholds(n_steps), stance_leg, record)
     fixed = None if callable(actions) else np.asarray(actions, dtype=float)
@@ -319,8 +321,11 @@ def simulate(
             if on_step:
                 on_step(step, st.failure)
             break
-        if st.step > step and on_step:
-            on_step(step, "")
+        if st.step > step:
+            if on_step:
+                on_step(step, "")
+            if stop is not None and st.step < n_steps and stop():
+                break
     return st.walk()
 
 
