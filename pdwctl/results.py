@@ -136,7 +136,9 @@ def result_file(
             yield f
     except OSError as exc:  # disk full, I/O error: h5py's and the rename's
         kept = "the old file is kept" if target.exists() else "nothing was written"
-        raise WriteError(f"{target}: could not write the result ({exc}); {kept}") from None
+        # h5py's own message runs over several lines of its internals: the errno says it
+        reason = os.strerror(exc.errno) if exc.errno else " ".join(str(exc).split())
+        raise WriteError(f"{target}: could not write the result ({reason}); {kept}") from None
 
 
 BYTES_PER_SAMPLE = 8 * (1 + 6 + 6 + 1 + 1 + 6 + 2 + 2 + 4)  # a /trajectory row, uncompressed

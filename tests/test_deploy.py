@@ -8,6 +8,7 @@ import sys
 import threading
 import time
 from pathlib import Path
+from typing import ClassVar
 
 import numpy as np
 import pytest
@@ -123,26 +124,40 @@ def test_a_silent_device_fails_in_the_stated_time(tmp_path, images):
 
 
 class Bench:
-    """An in-process emulator thread on a real pty, for the many-run tests."""
+    """An in-process emulator thread on a real pty, for the many-run tests; it serves until
+    the test ends (a fixed lifetime in seconds would fail a test on a slow machine)."""
 
     count = 0
+    running: ClassVar[list[Bench]] = []
 
-    def __init__(self, tmp: Path, faults: Faults, flash: Flash, lifetime: float = 4.0) -> None:
+    def __init__(self, tmp: Path, faults: Faults, flash: Flash) -> None:
         Bench.count += 1
         self.link = tmp / f"tty{Bench.count}"
         self.device = Device(flash)
+        self.stop = threading.Event()
         self.thread = threading.Thread(
             target=serve,
             args=(self.link, faults, self.device),
-            kwargs={"stop_after": lifetime},
+            kwargs={"stop": self.stop},
             daemon=True,
         )
         self.thread.start()
+        Bench.running.append(self)
         while not self.link.exists():
             time.sleep(0.01)
 
     def host(self, **kw) -> Host:
         return Host(open_port(str(self.link), 115200, 0.2), **kw)
+
+
+@pytest.fixture(autouse=True)
+def _benches_end_with_their_test():
+    yield
+    for bench in Bench.running:
+        bench.stop.set()
+    for bench in Bench.running:
+        bench.thread.join(timeout=30)  # a bound on a hung thread, not a speed
+    Bench.running.clear()
 
 
 def request_stream(image: bytes) -> list[int]:
@@ -453,7 +468,7 @@ def test_monitor_keeps_what_it_received_when_frames_go_wrong_or_the_device_goes_
         return p + b"\0\0" if round(t * 1000) % 100 == 50 else p
 
     monkeypatch.setattr(telemetry, "payload", sometimes_long)
-    bench = Bench(tmp_path, Faults(), Flash(), lifetime=60.0)
+    bench = Bench(tmp_path, Faults(), Flash())
     bench.host().flash(images[0][1])
     handle = bench.device.handle
 

@@ -295,3 +295,49 @@ def test_8_a_full_disk_keeps_the_old_file_and_leaves_no_part(tmp_path, monkeypat
     assert "Traceback" not in failed.output
     assert out.read_bytes() == before
     assert [p.name for p in tmp_path.iterdir()] == ["sim.h5"]  # no .part left
+
+
+@pytest.fixture
+def full_filesystem(tmp_path):
+    """A real 512 KB tmpfs, filled up, where the machine lets us mount one (root, no
+    container veto); otherwise the injected ENOSPC above is the test."""
+    import subprocess
+
+    mnt = tmp_path / "small"
+    mnt.mkdir()
+    made = subprocess.run(
+        ["mount", "-t", "tmpfs", "-o", "size=512k", "tmpfs", str(mnt)], capture_output=True
+    )
+    if made.returncode != 0:
+        pytest.skip("cannot mount a small filesystem here")
+    try:
+        yield mnt
+    finally:
+        subprocess.run(["umount", "-l", str(mnt)], capture_output=True)
+
+
+def test_8_on_a_real_full_filesystem(full_filesystem):
+    import os
+    import subprocess
+    import sys
+
+    old = full_filesystem / "gait.h5"
+    assert run("find-gait", PAPER, "-o", str(old)).exit_code == 0
+    before = old.read_bytes()
+    fd = os.open(full_filesystem / "filler", os.O_WRONLY | os.O_CREAT)
+    try:  # fill it to the last block
+        while os.write(fd, b"\0" * 4096):
+            pass
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+    for args in (["find-gait", PAPER, "-o", str(old)], ["simulate", PAPER, "-o", str(old)]):
+        proc = subprocess.run(
+            [sys.executable, "-m", "pdwctl", *args], capture_output=True, text=True
+        )
+        assert proc.returncode == 8, proc.stderr
+        lines = proc.stderr.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith(str(old)), proc.stderr
+        assert old.read_bytes() == before
+        assert sorted(p.name for p in full_filesystem.iterdir()) == ["filler", "gait.h5"]

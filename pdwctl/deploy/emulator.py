@@ -23,8 +23,9 @@ def serve(
     stop_after: float | None = None,
     experiment: Any = None,
     speed: float = 1.0,
+    stop: threading.Event | None = None,
 ) -> Device:
-    """Answer requests on a pty until killed (or ``stop_after`` seconds).
+    """Answer requests on a pty until killed (or ``stop_after`` seconds, or ``stop`` is set).
 
     With TELEMETRY on, the robot of ``experiment`` (default: the bundled paper-flat) walks
     with the active image's policy in Q10 and its state streams as frames 0x90, paced in
@@ -52,7 +53,9 @@ def serve(
     t0 = time.monotonic()
     stream: dict[str, Any] | None = None
     try:
-        while stop_after is None or time.monotonic() - t0 < stop_after:
+        while (stop_after is None or time.monotonic() - t0 < stop_after) and not (
+            stop is not None and stop.is_set()
+        ):
             stream = _telemetry(device, master, stream, experiment, speed, walks)
             ready, _, _ = select.select([master], [], [], 0.002 if stream else 0.2)
             if not ready:
