@@ -207,11 +207,10 @@ def _per_seed(files: list[Path], floor: str) -> tuple[list[float], list[float], 
     """Each evaluation's FAL and open-loop success rates on ``floor``, and its floor count."""
     fal, open_loop, n = [], [], 0
     for f in files:
-        with results.open_result(f) as h:
-            row = h["evaluation"][floor]
-            fal.append(float(row["fal"].attrs["success_rate"]))
-            open_loop.append(float(row["open_loop"].attrs["success_rate"]))
-            n = int(row["fal"]["steps"].shape[0])
+        row = results.read_evaluation(f)[0][floor]
+        fal.append(float(row["fal"]["success_rate"]))
+        open_loop.append(float(row["open_loop"]["success_rate"]))
+        n = int(row["fal"]["steps"].shape[0])
     return fal, open_loop, n
 
 
@@ -232,6 +231,7 @@ def bound_task(exp_yaml: str, gait_file: str, kind: str, low: float, high: float
     return {
         "seed": floor.seed,
         "greedy": search.greedy(h, n).walked,
+        "per_output": search.greedy_per_output(h, n).walked,
         "depth_first": dfs.walked,
         "without_foresight": blind.walked,
     }
@@ -319,17 +319,19 @@ def _bounds_section(bounds: dict, fixed: list[Path], size: dict) -> str:
         "",
         f"pdwctl/search.py on the first {size['bound_floors']} held-out floors of each range, "
         "around the target gait, 20 steps: with foresight of the floor (greedy, depth first "
-        "with 4 children and 15,000 step simulations), and without it (the offset whose step "
-        "succeeds on most of 6 sampled next footholds).",
+        "with 4 children and 15,000 step simulations, and greedy choosing each output on its "
+        "own with the other two at zero, as FAL's three learners and eq. 17 see them), and "
+        "without it (the offset whose step succeeds on most of 6 sampled next footholds).",
         "",
-        "| floor | greedy, foresight | depth first, foresight | without foresight |",
-        "| --- | --- | --- | --- |",
+        "| floor | greedy, foresight | depth first, foresight | greedy per output, foresight "
+        "| without foresight |",
+        "| --- | --- | --- | --- | --- |",
     ]
     for r, rows in bounds.items():
         name = range_name(*r)
         cells = [
             f"{sum(b[k] for b in rows)}/{len(rows)}"
-            for k in ("greedy", "depth_first", "without_foresight")
+            for k in ("greedy", "depth_first", "per_output", "without_foresight")
         ]
         lines.append(f"| {r[0]} {range_label(name)} | " + " | ".join(cells) + " |")
     lines += ["", "## The paper's claim on one fixed floor (`fal.floors: fixed`)", ""]
@@ -338,12 +340,11 @@ def _bounds_section(bounds: dict, fixed: list[Path], size: dict) -> str:
         return "\n".join(lines) + "\n"
     per_floor: dict[int, list[tuple[int, int]]] = {}
     for f in fixed:
-        with results.open_result(f) as h:
-            cfg = yaml.safe_load(str(h.attrs["config_yaml"]))["fal"]
-            walked = int(h["trajectory"].attrs["steps"]) >= cfg["steps_per_trial"]
-            per_floor.setdefault(cfg["fixed_floor_seed"], []).append(
-                (walked, int(h["learning"].attrs["learned_at"]))
-            )
+        walk = results.read_trajectory(f, data=False)
+        cfg = yaml.safe_load(walk["config_yaml"])["fal"]
+        walked = int(walk["attrs"]["steps"]) >= cfg["steps_per_trial"]
+        learned_at = int(results.read_learning_curve(f)["attrs"]["learned_at"])
+        per_floor.setdefault(cfg["fixed_floor_seed"], []).append((walked, learned_at))
     lines += [
         "Floors: the first held-out `steps` −4/+2 cm floors (seeds from 1,000,000,000 on) that "
         f"the depth-first search walks; {size['fal_seeds']} FAL seeds each, "
@@ -364,8 +365,7 @@ def _bounds_section(bounds: dict, fixed: list[Path], size: dict) -> str:
 
 
 def _has(path: Path, group: str) -> bool:
-    with results.open_result(path) as f:
-        return group in f
+    return group in results.groups(path)
 
 
 def _figures(outdir: Path, target: Path, fal_files: list[Path], eval_file: Path) -> dict:
@@ -391,36 +391,29 @@ def _report(
 ) -> str:
     trials, found, mults = [], 0, []
     for f in gait_files:
-        with results.open_result(f) as h:
-            t = int(h["learning"].attrs["trials_to_gait"])
-            if t > 0:
-                found += 1
-                trials.append(t)
-                mults.append(float(np.max(np.abs(h["gait/multipliers"][()]))))
-    with results.open_result(target) as h:
-        g = dict(h["gait"].attrs)
+        t = int(results.read_learning_curve(f)["attrs"]["trials_to_gait"])
+        if t > 0:
+            found += 1
+            trials.append(t)
+            mults.append(float(np.max(np.abs(results.read_gait_figures(f)["multipliers"]))))
+    g = results.read_gait_figures(target)
     learned, last_steps = [], []
     for f in fal_files:
-        with results.open_result(f) as h:
-            learned.append(int(h["learning"].attrs["learned_at"]))
-            last_steps.append(float(np.mean(h["learning/steps"][()][-20:])))
-    with results.open_result(eval_file) as h:
-        ev = h["evaluation"]
-        hard = "steps_-0.04_0.02"  # the paper's floor as MODEL.md reads it
-        rate = {c: float(ev[hard][c].attrs["success_rate"]) for c in ev[hard]}
-        steps = {c: float(ev[hard][c].attrs["mean_steps"]) for c in ev[hard]}
-        n_floors = int(ev[hard]["fal"]["steps"].shape[0])
-        harder = "uniform_-0.04_0.02"
-        rate_u = {c: float(ev[harder][c].attrs["success_rate"]) for c in ev[harder]}
-        sweep_rows = {r: {c: float(ev[r][c].attrs["success_rate"]) for c in ev[r]} for r in ev}
-    mod_fal, mod_open = [], []
-    for f in moderate:
-        with results.open_result(f) as h:
-            row = h["evaluation"][MODERATE]
-            mod_fal.append(float(row["fal"].attrs["success_rate"]))
-            mod_open.append(float(row["open_loop"].attrs["success_rate"]))
-            mod_floors = int(row["fal"]["steps"].shape[0])
-            size_text = str(yaml.safe_load(str(h.attrs["config_yaml"]))["fal"]["trials"])
+        curve = results.read_learning_curve(f)
+        learned.append(int(curve["attrs"]["learned_at"]))
+        last_steps.append(float(np.mean(curve["steps"][-20:])))
+    ev = results.read_evaluation(eval_file)[0]
+    hard = "steps_-0.04_0.02"  # the paper's floor as MODEL.md reads it
+    rate = {c: float(ev[hard][c]["success_rate"]) for c in ev[hard]}
+    steps = {c: float(ev[hard][c]["mean_steps"]) for c in ev[hard]}
+    n_floors = int(ev[hard]["fal"]["steps"].shape[0])
+    harder = "uniform_-0.04_0.02"
+    rate_u = {c: float(ev[harder][c]["success_rate"]) for c in ev[harder]}
+    sweep_rows = {r: {c: float(ev[r][c]["success_rate"]) for c in ev[r]} for r in ev}
+    mod_fal, mod_open, mod_floors = _per_seed(moderate, MODERATE)
+    size_text = str(
+        yaml.safe_load(str(results.root_attrs(moderate[0])["config_yaml"]))["fal"]["trials"]
+    )
     t = np.array(trials, dtype=float)
     spread = (
         f"median {np.median(t):.0f}, sd {t.std(ddof=1):.0f}, range {t.min():.0f}–{t.max():.0f}"

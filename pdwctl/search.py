@@ -8,6 +8,9 @@ state (distance scaled by the partition widths); ``depth_first`` backtracks over
 ``branch`` children per step within ``budget`` step simulations. A floor the search cannot
 walk is beyond FAL's action set around that gait, whatever it learns.
 
+``greedy_per_output`` knows the floor too, but chooses each output on its own with the other
+two at zero, as FAL's three independent learners and eq. 17 see the offsets.
+
 ``without_foresight`` is the reactive counterpart: it knows the robot's whole state and the
 floor's distribution but not the floor ahead; at each step it takes the offset whose step
 succeeds on most of ``samples`` next footholds drawn from that distribution (ties: nearest
@@ -43,7 +46,8 @@ class StepSearch:
         self.offsets = [
             np.array(u) for u in itertools.product(cfg.phi_hip, cfg.k_hip, cfg.phi_knee)
         ]
-        self.widths = np.array([c[2] - c[1] for c in cfg.centres])
+        self.widths = cfg.widths()
+        self.values = cfg.output_values()
 
     def step(self, section: np.ndarray, heights: np.ndarray, u: np.ndarray) -> np.ndarray | None:
         """The section after one step with offsets u on footholds ``heights`` (k−1, k, k+1)."""
@@ -66,6 +70,31 @@ class StepSearch:
             if not kids:
                 break
             s, n = kids[0], n + 1
+        return SearchResult(n >= steps, n)
+
+    def greedy_per_output(self, heights: np.ndarray, steps: int) -> SearchResult:
+        """``greedy``, but each output chosen on its own, the other two at their zero offset,
+        as FAL's three independent learners and eq. 17's initialisation see them."""
+        goal = self.target.fixed_point
+        zero = np.array([v[np.argmin(np.abs(v))] for v in self.values])
+        s, n = goal.copy(), 0
+        while n < steps:
+            here = heights[n : n + 3]
+            u = zero.copy()
+            for k, values in enumerate(self.values):
+                best, nearest = zero[k], np.inf
+                for value in values:
+                    trial = zero.copy()
+                    trial[k] = value
+                    s1 = self.step(s, here, trial)
+                    d = np.inf if s1 is None else float(np.sum(((s1 - goal) / self.widths) ** 2))
+                    if d < nearest:
+                        best, nearest = value, d
+                u[k] = best
+            s1 = self.step(s, here, u)
+            if s1 is None:
+                break
+            s, n = s1, n + 1
         return SearchResult(n >= steps, n)
 
     def depth_first(

@@ -32,3 +32,11 @@ def test_a_wall_cannot_be_walked_and_depth_first_never_does_worse_than_greedy(se
         h = Terrain(kind="steps", low=-0.04, high=0.02, seed=2_000_000_000 + k).footholds(8)
         g, d = search.greedy(h, 8), search.depth_first(h, 8, budget=3000)
         assert d.deepest >= g.deepest and (d.walked or not g.walked)
+
+
+def test_choosing_each_output_alone_holds_the_gait_and_stops_at_a_wall(search):
+    """greedy_per_output tries 7 + 7 + 3 offsets a step, each output with the others at zero
+    (on −4/+2 cm validation floors it walked 0/20 where the joint greedy walked 5/20)."""
+    assert search.greedy_per_output(Terrain().footholds(6), 6).walked
+    wall = Terrain(kind="list", heights=(0.0, 0.15)).footholds(6)
+    assert search.greedy_per_output(wall, 6).deepest == 1
