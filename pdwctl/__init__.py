@@ -1,29 +1,44 @@
-"""pdwctl: simulate, teach and deploy quasi-passive dynamic walking robots."""
+"""pdwctl: simulate, teach and deploy quasi-passive dynamic walking robots.
+
+The names below are loaded on first use (PEP 562), so ``import pdwctl`` (and ``pdwctl
+--help``) does not pay for numba, scipy and the physics.
+"""
 
 from __future__ import annotations
 
+import importlib
+from typing import Any
+
 __version__ = "0.1.0"
 
-from .analysis import Gait, find_gait, step_map
-from .config import Experiment, load_experiment, parse_experiment
-from .errors import ConfigError, MissingExtraError, NoGaitError, PdwctlError, ResultFileError
-from .walker.simulate import Engine, Walk, expand, simulate
+_LAZY = {
+    "Gait": "analysis",
+    "find_gait": "analysis",
+    "step_map": "analysis",
+    "Experiment": "config",
+    "load_experiment": "config",
+    "parse_experiment": "config",
+    "ConfigError": "errors",
+    "MissingExtraError": "errors",
+    "NoGaitError": "errors",
+    "PdwctlError": "errors",
+    "ResultFileError": "errors",
+    "Engine": "walker.simulate",
+    "Walk": "walker.simulate",
+    "expand": "walker.simulate",
+    "simulate": "walker.simulate",
+}
 
-__all__ = [
-    "ConfigError",
-    "Engine",
-    "Experiment",
-    "Gait",
-    "MissingExtraError",
-    "NoGaitError",
-    "PdwctlError",
-    "ResultFileError",
-    "Walk",
-    "__version__",
-    "expand",
-    "find_gait",
-    "load_experiment",
-    "parse_experiment",
-    "simulate",
-    "step_map",
-]
+__all__ = sorted([*_LAZY, "__version__"])
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        value = getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return __all__

@@ -10,15 +10,17 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 import numpy as np
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from .errors import ConfigError
-from .walker.params import Link, SimSettings, WalkerParams
-from .walker.terrain import Terrain
+
+if TYPE_CHECKING:  # the physics loads numba: imported where it is used, not for --help
+    from .walker.params import Link, SimSettings, WalkerParams
+    from .walker.terrain import Terrain
 
 SCHEMA_PATH = Path("schemas") / "experiment.schema.json"  # `pdwctl schema`'s default output
 
@@ -48,6 +50,8 @@ class LinkConfig(Strict):
     )
 
     def to_link(self) -> Link:
+        from .walker.params import Link
+
         com = self.length / 2 if self.com is None else self.com
         return Link(mass=self.mass, length=self.length, inertia=self.inertia, com=com)
 
@@ -159,13 +163,14 @@ class TerrainConfig(Strict):
         return self
 
     def to_terrain(self) -> Terrain:
+        from .walker.terrain import Terrain
+
         return Terrain(
             kind=self.kind,
             low=self.low,
             high=self.high,
             seed=self.seed,
             heights=tuple(self.heights or ()),
-            slope=self.slope,
         )
 
 
@@ -446,6 +451,16 @@ class FALConfig(Strict):
     )
     seed: int = Field(0, ge=0, description="Seed of exploration and training floors.")
 
+    def output_values(self) -> list[np.ndarray]:
+        """Table III's three action sets, in the learners' order (φ̄ hip, k hip, φ̄ knee)."""
+        return [np.array(self.phi_hip), np.array(self.k_hip), np.array(self.phi_knee)]
+
+    def widths(self) -> np.ndarray:
+        """Each input's partition width, c2 − c1: eq. 16's error norm and the search's
+        distance are scaled by it (one definition; the env used c2 once)."""
+        c = np.array(self.centres, dtype=float)
+        return c[:, 2] - c[:, 1]
+
     @model_validator(mode="after")
     def _floor_range(self) -> FALConfig:
         if self.low > self.high:
@@ -552,6 +567,8 @@ class Experiment(Strict):
         return self
 
     def to_walker(self) -> WalkerParams:
+        from .walker.params import WalkerParams
+
         r = self.robot
         legs = r.thigh.length + r.shin.length
         hmin = self.failure.hip_height_min
@@ -573,6 +590,8 @@ class Experiment(Strict):
         )
 
     def to_settings(self) -> SimSettings:
+        from .walker.params import SimSettings
+
         s, f = self.simulation, self.failure
         return SimSettings(
             rtol=s.rtol,
@@ -668,8 +687,10 @@ def _guard(text: str, source: str) -> None:
             open_anchors.pop()
 
 
-def parse_experiment(text: str, source: str = "<string>") -> Experiment:
-    """Validate an experiment's YAML text; raise ConfigError with one line per problem."""
+def read_yaml(text: str, source: str, what: str = "experiment") -> tuple[dict, dict]:
+    """A YAML mapping and the ``line, column`` of each key path, read safely: bounded
+    aliases and nesting, no duplicate keys; ConfigError with ``file:line:column`` lines.
+    Experiments and sweep files both come through here."""
     try:
         _guard(text, source)
         node = yaml.compose(text, Loader=yaml.SafeLoader)
@@ -681,28 +702,36 @@ def parse_experiment(text: str, source: str = "<string>") -> Experiment:
     except yaml.YAMLError as exc:
         raise ConfigError([f"{source}:1:1: yaml: {exc}"]) from None
     if not isinstance(data, dict):
-        raise ConfigError([f"{source}:1:1: (root): expected a mapping of experiment fields"])
+        raise ConfigError([f"{source}:1:1: (root): expected a mapping of {what} fields"])
     repeated = _duplicates(node, source)
     if repeated:
         raise ConfigError(repeated)
-    marks = _marks(node)
+    return data, _marks(node)
+
+
+def validation_problems(exc: ValidationError, marks: dict, source: str) -> list[str]:
+    """pydantic's errors as ``file:line:column: field: message`` lines."""
+    problems = []
+    for err in exc.errors():
+        loc = tuple(p for p in err["loc"] if not (isinstance(p, str) and p.startswith("function")))
+        line, col = _where(marks, loc)
+        field = ".".join(str(p) for p in loc) or "(root)"
+        msg = err["msg"].removeprefix("Value error, ")
+        if err["type"] == "extra_forbidden":
+            msg = "unknown field (not in the schema; see `pdwctl schema`)"
+        elif err["type"] == "missing":
+            msg = "required field is missing"
+        problems.append(f"{source}:{line}:{col}: {field}: {msg}")
+    return problems
+
+
+def parse_experiment(text: str, source: str = "<string>") -> Experiment:
+    """Validate an experiment's YAML text; raise ConfigError with one line per problem."""
+    data, marks = read_yaml(text, source)
     try:
         return Experiment.model_validate(data)
     except ValidationError as exc:
-        problems = []
-        for err in exc.errors():
-            loc = tuple(
-                p for p in err["loc"] if not (isinstance(p, str) and p.startswith("function"))
-            )
-            line, col = _where(marks, loc)
-            field = ".".join(str(p) for p in loc) or "(root)"
-            msg = err["msg"].removeprefix("Value error, ")
-            if err["type"] == "extra_forbidden":
-                msg = "unknown field (not in the schema; see `pdwctl schema`)"
-            elif err["type"] == "missing":
-                msg = "required field is missing"
-            problems.append(f"{source}:{line}:{col}: {field}: {msg}")
-        raise ConfigError(problems) from None
+        raise ConfigError(validation_problems(exc, marks, source)) from None
 
 
 def bundled_experiment(name: str) -> Path:

@@ -89,3 +89,39 @@ def test_a_wheel_installed_elsewhere_runs_the_reproduction_outside_the_tree(tmp_
     assert (work / "q" / "REPORT.md").is_file()
     with h5py.File(work / "results" / "paper-flat-simulation.h5") as f:
         assert "source_commit" not in f.attrs  # an installed copy is no checkout
+
+
+def test_help_validate_and_schema_load_neither_numba_nor_scipy():
+    """Start-up: `pdwctl --help`, `validate` and `schema` never import the physics' heavy
+    dependencies (they cost most of a second before anything printed)."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys\n"
+        "from typer.testing import CliRunner\n"
+        "from pdwctl.cli import app\n"
+        "for args in (['--help'], ['validate', 'paper-flat'], ['schema', '-o', sys.argv[1]]):\n"
+        "    assert CliRunner().invoke(app, args).exit_code == 0, args\n"
+        "heavy = sorted(m for m in ('numba', 'scipy', 'h5py', 'matplotlib') if m in sys.modules)\n"
+        "print(','.join(heavy))\n"
+    )
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        out = subprocess.run(
+            [sys.executable, "-c", code, f"{tmp}/s.json"], capture_output=True, text=True
+        )
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "", f"loaded at start-up: {out.stdout.strip()}"
+
+
+def test_the_packages_names_load_on_first_use():
+    import pdwctl
+    from pdwctl.config import Experiment
+    from pdwctl.walker.simulate import simulate
+
+    assert pdwctl.Experiment is Experiment and pdwctl.simulate is simulate
+    assert set(pdwctl.__all__) <= set(dir(pdwctl))
+    with pytest.raises(AttributeError):
+        _ = pdwctl.no_such_name
