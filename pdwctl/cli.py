@@ -434,8 +434,7 @@ def evaluate(
     if seed is not None:
         over["evaluate.seed"] = seed
     exp = config.apply_overrides(exp, over) if over else exp
-    with results.open_result(policy) as f:
-        has_fal = "fal" in f
+    has_fal = "fal" in results.groups(policy)
     fal = results.read_fal(policy) if has_fal else None
     target = target_from(fal["gait"] if fal else results.read_gait(policy))
     cfg = exp.evaluate

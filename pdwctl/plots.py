@@ -36,23 +36,17 @@ def physical_joints(q: np.ndarray, qd: np.ndarray, stance: np.ndarray) -> dict[s
 
 
 def _read(path: Path) -> dict[str, Any]:
-    with results.open_result(path, need="trajectory") as f:
-        g = f["trajectory"]
-        data = {k: g[k][()] for k in ("t", "q", "qd", "phase", "stance_leg", "foothold")}
-        data["footholds"] = g["footholds"][()] if "footholds" in g else np.zeros(2)
-        data["attrs"] = dict(g.attrs)
-        data["config_yaml"] = str(f.attrs["config_yaml"])
-    return data
+    return results.read_trajectory(path)
 
 
 def plot_result(path: Path, outdir: Path) -> list[Path]:
     """Every figure a result file supports: Figs. 6–8 of its trajectory, its learning curve
     (Fig. 11 for train-fal), its evaluation's success rate against floor range."""
     plt = _pyplot()
-    with results.open_result(path) as f:  # the folder is made by the first figure saved
-        has_traj, has_eval = "trajectory" in f, "evaluation" in f
-        has_tele = "telemetry" in f
-        has_learning = "learning" in f
+    held = results.groups(path)  # the folder is made by the first figure saved
+    has_traj, has_eval = "trajectory" in held, "evaluation" in held
+    has_tele = "telemetry" in held
+    has_learning = "learning" in held
     written = []
     if has_eval:
         written.append(_evaluation_plot(path, outdir, plt))
@@ -73,12 +67,9 @@ def _telemetry_plot(path: Path, outdir: Path, plt: Any) -> Path:
     the image: the simulation starts at the record's first entry into phase 1."""
     from .deploy.telemetry import at, walk_samples
 
-    with results.open_result(path, need="telemetry") as f:
-        g = f["telemetry"]
-        t, phi, phase = g["t"][()], g["phi"][()], g["phase"][()]
-        stance = g["stance_leg"][()]
-        image = bytes(g["image"][()]) if "image" in g else None
-        config_yaml = str(f.attrs["config_yaml"])
+    tele = results.read_telemetry(path)
+    t, phi, phase = tele["t"], tele["phi"], tele["phase"]
+    stance, image, config_yaml = tele["stance_leg"], tele["image"], tele["config_yaml"]
     if not t.size:
         raise results.ResultFileError(f"{path}: no telemetry frames: nothing to plot")
     labels = ("φ1 stance hip", "φ3 swing hip", "φ4 swing knee")
@@ -147,16 +138,15 @@ def range_label(name: str) -> str:
 def _evaluation_plot(path: Path, outdir: Path, plt: Any) -> Path:
     """Success rate of each controller against the floor range, one panel per floor kind
     (flat floor first in each)."""
-    with results.open_result(path, need="evaluation") as f:
-        ev = f["evaluation"]
-        ranges = list(ev)
-        ctrls = sorted({c for r in ranges for c in ev[r]})
-        rates = {
-            (r, c): float(ev[r][c].attrs["success_rate"]) if c in ev[r] else np.nan
-            for r in ranges
-            for c in ctrls
-        }
-        n = int(ev.attrs.get("floors", 0))
+    ev, ev_attrs = results.read_evaluation(path)
+    ranges = list(ev)
+    ctrls = sorted({c for r in ranges for c in ev[r]})
+    rates = {
+        (r, c): float(ev[r][c]["success_rate"]) if c in ev[r] else np.nan
+        for r in ranges
+        for c in ctrls
+    }
+    n = int(ev_attrs.get("floors", 0))
     kinds = sorted({r.rsplit("_", 2)[0] for r in ranges if r != "flat"}) or ["flat"]
     fig, axes = plt.subplots(
         1, len(kinds), figsize=(5.2 * len(kinds), 4), dpi=120, sharey=True, squeeze=False
@@ -229,14 +219,11 @@ def moving_average(x: np.ndarray, n: int = 20) -> np.ndarray:
 
 def _learning_curve(path: Path, outdir: Path, plt: Any) -> Path | None:
     """Return per trial and its 20-trial moving average, when the file has /learning."""
-    with results.open_result(path) as f:
-        if "learning" not in f:
-            return None
-        ret = f["learning/return"][()]
-        attrs = f["learning"].attrs
-        found = int(attrs.get("trials_to_gait", attrs.get("learned_at", -1)))
-        every = f["learning/return_all"][()] if "learning/return_all" in f else None
-        seeds = f["learning/seeds"][()] if "learning/seeds" in f else None
+    curve = results.read_learning_curve(path)
+    if curve is None:
+        return None
+    ret, attrs, every, seeds = curve["return"], curve["attrs"], curve["return_all"], curve["seeds"]
+    found = int(attrs.get("trials_to_gait", attrs.get("learned_at", -1)))
     fig, ax = plt.subplots(figsize=(8, 3.5), dpi=120)
     trials = np.arange(1, ret.size + 1)
     if every is None:

@@ -144,6 +144,16 @@ def result_file(
 BYTES_PER_SAMPLE = 8 * (1 + 6 + 6 + 1 + 1 + 6 + 2 + 2 + 4)  # a /trajectory row, uncompressed
 
 
+def write_run_attrs(
+    f: h5py.File, fingerprint: str, interrupted: bool, headline: dict[str, Any]
+) -> None:
+    """A sweep run's root attributes: what makes it reusable, and its headline numbers."""
+    f.attrs["run_fingerprint"] = fingerprint
+    f.attrs["run_interrupted"] = interrupted
+    for key, value in headline.items():
+        f.attrs[f"headline/{key}"] = value
+
+
 def check_space(path: str | Path, samples: int) -> None:
     """WriteError unless the folder of ``path`` has room for ``samples`` trajectory rows
     (uncompressed, with a margin): refused before HDF5 runs out of disk half way."""
@@ -231,6 +241,93 @@ def open_result(path: str | Path, need: str | None = None) -> h5py.File:
         f.close()
         raise ResultFileError(f"{p}: has no /{need} group")
     return f
+
+
+@contextlib.contextmanager
+def _reading(path: str | Path, need: str | None = None) -> Iterator[h5py.File]:
+    """A result open for reading whose missing datasets and attributes are ResultFileError
+    naming the file, as every reader below promises."""
+    f = open_result(path, need)
+    try:
+        yield f
+    except KeyError as exc:
+        what = exc.args[0] if exc.args else exc
+        raise ResultFileError(f"{path}: malformed result: {what}") from None
+    finally:
+        f.close()
+
+
+def groups(path: str | Path) -> frozenset[str]:
+    """The top-level groups a result holds (``trajectory``, ``gait``, ``fal``, ...)."""
+    with _reading(path) as f:
+        return frozenset(f)
+
+
+def root_attrs(path: str | Path) -> dict[str, Any]:
+    """The root attributes (docs/results.md): kind, seed, config_yaml, run_fingerprint, ..."""
+    with _reading(path) as f:
+        return dict(f.attrs)
+
+
+def read_trajectory(path: str | Path, data: bool = True) -> dict[str, Any]:
+    """``/trajectory``: its attributes (``attrs``), the file's ``config_yaml`` and, with
+    ``data``, the samples (t, q, qd, phase, stance_leg, foothold) and the footholds."""
+    with _reading(path, need="trajectory") as f:
+        g = f["trajectory"]
+        out: dict[str, Any] = {"attrs": dict(g.attrs), "config_yaml": str(f.attrs["config_yaml"])}
+        if data:
+            for k in ("t", "q", "qd", "phase", "stance_leg", "foothold"):
+                out[k] = g[k][()]
+            out["footholds"] = g["footholds"][()] if "footholds" in g else np.zeros(2)
+        return out
+
+
+def read_telemetry(path: str | Path) -> dict[str, Any]:
+    """``/telemetry``: t, phi, phase, stance_leg, the image it ran (or None), config_yaml."""
+    with _reading(path, need="telemetry") as f:
+        g = f["telemetry"]
+        return {
+            "t": g["t"][()],
+            "phi": g["phi"][()],
+            "phase": g["phase"][()],
+            "stance_leg": g["stance_leg"][()],
+            "image": bytes(g["image"][()]) if "image" in g else None,
+            "config_yaml": str(f.attrs["config_yaml"]),
+        }
+
+
+def read_evaluation(path: str | Path) -> tuple[dict[str, dict[str, dict[str, Any]]], dict]:
+    """``/evaluation``: per floor range and controller its attributes with ``steps`` and
+    ``failure``, in the file's order; and the group's own attributes."""
+    with _reading(path, need="evaluation") as f:
+        ev = f["evaluation"]
+        table = {
+            r: {c: {**dict(ev[r][c].attrs), "steps": ev[r][c]["steps"][()]} for c in ev[r]}
+            for r in ev
+        }
+        return table, dict(ev.attrs)
+
+
+def read_learning_curve(path: str | Path) -> dict[str, Any] | None:
+    """``/learning``'s curves and attributes (None: the file has none): return, steps, and
+    with several seeds return_all and seeds."""
+    with _reading(path) as f:
+        if "learning" not in f:
+            return None
+        g = f["learning"]
+        return {
+            "attrs": dict(g.attrs),
+            "return": g["return"][()],
+            "steps": g["steps"][()],
+            "return_all": g["return_all"][()] if "return_all" in g else None,
+            "seeds": g["seeds"][()] if "seeds" in g else None,
+        }
+
+
+def read_gait_figures(path: str | Path) -> dict[str, Any]:
+    """``/gait``'s attributes (step length, period, ...) and its ``multipliers``."""
+    with _reading(path, need="gait") as f:
+        return {**dict(f["gait"].attrs), "multipliers": f["gait/multipliers"][()]}
 
 
 def write_learning(f: h5py.File, learning: Any) -> None:

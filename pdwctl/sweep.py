@@ -86,28 +86,41 @@ class Outcome:
 
 
 def load_sweep(path: Path) -> SweepFile:
+    """A sweep file, read as safely as an experiment (config.read_yaml) and validated."""
+    from .config import read_yaml, validation_problems
+
     try:
-        return SweepFile.model_validate(yaml.safe_load(path.read_text(encoding="utf-8")))
+        text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
         raise ConfigError([f"{path}: cannot read the sweep: no such file"]) from None
-    except yaml.YAMLError as exc:
-        raise ConfigError([f"{path}: yaml: {exc}"]) from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError([f"{path}: cannot read the sweep: {exc}"]) from None
+    data, marks = read_yaml(text, str(path), "sweep")
+    try:
+        return SweepFile.model_validate(data)
     except ValidationError as exc:
-        raise ConfigError(
-            [f"{path}: {'.'.join(map(str, e['loc']))}: {e['msg']}" for e in exc.errors()]
-        ) from None
+        raise ConfigError(validation_problems(exc, marks, str(path))) from None
 
 
-def axis_marks(path: Path) -> dict[str, str]:
-    """``file:line:column`` of each axis key of a sweep file, for its error messages."""
+def axis_marks(path: Path, top: tuple[str, ...] = ()) -> dict[str, str]:
+    """``file:line:column`` of each axis key of a sweep file (and of the ``top``-level keys
+    named), for its error messages."""
     from .config import _marks
 
     marks = _marks(yaml.compose(path.read_text(encoding="utf-8"), Loader=yaml.SafeLoader))
-    return {
+    out = {
         key[1]: f"{path}:{line}:{col}"
         for key, (line, col) in marks.items()
         if len(key) == 2 and key[0] == "axes"
     }
+    out.update(
+        {
+            key[0]: f"{path}:{line}:{col}"
+            for key, (line, col) in marks.items()
+            if key in [(t,) for t in top]
+        }
+    )
+    return out
 
 
 def checked_experiments(sweep_path: Path, sweep: SweepFile, exp: Experiment) -> dict[int, str]:
@@ -217,8 +230,9 @@ def write_run(path: Path, res: dict[str, Any]) -> None:
         "evaluate": "evaluation",
     }[res["command"]]
     with results.result_file(path, kind, res["seed"], res["config_yaml"]) as f:
-        f.attrs["run_fingerprint"] = res.get("fingerprint", "")
-        f.attrs["run_interrupted"] = bool(res.get("interrupted", False))
+        results.write_run_attrs(
+            f, res.get("fingerprint", ""), bool(res.get("interrupted", False)), res["headline"]
+        )
         if res["command"] == "simulate":
             results.write_trajectory(f, res["expanded"], res["walk"], res["outcome"])
         elif res["command"] == "find-gait":
@@ -233,14 +247,12 @@ def write_run(path: Path, res: dict[str, Any]) -> None:
             from .config import parse_experiment
 
             cfg = parse_experiment(res["config_yaml"], "sweep").fal
-            values = [np.array(cfg.phi_hip), np.array(cfg.k_hip), np.array(cfg.phi_knee)]
+            values = cfg.output_values()
             results.write_fal(f, np.array(cfg.centres), values, res["fal"].w, res["target"])
             results.write_fal_learning(f, res["fal"])
             _write_episode(f, res)
         else:
             results.write_evaluation(f, res["table"], {"seed": res["seed"]})
-        for key, value in res["headline"].items():
-            f.attrs[f"headline/{key}"] = value
 
 
 def _write_episode(f: Any, res: dict[str, Any]) -> None:
@@ -274,12 +286,12 @@ def run_state(path: Path, expected: str) -> str:
     """``complete`` (a finished run of this very fingerprint), ``missing``, ``stale`` (another
     experiment, command or input) or ``interrupted`` (stopped before its end)."""
     try:
-        with results.open_result(path) as f:
-            if str(f.attrs.get("run_fingerprint", "")) != expected:
-                return "stale"
-            return "interrupted" if bool(f.attrs.get("run_interrupted", False)) else "complete"
+        attrs = results.root_attrs(path)
     except results.ResultFileError:
         return "missing"
+    if str(attrs.get("run_fingerprint", "")) != expected:
+        return "stale"
+    return "interrupted" if bool(attrs.get("run_interrupted", False)) else "complete"
 
 
 def run_sweep(
@@ -291,6 +303,14 @@ def run_sweep(
     """Every run not already complete in ``outdir``, then the summary HDF5 and CSV."""
     sweep = load_sweep(sweep_path)
     base = sweep_path.parent
+    if not (base / sweep.experiment).is_file():
+        where = axis_marks(sweep_path, ("experiment",)).get("experiment", str(sweep_path))
+        raise ConfigError(
+            [
+                f"{where}: experiment: {sweep.experiment}: no such file (paths are relative to "
+                "the sweep file's folder)"
+            ]
+        )
     exp: Experiment = load_experiment(base / sweep.experiment)
     gait = str(base / sweep.gait) if sweep.gait else None
     policy = str(base / sweep.policy) if sweep.policy else None
@@ -340,8 +360,8 @@ def run_sweep(
 
 
 def _headline(path: Path) -> dict[str, Any]:
-    with results.open_result(path) as f:
-        return {k[len("headline/") :]: v for k, v in f.attrs.items() if k.startswith("headline/")}
+    attrs = results.root_attrs(path)
+    return {k[len("headline/") :]: v for k, v in attrs.items() if k.startswith("headline/")}
 
 
 def write_summary(outdir: Path, sweep: SweepFile, outcomes: list[Outcome]) -> None:

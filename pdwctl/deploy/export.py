@@ -39,9 +39,11 @@ def zero_index(values: np.ndarray, what: str) -> int:
 def controller_from(path: str | Path, deploy: DeployConfig | None = None) -> Controller:
     """The controller a result file describes; calibration from ``deploy`` or the file's
     own experiment."""
-    with results.open_result(path) as f:
-        exp: Experiment = parse_experiment(str(f.attrs["config_yaml"]), f"{path}:config_yaml")
-        has_fal = "fal" in f
+    attrs = results.root_attrs(path)
+    if "config_yaml" not in attrs:
+        raise ResultFileError(f"{path}: malformed result: no config_yaml attribute")
+    exp: Experiment = parse_experiment(str(attrs["config_yaml"]), f"{path}:config_yaml")
+    has_fal = "fal" in results.groups(path)
     cal = deploy or exp.deploy
     joints = tuple(joint(j) for j in (cal.hip0, cal.hip1, cal.knee0, cal.knee1))
     if has_fal and (exp.fal.rule_bases != "shared" or exp.fal.decisions != "every_event"):
@@ -58,7 +60,7 @@ def controller_from(path: str | Path, deploy: DeployConfig | None = None) -> Con
     else:
         gait = results.read_gait(path)
         cfg = exp.fal
-        values = [np.array(cfg.phi_hip), np.array(cfg.k_hip), np.array(cfg.phi_knee)]
+        values = cfg.output_values()
         zeros = [
             zero_index(v, n) for v, n in zip(values, ("phi_hip", "k_hip", "phi_knee"), strict=True)
         ]
