@@ -130,7 +130,7 @@ def describe_gait(
     engine: Engine, actions: np.ndarray, s: np.ndarray, multipliers: np.ndarray, residual: float
 ) -> Gait:
     """Walk one step of a gait and measure it: per-phase states, length, period, CoT, forces."""
-    walk = simulate(engine, actions, s, Terrain(slope=engine.walker.slope), 1, record=True)
+    walk = simulate(engine, actions, s, Terrain(), 1, record=True)
     if walk.steps != 1:
         raise NoGaitError(f"the gait's step fails: {walk.failure}")
     ex = expand(walk)

@@ -17,6 +17,7 @@ import pytest
 
 HOSTILE = Path(__file__).parent / "data" / "hostile"
 FILES = sorted(HOSTILE.glob("*.yaml"))
+SWEEPS = sorted((HOSTILE.parent / "hostile-sweeps").glob("*.yaml"))
 CPU_SECONDS = 5
 MAX_RSS_MB = 200
 
@@ -55,4 +56,16 @@ def test_a_hostile_file_gets_one_clean_line(path, tmp_path):
     assert len(lines) == 1, err
     assert lines[0].startswith(str(path)), lines[0]
     assert "Traceback" not in err
+    assert rss < MAX_RSS_MB, f"{rss:.0f} MB"
+
+
+@pytest.mark.parametrize("path", SWEEPS, ids=[p.stem for p in SWEEPS])
+def test_a_hostile_sweep_file_gets_one_clean_line_and_runs_nothing(path, tmp_path):
+    out = tmp_path / "out"
+    code, err, rss = run_limited(["sweep", str(path), "-o", str(out)], tmp_path)
+    assert code == 1, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in err, err
+    assert lines[0].startswith(str(path)), lines[0]  # the sweep file, with its place
+    assert not (out / "runs").exists()
     assert rss < MAX_RSS_MB, f"{rss:.0f} MB"

@@ -19,8 +19,6 @@ from ..walker.terrain import Terrain
 from .fixed import ONE, FixedPointController, _sensor, float_policy
 from .image import controller_of, decode
 
-FIELDS = ("time_ms", "phase", "stance_leg", "phi", "switches", "actuators")
-
 
 def walk_samples(
     exp: Experiment,

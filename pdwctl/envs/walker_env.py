@@ -21,7 +21,13 @@ import numpy as np
 
 from ..analysis import find_gait
 from ..config import Experiment, load_experiment
-from ..learning.gait import detect_gait, refine_engine
+from ..learning.gait import (
+    REWARD_FAIL,
+    REWARD_GAIT,
+    REWARD_STEP,
+    detect_gait,
+    refine_engine,
+)
 from ..learning.train_fal import TargetGait, eq16_reward
 from ..walker import hybrid as hy
 from ..walker import model as m
@@ -61,7 +67,7 @@ class WalkerPhaseEnv(gym.Env):
         self.target = TargetGait(
             np.asarray(gait["state"]), np.asarray(gait["actions"]), np.asarray(gait["fixed_point"])
         )
-        self.widths = np.array(self.exp.fal.centres)[:, 2]
+        self.widths = self.exp.fal.widths()
         self.low = np.array([0, 0, 0, -phi_max, -phi_max, -phi_max], dtype=np.float64)
         self.high = np.array([k_max] * 3 + [phi_max] * 3, dtype=np.float64)
         self.normalized = normalized
@@ -118,13 +124,13 @@ class WalkerPhaseEnv(gym.Env):
         self._used[-1][phase - 1] = a
         code = st.advance(a)
         if code != hy.OK:
-            return self._obs(), -1.0, True, False, self._info()
+            return self._obs(), REWARD_FAIL, True, False, self._info()
         reward, terminated = 0.0, False
         if self.reward_kind == "gait":
             if phase == 3:
-                reward = 1.0
+                reward = REWARD_STEP
                 if self._stable_fixed_point():
-                    reward, terminated = 100.0, True
+                    reward, terminated = REWARD_GAIT, True
                 self._used.append(np.full((3, 6), np.nan))
         else:
             e_now = self._error_norm()

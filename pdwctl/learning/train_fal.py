@@ -79,12 +79,12 @@ class FALWalker:
         self.target = target
         self.engine = Engine(exp.to_walker(), exp.to_settings())
         self.centres = np.array(cfg.centres, dtype=float)
-        self.widths = self.centres[:, 2] - self.centres[:, 1]
+        self.widths = cfg.widths()
         self.rng = np.random.default_rng(seed)
         self.seed = seed
         self.blocks = rule_blocks(cfg)
         self.fal = FAL(
-            [np.array(cfg.phi_hip), np.array(cfg.k_hip), np.array(cfg.phi_knee)],
+            cfg.output_values(),
             n_rules=N_RULES * self.blocks,
             beta=cfg.beta,
             gamma=cfg.gamma,
@@ -351,7 +351,7 @@ def flat_floor_check(exp: Experiment, target: TargetGait, w: list[np.ndarray]) -
 
     cfg = exp.fal
     engine = Engine(exp.to_walker(), exp.to_settings())
-    values = [np.array(cfg.phi_hip), np.array(cfg.k_hip), np.array(cfg.phi_knee)]
+    values = cfg.output_values()
     policy = greedy_controller(w, values, np.array(cfg.centres, dtype=float), target, cfg)
     return simulate(
         engine, policy, target.fixed_point, Terrain(), cfg.steps_per_trial, record=False

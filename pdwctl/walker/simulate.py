@@ -18,8 +18,6 @@ from . import model as m
 from .params import SimSettings, WalkerParams
 from .terrain import Terrain
 
-EVENT_NAMES = ("M", "F", "C")
-
 
 class Engine:
     """One walker with its settings, packed for the compiled step."""

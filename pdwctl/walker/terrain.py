@@ -25,7 +25,6 @@ class Terrain:
     high: float = 0.02  # m
     seed: int = 0
     heights: tuple[float, ...] = ()  # m, footholds 1, 2, ... of a "list" floor
-    slope: float = 0.0  # rad, downhill towards +x
 
     def footholds(self, n: int) -> np.ndarray:
         """Heights of footholds −1, 0, 1, ..., n (n + 2 values), m."""
