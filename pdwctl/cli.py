@@ -141,7 +141,7 @@ def simulate(
 ) -> None:
     """Walk the robot and write /trajectory and /events (docs/results.md)."""
     from . import results
-    from .run import gait_overrides, run_simulation, summary_line
+    from .run import gait_overrides, run_simulation, summary_line, write_simulation
 
     exp = config.load_experiment(experiment)
     if gait is not None:
@@ -158,8 +158,7 @@ def simulate(
     ):
         sim = run_simulation(exp, n, on_step, lambda: stop.requested)
     results.check_space(out, sim.expanded.t.size)
-    with results.result_file(out, "simulation", 0, exp.to_yaml()) as f:
-        results.write_trajectory(f, sim.expanded, sim.walk, sim.outcome)
+    write_simulation(out, exp, sim)
     typer.echo(f"{summary_line(sim.outcome)} -> {out}")
     if sim.outcome["interrupted"]:
         typer.echo(
@@ -172,14 +171,12 @@ def simulate(
 @reported
 def find_gait(experiment: ExpArg, output: OutOpt = None) -> None:
     """Solve for the fixed point of the step map near the initial state; write /gait."""
-    from . import results
-    from .run import gait_lines, run_find_gait
+    from .run import gait_lines, run_find_gait, write_found_gait
 
     exp = config.load_experiment(experiment)
     out = _output(exp, "gait", output)
     gait = run_find_gait(exp)
-    with results.result_file(out, "gait", 0, exp.to_yaml()) as f:
-        results.write_gait(f, gait)
+    write_found_gait(out, exp, gait)
     for line in gait_lines(gait):
         typer.echo(line)
     typer.echo(f"-> {out}")
@@ -197,9 +194,9 @@ def learn_gait(
 ) -> None:
     """Stage 1: Q(λ) learns a stable gait on flat floor; writes /gait, /learning, /trajectory."""
     from . import results
-    from .learning.gait import GaitLearner, GaitLearning
+    from .learning.gait import GaitLearning
     from .learning.gait import learn_gait as learn
-    from .run import learn_many, seed_rows, trials_lines
+    from .run import learn_many, learned_episode, seed_rows, trials_lines, write_learned
 
     exp = config.load_experiment(experiment)
     first = exp.learn_gait.seed if seed is None else seed
@@ -225,10 +222,7 @@ def learn_gait(
         with _seed_progress(seeds) as on_done:
             runs = learn_many(exp, list(range(first, first + seeds)), workers, on_done)
     best = next((r for r in runs if r.gait is not None), runs[0])
-    learner = GaitLearner(exp, best.seed)
-    learner.q.q_[...] = best.q
-    walk = learner.episode(exp.learn_gait.episode_steps)
-    _write_learned(out, exp, best, walk, runs if seeds > 1 else None)
+    write_learned(out, exp, best, learned_episode(exp, best), runs if seeds > 1 else None)
     for line in trials_lines(runs, seed_rows):
         typer.echo(line)
     if best.interrupted:
@@ -279,30 +273,6 @@ def _check_resume(path: Path, state: dict, exp: config.Experiment, seeds: int) -
         )
 
 
-def _write_learned(out: Path, exp: config.Experiment, best: Any, walk: Any, runs: Any) -> None:
-    from . import results
-    from .run import outcome, seed_rows
-    from .walker.simulate import Engine, expand
-
-    ex = expand(walk)
-    with results.result_file(out, "gait", best.seed, exp.to_yaml()) as f:
-        if best.gait is not None:
-            results.write_gait(
-                f,
-                best.gait,
-                {
-                    "trials_to_gait": best.trials_to_gait,
-                    "action_index": np.array(best.action_index),
-                },
-            )
-        results.write_learning(f, best)
-        results.write_trajectory(
-            f, ex, walk, outcome(Engine(exp.to_walker(), exp.to_settings()), walk, ex)
-        )
-        if runs is not None:
-            results.write_seed_table(f, *seed_rows(runs))
-
-
 @contextmanager
 def _trial_progress(total: int) -> Iterator[Callable[[int, float, int, bool], None]]:
     """Trials, the best walk so far and the time left."""
@@ -335,8 +305,9 @@ def train_fal(
 ) -> None:
     """Stage 2: fuzzy advantage learning corrects the target gait on uneven floor; writes /fal."""
     from . import results
-    from .learning.train_fal import FALWalker, flat_floor_check, greedy_walk, target_from
+    from .learning.train_fal import flat_floor_check, greedy_walk, target_from
     from .learning.train_fal import train_fal as train
+    from .run import write_policy
 
     exp = config.load_experiment(experiment)
     s = exp.fal.seed if seed is None else seed
@@ -351,10 +322,8 @@ def train_fal(
         with _seed_progress(seeds) as on_done:
             runs = fal_many(exp, target, list(range(s, s + seeds)), workers, on_done)
     run = runs[0]
-    walker = FALWalker(exp, target, s)
-    values = [lr.values for lr in walker.fal.learners]
     walk = greedy_walk(exp, target, run)  # over an uneven floor, for Figs. 9–10
-    _write_policy(out, exp, s, run, walker, values, target, walk, runs if seeds > 1 else None)
+    write_policy(out, exp, run, target, walk, runs if seeds > 1 else None)
     for r in runs[1:] if seeds > 1 else []:
         typer.echo(
             f"seed {r.seed}: learned at {r.learned_at or 'never'}, last "
@@ -389,29 +358,6 @@ def train_fal(
         raise typer.Exit(130)
 
 
-def _write_policy(
-    out: Path,
-    exp: config.Experiment,
-    seed: int,
-    run: Any,
-    walker: Any,
-    values: list,
-    target: Any,
-    walk: Any,
-    runs: list | None = None,
-) -> None:
-    from . import results
-    from .run import outcome
-    from .walker.simulate import expand
-
-    ex = expand(walk)
-    gait = {"state": target.state, "actions": target.actions, "fixed_point": target.fixed_point}
-    with results.result_file(out, "fal", seed, exp.to_yaml()) as f:
-        results.write_fal(f, walker.centres, values, run.w, gait)
-        results.write_fal_learning(f, run, runs)
-        results.write_trajectory(f, ex, walk, outcome(walker.engine, walk, ex))
-
-
 @app.command()
 @reported
 def evaluate(
@@ -423,9 +369,9 @@ def evaluate(
 ) -> None:
     """Open loop, FAL and a feedback baseline on the same held-out floors, over floor ranges."""
     from . import results
-    from .evaluate import EVAL_SEED_BASE
     from .evaluate import evaluate as run_eval
     from .learning.train_fal import target_from
+    from .run import evaluation_attrs, write_evaluation_file
 
     exp = config.load_experiment(experiment)
     over: dict[str, Any] = {}
@@ -449,20 +395,11 @@ def evaluate(
         table = run_eval(exp, target, fal, lambda *_: bar.advance(task), lambda: stop.requested)
     done = sum(len(c) for c in table.values())
     table = {name: c for name, c in table.items() if c}
-    first = EVAL_SEED_BASE + cfg.seed * 10**6
-    attrs = {
-        "floor_seeds": f"{first}..{first + cfg.terrains - 1}",
-        "floors": cfg.terrains,
-        "steps_required": cfg.steps,
-        "baseline": f"swing-hip equilibrium offset -({cfg.baseline_rate_gain} x stance-rate "
-        f"error + {cfg.baseline_angle_gain} x stance-angle error)",
-        "interrupted": done < n_jobs,
-    }
+    attrs = {**evaluation_attrs(exp), "interrupted": done < n_jobs}
     if done == 0:
         typer.echo("interrupted before any evaluation finished; nothing was written", err=True)
         raise typer.Exit(130)
-    with results.result_file(out, "evaluation", cfg.seed, exp.to_yaml()) as f:
-        results.write_evaluation(f, table, attrs)
+    write_evaluation_file(out, exp, table, attrs)
     typer.echo(
         f"held-out floors: seeds {attrs['floor_seeds']} (training floors are below 1e9); "
         f"success = {cfg.steps} steps"

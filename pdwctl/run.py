@@ -1,8 +1,10 @@
-"""What the commands compute, apart from reading and writing files."""
+"""The application layer: what each command computes, and the one writer of each kind of
+result file, shared by the CLI and the sweep runner."""
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any
 
@@ -209,3 +211,126 @@ def fal_many(
             if on_done:
                 on_done(res)
     return runs
+
+
+# --- The writers every path shares: the CLI command and the sweep's run write the same file.
+# ``run_attrs`` (fingerprint, interrupted, headline) marks a sweep's run file.
+
+RunAttrs = tuple[str, bool, dict[str, Any]] | None
+
+
+@contextmanager
+def _result(out: Any, kind: str, seed: int, exp: Experiment, run_attrs: RunAttrs) -> Iterator[Any]:
+    from . import results
+
+    with results.result_file(out, kind, seed, exp.to_yaml()) as f:
+        if run_attrs is not None:
+            results.write_run_attrs(f, *run_attrs)
+        yield f
+
+
+def write_simulation(
+    out: Any, exp: Experiment, sim: Simulation, run_attrs: RunAttrs = None
+) -> None:
+    """A ``simulation`` file: /trajectory and /events."""
+    from . import results
+
+    with _result(out, "simulation", 0, exp, run_attrs) as f:
+        results.write_trajectory(f, sim.expanded, sim.walk, sim.outcome)
+
+
+def write_found_gait(out: Any, exp: Experiment, gait: Gait, run_attrs: RunAttrs = None) -> None:
+    """A find-gait ``gait`` file: /gait."""
+    from . import results
+
+    with _result(out, "gait", 0, exp, run_attrs) as f:
+        results.write_gait(f, gait)
+
+
+def learned_episode(exp: Experiment, run: Any) -> Walk:
+    """The learned Q-table's greedy episode on flat floor, as learn-gait records it."""
+    from .learning.gait import GaitLearner
+
+    learner = GaitLearner(exp, run.seed)
+    learner.q.q_[...] = run.q
+    return learner.episode(exp.learn_gait.episode_steps)
+
+
+def _write_walk(f: Any, exp: Experiment, walk: Walk) -> None:
+    from . import results
+
+    ex = expand(walk)
+    results.write_trajectory(
+        f, ex, walk, outcome(Engine(exp.to_walker(), exp.to_settings()), walk, ex)
+    )
+
+
+def write_learned(
+    out: Any,
+    exp: Experiment,
+    run: Any,
+    walk: Walk,
+    runs: list | None = None,
+    run_attrs: RunAttrs = None,
+) -> None:
+    """A learn-gait ``gait`` file: /gait (when found), /learning, the greedy /trajectory, and
+    with several seeds /seeds."""
+    from . import results
+
+    with _result(out, "gait", run.seed, exp, run_attrs) as f:
+        if run.gait is not None:
+            extra = {
+                "trials_to_gait": run.trials_to_gait,
+                "action_index": np.array(run.action_index),
+            }
+            results.write_gait(f, run.gait, extra)
+        results.write_learning(f, run)
+        _write_walk(f, exp, walk)
+        if runs is not None:
+            results.write_seed_table(f, *seed_rows(runs))
+
+
+def write_policy(
+    out: Any,
+    exp: Experiment,
+    run: Any,
+    target: Any,
+    walk: Walk,
+    runs: list | None = None,
+    run_attrs: RunAttrs = None,
+) -> None:
+    """A train-fal ``fal`` file: /fal with the target /gait, /learning, and the greedy walk
+    over a training-distribution floor as /trajectory."""
+    from . import results
+
+    gait = {"state": target.state, "actions": target.actions, "fixed_point": target.fixed_point}
+    cfg = exp.fal
+    with _result(out, "fal", run.seed, exp, run_attrs) as f:
+        results.write_fal(f, np.array(cfg.centres, dtype=float), cfg.output_values(), run.w, gait)
+        results.write_fal_learning(f, run, runs)
+        _write_walk(f, exp, walk)
+
+
+def evaluation_attrs(exp: Experiment) -> dict[str, Any]:
+    """/evaluation's attributes: which floors, what counts as success, the baseline."""
+    from .evaluate import EVAL_SEED_BASE
+
+    cfg = exp.evaluate
+    first = EVAL_SEED_BASE + cfg.seed * 10**6
+    return {
+        "floor_seeds": f"{first}..{first + cfg.terrains - 1}",
+        "floors": cfg.terrains,
+        "steps_required": cfg.steps,
+        "baseline": f"swing-hip equilibrium offset -({cfg.baseline_rate_gain} x stance-rate "
+        f"error + {cfg.baseline_angle_gain} x stance-angle error)",
+    }
+
+
+def write_evaluation_file(
+    out: Any, exp: Experiment, table: dict, attrs: dict[str, Any], run_attrs: RunAttrs = None
+) -> None:
+    """An ``evaluation`` file: /evaluation."""
+    from . import results
+
+    with _result(out, "evaluation", exp.evaluate.seed, exp, run_attrs) as f:
+        results.write_evaluation(f, table, attrs)

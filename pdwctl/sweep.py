@@ -162,7 +162,7 @@ def task(
         from .run import run_simulation
 
         sim = run_simulation(exp)
-        out.update(walk=sim.walk, expanded=sim.expanded, outcome=sim.outcome)
+        out["simulation"] = sim
         out["headline"] = {k: sim.outcome[k] for k in ("steps", "failure", "distance")}
     elif command == "find-gait":
         from .run import run_find_gait
@@ -175,13 +175,12 @@ def task(
             "max_multiplier": float(np.max(np.abs(g.multipliers))),
         }
     elif command == "learn-gait":
-        from .learning.gait import GaitLearner, learn_gait
+        from .learning.gait import learn_gait
+        from .run import learned_episode
 
         r = learn_gait(exp, seed)
         out["interrupted"] = r.interrupted
-        learner = GaitLearner(exp, seed)
-        learner.q.q_[...] = r.q
-        out.update(learning=r, episode=learner.episode(exp.learn_gait.episode_steps))
+        out.update(learning=r, episode=learned_episode(exp, r))
         out["headline"] = {
             "trials_to_gait": r.trials_to_gait or -1,
             "found": r.gait is not None,
@@ -193,15 +192,7 @@ def task(
         target = target_from(results.read_gait(gait))
         run = train_fal(exp, target, seed)
         out["interrupted"] = run.interrupted
-        out.update(
-            episode=greedy_walk(exp, target, run),
-            fal=run,
-            target={
-                "state": target.state,
-                "actions": target.actions,
-                "fixed_point": target.fixed_point,
-            },
-        )
+        out.update(episode=greedy_walk(exp, target, run), fal=run, target=target)
         out["headline"] = {
             "learned_at": run.learned_at or -1,
             "mean_steps_last20": float(np.mean(run.steps[-20:])),
@@ -212,6 +203,7 @@ def task(
 
         fal = results.read_fal(policy)
         exp = apply_overrides(exp, {"evaluate.seed": seed})
+        out["config_yaml"] = exp.to_yaml()  # with the held-out floors' seed it used
         table = evaluate(exp, target_from(fal["gait"]), fal)
         out["table"] = table
         out["headline"] = {
@@ -221,52 +213,23 @@ def task(
 
 
 def write_run(path: Path, res: dict[str, Any]) -> None:
-    """The driver's writer: one result file per run, in the kind of its command."""
-    kind = {
-        "simulate": "simulation",
-        "find-gait": "gait",
-        "learn-gait": "gait",
-        "train-fal": "fal",
-        "evaluate": "evaluation",
-    }[res["command"]]
-    with results.result_file(path, kind, res["seed"], res["config_yaml"]) as f:
-        results.write_run_attrs(
-            f, res.get("fingerprint", ""), bool(res.get("interrupted", False)), res["headline"]
-        )
-        if res["command"] == "simulate":
-            results.write_trajectory(f, res["expanded"], res["walk"], res["outcome"])
-        elif res["command"] == "find-gait":
-            results.write_gait(f, res["gait"])
-        elif res["command"] == "learn-gait":
-            r = res["learning"]
-            if r.gait is not None:
-                results.write_gait(f, r.gait, {"trials_to_gait": r.trials_to_gait})
-            results.write_learning(f, r)
-            _write_episode(f, res)
-        elif res["command"] == "train-fal":
-            from .config import parse_experiment
-
-            cfg = parse_experiment(res["config_yaml"], "sweep").fal
-            values = cfg.output_values()
-            results.write_fal(f, np.array(cfg.centres), values, res["fal"].w, res["target"])
-            results.write_fal_learning(f, res["fal"])
-            _write_episode(f, res)
-        else:
-            results.write_evaluation(f, res["table"], {"seed": res["seed"]})
-
-
-def _write_episode(f: Any, res: dict[str, Any]) -> None:
-    """A run's recorded walk as /trajectory."""
+    """The driver's writer: one result file per run, through the writer its command uses."""
+    from . import run as app
     from .config import parse_experiment
-    from .run import outcome
-    from .walker.simulate import Engine, expand
 
-    walk = res["episode"]
-    ex = expand(walk)
     exp = parse_experiment(res["config_yaml"], "sweep")
-    results.write_trajectory(
-        f, ex, walk, outcome(Engine(exp.to_walker(), exp.to_settings()), walk, ex)
-    )
+    marks = (res.get("fingerprint", ""), bool(res.get("interrupted", False)), res["headline"])
+    command = res["command"]
+    if command == "simulate":
+        app.write_simulation(path, exp, res["simulation"], marks)
+    elif command == "find-gait":
+        app.write_found_gait(path, exp, res["gait"], marks)
+    elif command == "learn-gait":
+        app.write_learned(path, exp, res["learning"], res["episode"], run_attrs=marks)
+    elif command == "train-fal":
+        app.write_policy(path, exp, res["fal"], res["target"], res["episode"], run_attrs=marks)
+    else:
+        app.write_evaluation_file(path, exp, res["table"], app.evaluation_attrs(exp), marks)
 
 
 def fingerprint(command: str, resolved_yaml: str, values: dict[str, Any], inputs: dict) -> str:
