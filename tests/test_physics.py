@@ -255,3 +255,30 @@ def test_ground_force_is_recorded_and_physical(paper):
     assert fn.min() > 0
     assert np.mean(fn) == pytest.approx(weight, rel=0.15)  # on average it carries the robot
     assert np.max(np.abs(fx) / fn) < 0.8
+
+
+def test_expand_compiled_over_all_samples_equals_the_model_sample_by_sample():
+    """expand builds each (step, phase)'s parameters once and runs the samples compiled; an
+    oracle per sample through the model's own functions must agree bit for bit."""
+    from conftest import experiment
+
+    from pdwctl.run import run_simulation
+    from pdwctl.walker import model as m
+    from pdwctl.walker.simulate import _contact_x, phase_par
+
+    sim = run_simulation(experiment("paper-uneven"), 6)
+    walk, ex = sim.walk, sim.expanded
+    rng = np.random.default_rng(0)
+    for i in rng.choice(walk.samples_t.size, size=40, replace=False):
+        k, p = int(walk.samples_step[i]), int(walk.samples_phase[i])
+        par, y = phase_par(walk, k, p), walk.samples_y[i]
+        q, qd = m.full_state(y, par)
+        knee = m.KNEE_LOCKED if p == 3 or abs(y[2] - y[1]) < 1e-14 else m.KNEE_FREE
+        fx, fy, _ = m.ground_force(y, par, knee)
+        np.testing.assert_array_equal(ex.q[i], q)
+        np.testing.assert_array_equal(ex.qd[i], qd)
+        np.testing.assert_array_equal(ex.ground_force[i], [fx, fy])
+        np.testing.assert_array_equal(ex.energy[i], [*m.energy(y, par), y[6]])
+        np.testing.assert_array_equal(ex.actuators[i], walk.step_actions[k][p - 1])
+        np.testing.assert_array_equal(ex.foothold[i], [_contact_x(par), walk.heights[k + 1]])
+        assert ex.stance_leg[i] == walk.step_stance[k]

@@ -12,6 +12,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from . import hybrid as hy
 from . import model as m
@@ -360,32 +361,60 @@ class Expanded:
     ev_qd: np.ndarray
 
 
-def expand(walk: Walk) -> Expanded:
-    """Full q, q̇, ground force, actuator settings and energies at every sample and event."""
-    n = walk.samples_t.size
+@njit(cache=True)
+def _expand_samples(
+    ys: np.ndarray, which: np.ndarray, phases: np.ndarray, pars: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """q, q̇, ground force (F_x, N) and energies of every sample, compiled: sample i in the
+    phase whose parameters are ``pars[which[i]]``."""
+    n = ys.shape[0]
     q = np.zeros((n, 6))
     qd = np.zeros((n, 6))
-    act = np.zeros((n, 6))
-    foot = np.zeros((n, 2))
     force = np.zeros((n, 2))
     energy = np.zeros((n, 4))
-    legs = np.zeros(n, dtype=np.int64)
-    cache: dict[tuple[int, int], np.ndarray] = {}
     for i in range(n):
-        k, p = int(walk.samples_step[i]), int(walk.samples_phase[i])
-        par = cache.get((k, p))
-        if par is None:
-            par = cache[(k, p)] = phase_par(walk, k, p)
-        y = walk.samples_y[i]
-        q[i], qd[i] = m.full_state(y, par)
-        knee = m.KNEE_LOCKED if p == 3 or abs(y[2] - y[1]) < 1e-14 else m.KNEE_FREE
-        fx, fy, _ = m.ground_force(y, par, knee)
-        force[i] = fx, fy
+        y, par = ys[i], pars[which[i]]
+        qi, qdi = m.full_state(y, par)
+        q[i] = qi
+        qd[i] = qdi
+        locked = phases[i] == 3 or abs(y[2] - y[1]) < 1e-14
+        fx, fy, _ = m.ground_force(y, par, m.KNEE_LOCKED if locked else m.KNEE_FREE)
+        force[i, 0] = fx
+        force[i, 1] = fy
         kin, pot, spr = m.energy(y, par)
-        energy[i] = kin, pot, spr, y[6]
-        act[i] = walk.step_actions[k][p - 1]
-        foot[i] = _contact_x(par), walk.heights[k + 1]
-        legs[i] = walk.step_stance[k]
+        energy[i, 0] = kin
+        energy[i, 1] = pot
+        energy[i, 2] = spr
+        energy[i, 3] = y[6]
+    return q, qd, force, energy
+
+
+def expand(walk: Walk) -> Expanded:
+    """Full q, q̇, ground force, actuator settings and energies at every sample and event.
+
+    The per-sample work runs compiled over all samples at once; Python only builds each
+    (step, phase)'s parameters, once."""
+    n = walk.samples_t.size
+    steps = walk.samples_step.astype(np.int64)
+    phases = walk.samples_phase.astype(np.int64)
+    keys, which = np.unique(steps * 3 + phases - 1, return_inverse=True)
+    pars = np.array([phase_par(walk, int(key // 3), int(key % 3) + 1) for key in keys])
+    if n:
+        q, qd, force, energy = _expand_samples(
+            np.ascontiguousarray(walk.samples_y, dtype=np.float64),
+            which.astype(np.int64).ravel(),
+            phases,
+            pars,
+        )
+        table = np.array([walk.step_actions[k] for k in range(len(walk.step_actions))])
+        act = table[steps, phases - 1]
+        contact_x = np.array([_contact_x(p) for p in pars])
+        foot = np.column_stack([contact_x[which.ravel()], np.asarray(walk.heights)[steps + 1]])
+        legs = np.asarray(walk.step_stance, dtype=np.int64)[steps]
+    else:
+        q, qd, act = np.zeros((0, 6)), np.zeros((0, 6)), np.zeros((0, 6))
+        force, foot, energy = np.zeros((0, 2)), np.zeros((0, 2)), np.zeros((0, 4))
+        legs = np.zeros(0, dtype=np.int64)
     e = walk.ev_t.size
     ev_q = np.zeros((e, 2, 6))
     ev_qd = np.zeros((e, 2, 6))
