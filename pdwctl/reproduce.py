@@ -128,18 +128,7 @@ def reproduce(outdir: Path, executor: Executor, quick: bool = False) -> Path:
     paper_exp["evaluate"] = {"terrains": size["floors"], "ranges": [list(PAPER_FLOOR)]}
     paper_base = outdir / "experiment-paper.yaml"
     paper_base.write_text(yaml.safe_dump(paper_exp, sort_keys=False))
-    paper_evals = [
-        _stage(
-            outdir,
-            "evaluate",
-            paper_base,
-            executor,
-            {"seed": [0]},
-            f"paper/evaluate-{p.stem}",
-            policy=str(p),
-        )[0]
-        for p in fal_files
-    ]
+    paper_evals = _evaluate_each(outdir, paper_base, executor, fal_files, "paper")
     steps_1cm = _steps_1cm(outdir, executor, size, base, target)
     moderate = _moderate(outdir, executor, size, target)
     bounds = _bounds(base, executor, size, target)
@@ -189,6 +178,13 @@ def _train_and_evaluate(
     policies = _stage(
         outdir, "train-fal", base, executor, seeds, f"{folder}/train-fal", gait=str(target)
     )
+    return _evaluate_each(outdir, base, executor, policies, folder)
+
+
+def _evaluate_each(
+    outdir: Path, base: Path, executor: Executor, policies: list[Path], folder: str
+) -> list[Path]:
+    """Each policy evaluated with ``base`` (its ranges and floors), in ``folder``."""
     return [
         _stage(
             outdir,
