@@ -1,14 +1,13 @@
 """A corpus of hostile experiment files (tests/data/hostile): each gets one clean line on
 stderr naming the file, exit 1, and stays within 5 s of CPU time and 200 MB of memory.
 
-The limits are the kernel's (RLIMIT_CPU, and the child's own peak RSS from wait4), not wall
-time, so a loaded machine does not fail the test.
+The limits are the kernel's (RLIMIT_CPU, and the child's own peak resident memory, VmHWM),
+not wall time, so a loaded machine does not fail the test.
 """
 
 from __future__ import annotations
 
 import os
-import resource
 import subprocess
 import sys
 from pathlib import Path
@@ -22,24 +21,36 @@ CPU_SECONDS = 5
 MAX_RSS_MB = 200
 
 
-def _limited() -> None:
-    resource.setrlimit(resource.RLIMIT_CPU, (CPU_SECONDS, CPU_SECONDS))
+# The child sets its own CPU limit and, on its way out, reports its peak memory (VmHWM of
+# its own address space). The rusage of wait4 will not do: Linux counts the parent's resident
+# pages copied at fork into the child's ru_maxrss, so a child of a large pytest process
+# "peaks" at the size of pytest.
+LAUNCHER = """
+import os, resource, runpy, sys
+resource.setrlimit(resource.RLIMIT_CPU, ({cpu}, {cpu}))
+sys.argv = ["pdwctl", *sys.argv[1:]]
+try:
+    runpy.run_module("pdwctl", run_name="__main__", alter_sys=True)
+finally:
+    with open("/proc/self/status") as src, open(os.environ["PDWCTL_TEST_HWM"], "w") as out:
+        out.write(src.read())
+"""
 
 
 def run_limited(args: list[str], tmp_path: Path) -> tuple[int, str, float]:
     """Run ``pdwctl args`` in a child under RLIMIT_CPU; (exit code, stderr, peak RSS in MB)."""
-    out, err = tmp_path / "stdout", tmp_path / "stderr"
-    with out.open("wb") as o, err.open("wb") as e:
-        proc = subprocess.Popen(
-            [sys.executable, "-m", "pdwctl", *args],
-            stdout=o,
-            stderr=e,
-            preexec_fn=_limited,
-            cwd=tmp_path,
-        )
-        _, status, usage = os.wait4(proc.pid, 0)
-        proc.returncode = os.waitstatus_to_exitcode(status)
-    return proc.returncode, err.read_text(errors="replace"), usage.ru_maxrss / 1024
+    hwm = tmp_path / "status"
+    proc = subprocess.run(
+        [sys.executable, "-c", LAUNCHER.format(cpu=CPU_SECONDS), *args],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        env={**os.environ, "PDWCTL_TEST_HWM": str(hwm)},
+    )
+    peak = next(
+        int(line.split()[1]) for line in hwm.read_text().splitlines() if line.startswith("VmHWM")
+    )
+    return proc.returncode, proc.stderr, peak / 1024
 
 
 def test_the_corpus_covers_what_the_issue_names():
