@@ -1,4 +1,4 @@
-"""The step map, its fixed points (gaits) and their multipliers (MODEL.md, Poincaré section).
+"""The step map, its fixed points (gaits) and their multipliers (docs/model.md, Poincaré section).
 
 The section is the state just after heel strike, s = (θ1, θ3, θ̇1, θ̇3). On a floor of equal
 footholds the image of the step map always has θ3 = −θ1 − 2γ (both feet on one plane), so

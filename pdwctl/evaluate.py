@@ -23,7 +23,7 @@ EVAL_SEED_BASE = 1_000_000_000
 
 
 def range_name(kind: str, low: float, high: float) -> str:
-    """RESULTS.md's name of a floor range: ``steps_-0.04_0.02``, ``uniform_-0.01_0.01``,
+    """docs/results.md's name of a floor range: ``steps_-0.04_0.02``, ``uniform_-0.01_0.01``,
     ``flat``."""
     return "flat" if kind == "flat" or low == high == 0.0 else f"{kind}_{low:g}_{high:g}"
 
@@ -110,7 +110,7 @@ def evaluate(
     on_done: Callable[[str, str], None] | None = None,
     stop: Callable[[], bool] | None = None,
 ) -> dict[str, dict[str, dict[str, Any]]]:
-    """Per floor range and controller, the summary of RESULTS.md's /evaluation. ``stop`` is
+    """Per floor range and controller, the summary of docs/results.md's /evaluation. ``stop`` is
     asked after every (range, controller): True ends the evaluation with what is done (a
     range left out whole, or in part: the controllers it has)."""
     cfg = exp.evaluate

@@ -399,7 +399,7 @@ def _report(
         learned.append(int(curve["attrs"]["learned_at"]))
         last_steps.append(float(np.mean(curve["steps"][-20:])))
     ev = results.read_evaluation(eval_file)[0]
-    hard = "steps_-0.04_0.02"  # the paper's floor as MODEL.md reads it
+    hard = "steps_-0.04_0.02"  # the paper's floor as docs/model.md reads it
     rate = {c: float(ev[hard][c]["success_rate"]) for c in ev[hard]}
     steps = {c: float(ev[hard][c]["mean_steps"]) for c in ev[hard]}
     n_floors = int(ev[hard]["fal"]["steps"].shape[0])

@@ -1,4 +1,4 @@
-"""The HDF5 result files of RESULTS.md: the only module that imports h5py.
+"""The HDF5 result files of docs/results.md: the only module that imports h5py.
 
 Every file is written to a temporary name beside its target and renamed into place when it
 is complete, so an interrupted or failed command never leaves a half-written result.
@@ -426,7 +426,7 @@ def write_fal(
     w: list[np.ndarray],
     target: dict[str, np.ndarray],
 ) -> None:
-    """``/fal`` (RESULTS.md) and the target gait it corrects as ``/gait``."""
+    """``/fal`` (docs/results.md) and the target gait it corrects as ``/gait``."""
     g = f.create_group("fal")
     g.create_dataset("centres", data=np.asarray(centres, dtype=float))
     names = ("phi_hip", "k_hip", "phi_knee")
@@ -484,7 +484,7 @@ def write_fal_learning(f: h5py.File, run: Any, runs: list | None = None) -> None
 
 
 def write_evaluation(f: h5py.File, table: dict[str, Any], attrs: dict[str, Any]) -> None:
-    """``/evaluation/<floor range>/<controller>`` (RESULTS.md)."""
+    """``/evaluation/<floor range>/<controller>`` (docs/results.md)."""
     ev = f.create_group("evaluation")
     for key, value in attrs.items():
         ev.attrs[key] = value

@@ -50,7 +50,7 @@ def run_simulation(
 
 
 def outcome(engine: Engine, walk: Walk, ex: Expanded) -> dict[str, Any]:
-    """RESULTS.md's outcome attributes of a walk."""
+    """docs/results.md's outcome attributes of a walk."""
     distance = float(ex.q[-1, 0] - ex.q[0, 0]) if ex.q.shape[0] else 0.0
     pos, net = servo_work(walk, ex)
     weight = engine.walker.total_mass * engine.walker.gravity

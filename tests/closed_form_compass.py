@@ -1,7 +1,7 @@
 """An independent, hand-written compass gait: closed-form equations, its own impact law.
 
 Goswami, Thuilot & Espiau's compass (point feet, leg mass m at b from the hip, a = l − b from
-the foot, hip mass m_H) in MODEL.md's angles. Lagrange's equations, derived by hand:
+the foot, hip mass m_H) in docs/model.md's angles. Lagrange's equations, derived by hand:
 
     M11 θ̈1 + M12 θ̈3 − m l b sin(θ1 − θ3) θ̇3² − g (m a + (m_H + m) l) sin θ1 = 0
     M12 θ̈1 + M22 θ̈3 + m l b sin(θ1 − θ3) θ̇1² + g m b sin θ3 = 0

@@ -33,7 +33,7 @@ def test_each_rule_is_alone_at_its_centre():
     for rule in range(N_RULES):
         alpha = truth_values(rule_centre(rule, CENTRES), CENTRES)
         assert alpha[rule] == 1.0 and np.count_nonzero(alpha) == 1
-    # the rule order of PROTOCOL.md: index = Σ m_i 3^(3−i), m_i = 0 low, 1 zero, 2 high
+    # the rule order of docs/protocol.md: index = Σ m_i 3^(3−i), m_i = 0 low, 1 zero, 2 high
     np.testing.assert_allclose(
         rule_centre(1 * 27 + 2 * 9 + 0 * 3 + 1, CENTRES), [0, 0.08, -0.24, 0]
     )

@@ -1,4 +1,4 @@
-"""The controller image of PROTOCOL.md: CRCs, Q10, records, round trips."""
+"""The controller image of docs/protocol.md: CRCs, Q10, records, round trips."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Result files follow RESULTS.md, are written atomically and are reproducible."""
+"""Result files follow docs/results.md, are written atomically and are reproducible."""
 
 from __future__ import annotations
 

@@ -21,7 +21,7 @@ def test_list_floor_then_flat():
 
 
 def test_steps_floor_changes_height_by_d_from_one_foothold_to_the_next():
-    """MODEL.md's `steps`: h_k = h_{k-1} + d_k, d_k uniform in [low, high]; the same draws as
+    """docs/model.md's `steps`: h_k = h_{k-1} + d_k, d_k uniform in [low, high]; the same draws as
     `uniform` of the same seed, summed."""
     steps = Terrain(kind="steps", low=-0.04, high=0.02, seed=3).footholds(200)
     uniform = Terrain(kind="uniform", low=-0.04, high=0.02, seed=3).footholds(200)

@@ -1,4 +1,4 @@
-"""train-fal and evaluate: the contracts of RESULTS.md, determinism, held-out floors."""
+"""train-fal and evaluate: the contracts of docs/results.md, determinism, held-out floors."""
 
 from __future__ import annotations
 
@@ -201,7 +201,7 @@ def test_a_fixed_floor_is_the_same_every_trial_and_fresh_ones_differ():
 
     target = TargetGait(np.zeros((3, 4)), np.zeros((3, 6)), np.zeros(4))
     fresh = FALWalker(experiment("paper-uneven"), target, 0)
-    assert fresh.floor(0).kind == "steps"  # LEARNING.md: the paper's floor
+    assert fresh.floor(0).kind == "steps"  # docs/learning.md: the paper's floor
     assert not np.array_equal(fresh.floor(0).footholds(5), fresh.floor(1).footholds(5))
     exp = apply_overrides(
         experiment("paper-uneven"), {"fal.floors": "fixed", "fal.fixed_floor_seed": 7}

@@ -1,4 +1,4 @@
-"""The device side of PROTOCOL.md, as the firmware behaves: an emulator for tests and benches.
+"""The device side of docs/protocol.md, as the firmware behaves: an emulator for tests and benches.
 
 Two slots in separate 4 KiB flash sectors. Erase sets bytes to 0xFF, a write can only clear
 bits, and a slot's commit mark (its last 4 bytes) is written last. At boot the device runs

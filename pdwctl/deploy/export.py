@@ -49,8 +49,8 @@ def controller_from(path: str | Path, deploy: DeployConfig | None = None) -> Con
     if has_fal and (exp.fal.rule_bases != "shared" or exp.fal.decisions != "every_event"):
         raise ImageError(
             f"{path}: the policy was trained with fal.rule_bases {exp.fal.rule_bases!r} and "
-            f"fal.decisions {exp.fal.decisions!r}; the image (PROTOCOL.md 1.0) holds the paper's "
-            "one base of 81 rules acting at every event"
+            f"fal.decisions {exp.fal.decisions!r}; the image (docs/protocol.md, format 1.0) "
+            "holds the paper's one base of 81 rules acting at every event"
         )
     if has_fal:
         fal = results.read_fal(path)

@@ -1,6 +1,6 @@
 """The policy as the DSP evaluates it: integers only (no FPU on the TMS320LF2407A).
 
-PROTOCOL.md fixes the image's tables in Q10; how the firmware reads its sensors and
+docs/protocol.md fixes the image's tables in Q10; how the firmware reads its sensors and
 evaluates the rules is the firmware's own business, and this module is its reference (the C
 in ``firmware/pdw_fis.c`` is the same arithmetic, tested bit for bit against it):
 

@@ -1,4 +1,5 @@
-"""Frames of PROTOCOL.md: A5 5A | ver | cmd | seq | len | payload | CRC-16 over ver..payload."""
+"""Frames of docs/protocol.md: A5 5A | ver | cmd | seq | len | payload | CRC-16 over
+ver..payload."""
 
 from __future__ import annotations
 

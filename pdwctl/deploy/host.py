@@ -1,4 +1,4 @@
-"""The host side of PROTOCOL.md: requests with timeouts, retries and the resend-the-same-seq
+"""The host side of docs/protocol.md: requests with timeouts, retries and the resend-the-same-seq
 rule, and the flash sequence HELLO, BEGIN, DATA…, END, full READ-back, COMMIT."""
 
 from __future__ import annotations
@@ -109,12 +109,12 @@ class Host:
         return None
 
     def hello(self) -> dict[str, Any]:
-        """The device's HELLO, checked: a reply too short for PROTOCOL.md's fields, or of
+        """The device's HELLO, checked: a reply too short for docs/protocol.md's fields, or of
         another protocol major, is refused."""
         p = self.request(fr.HELLO)
         if len(p) < 22:
             raise DeviceRefusedError(
-                f"the device's HELLO reply has {len(p)} bytes, PROTOCOL.md's has at least 22: "
+                f"the device's HELLO reply has {len(p)} bytes, docs/protocol.md's has at least 22: "
                 "is it a pdwctl controller, and at this baud rate?"
             )
         major, minor, max_payload, active = struct.unpack_from("<BBBB", p)
@@ -208,7 +208,7 @@ class Host:
         return {
             "slot": slot,
             "generation": generation,
-            "crc32": trailer,  # the image's own CRC-32 (its trailer), as PROTOCOL.md names it
+            "crc32": trailer,  # the image's own CRC-32 (its trailer), as docs/protocol.md names it
             "active": active,
             "resends": self.resends,
             "bytes": len(image),

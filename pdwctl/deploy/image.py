@@ -1,4 +1,4 @@
-"""The controller image (.pdwc) of PROTOCOL.md: encode, decode, check.
+"""The controller image (.pdwc) of docs/protocol.md: encode, decode, check.
 
 Little-endian throughout. Physical quantities are signed 16-bit Q10 (value = raw / 1024),
 rounded to nearest with halves away from zero; a value outside [−32, 32) is an encoding
@@ -53,7 +53,7 @@ def q10(value: float, what: str) -> int:
 
 @dataclass(frozen=True)
 class Joint:
-    """MACCEPA calibration of one joint (PROTOCOL.md record 5), in the record's units."""
+    """MACCEPA calibration of one joint (docs/protocol.md record 5), in the record's units."""
 
     lever_b_um: int
     lever_c_um: int
@@ -197,7 +197,7 @@ def decode(image: bytes) -> Decoded:
     if struct.unpack_from("<I", image, size - 4)[0] != crc32(image[:-4]):
         raise ImageError("image CRC-32 mismatch")
     if hsize != HEADER_SIZE:
-        raise ImageError(f"header size {hsize}, PROTOCOL.md's is {HEADER_SIZE}")
+        raise ImageError(f"header size {hsize}, docs/protocol.md's is {HEADER_SIZE}")
     dims = tuple(image[20:28])
     if dims[:4] != DIMENSIONS[:4] or dims[7] != 0 or min(dims[4:7]) < 1:
         raise ImageError(
@@ -305,7 +305,7 @@ def c_header(ctrl: Controller, name: str = "pdwc") -> str:
     guard = f"{name.upper()}_CONTROLLER_H"
     return "\n".join(
         [
-            f"/* pdwctl controller tables (PROTOCOL.md format {FORMAT_MAJOR}.{FORMAT_MINOR}).",
+            f"/* pdwctl controller tables (docs/protocol.md format {FORMAT_MAJOR}.{FORMAT_MINOR}).",
             " * Q10 fixed point: value = raw / 1024. Rule index = sum m_i 3^(3-i).",
             " * The policy's integer arithmetic: pdwctl/deploy/firmware/pdw_fis.{h,c}. */",
             f"#ifndef {guard}",

@@ -1,6 +1,6 @@
 """TELEMETRY: the emulated robot walking with the active image's policy in Q10, as frames.
 
-Payload (PROTOCOL.md): time ms u32, phase u8, stance leg u8, φ1 φ3 φ4 (Q10), foot switches
+Payload (docs/protocol.md): time ms u32, phase u8, stance leg u8, φ1 φ3 φ4 (Q10), foot switches
 u8 (bit 0 leg 0, bit 1 leg 1), then k and φ̄ applied to the 3 actuators as 6 × Q10 in the
 action vector's order [k1, k3, k4, φ̄1, φ̄3, φ̄4].
 """

@@ -191,7 +191,7 @@ class WalkerPhaseEnv(gym.Env):
         )
 
     def _stable_fixed_point(self) -> bool:
-        """LEARNING.md's detection, exactly as learn-gait applies it."""
+        """docs/learning.md's detection, exactly as learn-gait applies it."""
         used = self._used
         same = len(used) >= 2 and np.array_equal(used[-1], used[-2])
         gait = detect_gait(

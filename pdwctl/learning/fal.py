@@ -1,4 +1,4 @@
-"""Fuzzy advantage learning (paper sec. III.B, LEARNING.md): eqs. 11–14 and 17.
+"""Fuzzy advantage learning (paper sec. III.B, docs/learning.md): eqs. 11–14 and 17.
 
 Three independent learners, one per output (swing-hip φ̄ offset, swing-hip stiffness offset,
 swing-knee φ̄ offset), share the rules' truth values and the reward; each has its own

@@ -3,7 +3,7 @@
 Each input has three triangles with centres (c0, c1, c2) (Table II); it is clamped to the
 outer centres, so the shoulders saturate. Membership degrees of one input always sum to 1,
 and the truth value of rule (m0, m1, m2, m3) is their product, so the 81 truth values sum to
-1 too. Rule index = Σ m_i 3^(3−i), m_i ∈ {0 low, 1 zero, 2 high} (PROTOCOL.md's order).
+1 too. Rule index = Σ m_i 3^(3−i), m_i ∈ {0 low, 1 zero, 2 high} (docs/protocol.md's order).
 """
 
 from __future__ import annotations

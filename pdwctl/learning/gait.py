@@ -1,4 +1,4 @@
-"""Stage 1 (paper sec. III.A, LEARNING.md): Q(λ) over (phase, binned K) finds the target gait.
+"""Stage 1 (paper sec. III.A, docs/learning.md): Q(λ) over (phase, binned K) finds the target gait.
 
 A trial walks from the configured initial state on flat floor. At the event that starts each
 phase the learner picks that phase's action; a failure gives −1 and ends the trial, each
@@ -52,7 +52,7 @@ def detect_gait(
     fp: FixedPointConfig,
     engine: Engine,
 ) -> Gait | None:
-    """LEARNING.md's fixed point: the last two post-heel-strike sections within the tolerances
+    """docs/learning.md's fixed point: the last two post-heel-strike sections within the tolerances
     under the same per-phase actions, refined by the root solver; None if the refinement fails
     or (``fp.require_stable``) the gait is unstable. Shared by every path that learns gaits."""
     if len(post_heel) < 3 or not same_actions:

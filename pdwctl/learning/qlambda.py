@@ -1,4 +1,4 @@
-"""Watkins's Q(λ), tabular, as LEARNING.md settles eq. 9 (Sutton & Barto, sec. 12.10).
+"""Watkins's Q(λ), tabular, as docs/learning.md settles eq. 9 (Sutton & Barto, sec. 12.10).
 
 After choosing a' ε-greedily in s', a* = argmax Q(s', ·), with a* = a' when a' ties for the
 max; δ = r + γ Q(s', a*) − Q(s, a); e(s, a) += 1 (or = 1, replacing traces); Q += β δ e for

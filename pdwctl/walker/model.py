@@ -1,7 +1,7 @@
 """The walker's equations: kinematics, eq. 5 constrained dynamics, eq. 6 plastic impacts.
 
 Everything here is a pure function of a reduced state ``y`` and a flat parameter vector
-``par`` (layout below), compiled with numba. MODEL.md fixes the conventions:
+``par`` (layout below), compiled with numba. docs/model.md fixes the conventions:
 
 * q = [x_h, y_h, θ1, θ3, θ4, θ5]; every angle is the direction of a link's "upward" vector,
   counter-clockwise from +y, so a link at angle θ points up along u(θ) = (−sin θ, cos θ).
@@ -141,7 +141,7 @@ def generalized_forces(q: np.ndarray, qd: np.ndarray, par: np.ndarray) -> np.nda
     """Q − C(q, q̇)q̇ − g(q): the right-hand side of eq. 1.
 
     The actuators enter in the Jacobian-transpose form [0, 0, −τ1, −τ3−τ4, τ4, τ1+τ3]
-    (MODEL.md): the same motion as the paper's form, with a physical bisecting torque in λ3.
+    (docs/model.md): the same motion as the paper's form, with a physical bisecting torque in λ3.
     """
     tau = actuator_torques(q, qd, par)
     f = np.zeros(N_Q)

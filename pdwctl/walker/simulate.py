@@ -346,7 +346,7 @@ def phase_par(walk: Walk, step: int, phase: int) -> np.ndarray:
 
 @dataclass
 class Expanded:
-    """A walk in the full coordinates of RESULTS.md."""
+    """A walk in the full coordinates of docs/results.md."""
 
     t: np.ndarray
     q: np.ndarray
@@ -462,7 +462,7 @@ def _post_heel_par(walk: Walk, j: int) -> np.ndarray:
 def actuator_energies(q: np.ndarray, action: np.ndarray, stance_leg: int) -> np.ndarray:
     """Spring energy of each physical actuator [hip 0, hip 1, knee 0, knee 1], J.
 
-    The stance knee is locked and its actuator counts as relaxed (MODEL.md).
+    The stance knee is locked and its actuator counts as relaxed (docs/model.md).
     """
     k1, k3, k4, p1, p3, p4 = action
     phi1, phi3, phi4 = q[5] - q[2], q[5] - q[3], q[4] - q[3]

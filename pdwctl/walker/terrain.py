@@ -1,4 +1,4 @@
-"""Foothold heights per step (MODEL.md, Terrain)."""
+"""Foothold heights per step (docs/model.md, Terrain)."""
 
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ class Terrain:
     Footholds −1 and 0 are at the datum. Both random kinds draw d_k, k ≥ 1, in order from a
     seeded generator, uniform in [low, high], so the first n heights do not depend on how many
     are asked for:
-    - ``steps`` (the paper's floor as MODEL.md reads it): each foothold's height changes from
+    - ``steps`` (the paper's floor as docs/model.md reads it): each foothold's height changes from
       the last one's by d_k, h_k = h_{k−1} + d_k;
     - ``uniform`` (harder): each foothold's height is d_k itself, so consecutive footholds
       differ by up to high − low.

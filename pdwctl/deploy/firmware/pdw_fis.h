@@ -9,7 +9,7 @@
  *     pdw_action(&t, phase, theta_q16, a);   (at each event C, M, F: phase 1, 2, 3)
  * C99, int16_t/int32_t only, no division by a variable in the rule loop, no floating point.
  *
- * Formats: the image's tables in Q10 (PROTOCOL.md); the measured section state
+ * Formats: the image's tables in Q10 (docs/protocol.md); the measured section state
  * (theta1, theta3, theta1_dot, theta3_dot) in 32-bit Q16; memberships and truth values in Q14
  * (16384 = 1). Rounding is "add half, shift right": it assumes >> of a negative int32_t is
  * arithmetic, as on the C2xx with sign extension (SXM) on and with gcc.
