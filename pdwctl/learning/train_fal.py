@@ -303,7 +303,11 @@ def train_fal(
             ):
                 run.learned_at = trial + 1
             if keep_best and ((trial + 1) % cfg.validate_every == 0 or trial + 1 == cfg.trials):
-                score = walker.validate(floors)
+                try:
+                    score = walker.validate(floors)
+                except KeyboardInterrupt:  # a second Ctrl-C: the trials done are kept
+                    run.interrupted = True
+                    break
                 run.validation.append((trial + 1, score))
                 if score > best[0]:  # strictly better: a tie keeps the earlier advantages
                     best = (score, trial + 1, [lr.w_.copy() for lr in walker.fal.learners])
