@@ -141,30 +141,35 @@ def simulate(
 ) -> None:
     """Walk the robot and write /trajectory and /events (docs/results.md)."""
     from . import results
-    from .run import gait_overrides, run_simulation, summary_line, write_simulation
+    from .run import run_simulation, summary_line, write_simulation
 
-    exp = config.load_experiment(experiment)
-    if gait is not None:
-        exp = config.apply_overrides(exp, gait_overrides(results.read_gait(gait)))
-    if steps is not None:  # validated with the rest: the record must fit
-        exp = config.apply_overrides(
-            exp, {"simulation.steps": steps}, {"simulation.steps": "--steps"}
-        )
+    exp = _simulated_experiment(experiment, gait, steps)
     n = exp.simulation.steps
     out = _output(exp, "simulation", output)
-    with (
-        graceful_interrupt("stopping after this step; Ctrl-C again to stop at once") as stop,
-        _step_progress(n, "walking") as on_step,
-    ):
+    message = "stopping after this step; Ctrl-C again to stop at once"
+    with graceful_interrupt(message) as stop, _step_progress(n, "walking") as on_step:
         sim = run_simulation(exp, n, on_step, lambda: stop.requested)
     results.check_space(out, sim.expanded.t.size)
     write_simulation(out, exp, sim)
     typer.echo(f"{summary_line(sim.outcome)} -> {out}")
     if sim.outcome["interrupted"]:
-        typer.echo(
-            f"interrupted after {sim.walk.steps} of {n} steps; the file holds them", err=True
+        _interrupted(f"interrupted after {sim.walk.steps} of {n} steps; the file holds them")
+
+
+def _simulated_experiment(experiment: Path, gait: Path | None, steps: int | None) -> Any:
+    """The experiment, with a result's /gait replayed and --steps applied (validated with the
+    rest: the record must fit)."""
+    from . import results
+    from .run import gait_overrides
+
+    exp = config.load_experiment(experiment)
+    if gait is not None:
+        exp = config.apply_overrides(exp, gait_overrides(results.read_gait(gait)))
+    if steps is not None:
+        exp = config.apply_overrides(
+            exp, {"simulation.steps": steps}, {"simulation.steps": "--steps"}
         )
-        raise typer.Exit(130)
+    return exp
 
 
 @app.command("find-gait")
@@ -193,84 +198,53 @@ def learn_gait(
     resume: Annotated[Path | None, typer.Option(help="Continue an interrupted run.")] = None,
 ) -> None:
     """Stage 1: Q(λ) learns a stable gait on flat floor; writes /gait, /learning, /trajectory."""
-    from . import results
-    from .learning.gait import GaitLearning
-    from .learning.gait import learn_gait as learn
-    from .run import learn_many, learned_episode, seed_rows, trials_lines, write_learned
+    from .run import learned_episode, resumed_learning, seed_rows, trials_lines, write_learned
 
     exp = config.load_experiment(experiment)
-    first = exp.learn_gait.seed if seed is None else seed
     out = _output(exp, "learn-gait", output)
-    previous = None
-    if resume is not None:
-        state = results.read_learning(resume)
-        _check_resume(resume, state, exp, seeds)
-        first = state["seed"]
-        previous = GaitLearning(
-            seed=first,
-            q=state["q"],
-            valid=None,
-            returns=state["returns"],
-            steps=state["steps"],
-            success=state["success"],
-            rng_state=state["rng_state"],
-        )
-    if seeds == 1:
-        with _trial_progress(exp.learn_gait.trials) as on_trial:
-            runs = [learn(exp, first, on_trial, previous)]
-    else:
-        with _seed_progress(seeds) as on_done:
-            runs = learn_many(exp, list(range(first, first + seeds)), workers, on_done)
+    previous = resumed_learning(resume, exp, seeds) if resume is not None else None
+    first = previous.seed if previous else exp.learn_gait.seed if seed is None else seed
+    runs = _learn_gait_runs(exp, first, seeds, workers, previous)
     best = next((r for r in runs if r.gait is not None), runs[0])
     write_learned(out, exp, best, learned_episode(exp, best), runs if seeds > 1 else None)
     for line in trials_lines(runs, seed_rows):
         typer.echo(line)
+    _finish_learn_gait(best, exp, experiment, out)
+
+
+def _finish_learn_gait(best: Any, exp: config.Experiment, experiment: Path, out: Path) -> None:
+    """After the file is written: how to resume an interrupted run (exit 130), or exit 3 if
+    no gait was found."""
     if best.interrupted:
-        typer.echo(
-            f"interrupted after {best.trials} trials; resume with: pdwctl learn-gait "
-            f"{experiment} --resume {out} -o {out}",
-            err=True,
-        )
-        raise typer.Exit(130)
+        resume_with = f"pdwctl learn-gait {experiment} --resume {out} -o {out}"
+        _interrupted(f"interrupted after {best.trials} trials; resume with: {resume_with}")
     typer.echo(f"-> {out}")
     if best.gait is None:
         raise NoGaitError(
             f"no gait: the greedy policy did not settle onto a stable gait within "
-            f"{exp.learn_gait.trials} trials (learn_gait.trials); the file holds what was learned, "
-            f"raise learn_gait.trials and continue with --resume {out}"
+            f"{exp.learn_gait.trials} trials (learn_gait.trials); the file holds what was "
+            f"learned, raise learn_gait.trials and continue with --resume {out}"
         )
 
 
-def _check_resume(path: Path, state: dict, exp: config.Experiment, seeds: int) -> None:
-    """A run resumes only what it can continue exactly: one seed, the same experiment (the
-    trial cap may be raised), a run that has not finished."""
-    if seeds != 1:
-        raise config.ConfigError([f"{path}: --resume continues one seed's run; drop --seeds"])
-    if state["trials_to_gait"] > 0:
-        raise config.ConfigError(
-            [
-                f"{path}: nothing to resume: that run found its gait at trial "
-                f"{state['trials_to_gait']}"
-            ]
-        )
-    before = config.parse_experiment(state["config_yaml"], f"{path}:config_yaml")
-    same = config.apply_overrides(before, {"learn_gait.trials": exp.learn_gait.trials})
-    if same != exp:
-        a, b = same.model_dump(), exp.model_dump()
-        differ = sorted(k for k in a if a[k] != b[k])
-        raise config.ConfigError(
-            [
-                f"{path}: learned with another experiment (it differs in {', '.join(differ)}); "
-                "resume with the experiment the file holds (`pdwctl validate` shows it)"
-            ]
-        )
-    if len(state["returns"]) >= exp.learn_gait.trials:
-        raise config.ConfigError(
-            [
-                f"{path}: its {len(state['returns'])} trials reach learn_gait.trials "
-                f"({exp.learn_gait.trials}): raise it to continue"
-            ]
-        )
+def _interrupted(message: str) -> None:
+    """Say what an interrupted command kept, and exit 130."""
+    typer.echo(message, err=True)
+    raise typer.Exit(130)
+
+
+def _learn_gait_runs(
+    exp: config.Experiment, first: int, seeds: int, workers: int, previous: Any
+) -> list[Any]:
+    """One seed with a trial bar (resumable), or several on a pool with a seed bar."""
+    from .learning.gait import learn_gait as learn
+    from .run import learn_many
+
+    if seeds == 1:
+        with _trial_progress(exp.learn_gait.trials) as on_trial:
+            return [learn(exp, first, on_trial, previous)]
+    with _seed_progress(seeds) as on_done:
+        return learn_many(exp, list(range(first, first + seeds)), workers, on_done)
 
 
 @contextmanager
@@ -306,56 +280,69 @@ def train_fal(
     """Stage 2: fuzzy advantage learning corrects the target gait on uneven floor; writes /fal."""
     from . import results
     from .learning.train_fal import flat_floor_check, greedy_walk, target_from
-    from .learning.train_fal import train_fal as train
     from .run import write_policy
 
     exp = config.load_experiment(experiment)
     s = exp.fal.seed if seed is None else seed
     target = target_from(results.read_gait(gait))
     out = _output(exp, "fal", output)
+    runs = _train_fal_runs(exp, target, s, seeds, workers)
+    walk = greedy_walk(exp, target, runs[0])  # over an uneven floor, for Figs. 9–10
+    write_policy(out, exp, runs[0], target, walk, runs if seeds > 1 else None)
+    _echo_fal(exp, runs, out)
+    _warn_if_it_breaks_the_gait(flat_floor_check(exp, target, runs[0].w), exp.fal.steps_per_trial)
+    if runs[0].interrupted:
+        _interrupted(f"interrupted after {runs[0].trials} trials; the file holds that policy")
+
+
+def _train_fal_runs(
+    exp: config.Experiment, target: Any, first: int, seeds: int, workers: int
+) -> list[Any]:
+    """One seed with a trial bar, or several on a pool with a seed bar."""
+    from .learning.train_fal import train_fal as train
+    from .run import fal_many
+
     if seeds == 1:
         with _trial_progress(exp.fal.trials) as on_trial:
-            runs = [train(exp, target, s, on_trial)]
-    else:
-        from .run import fal_many
+            return [train(exp, target, first, on_trial)]
+    with _seed_progress(seeds) as on_done:
+        return fal_many(exp, target, list(range(first, first + seeds)), workers, on_done)
 
-        with _seed_progress(seeds) as on_done:
-            runs = fal_many(exp, target, list(range(s, s + seeds)), workers, on_done)
-    run = runs[0]
-    walk = greedy_walk(exp, target, run)  # over an uneven floor, for Figs. 9–10
-    write_policy(out, exp, run, target, walk, runs if seeds > 1 else None)
-    for r in runs[1:] if seeds > 1 else []:
+
+def _echo_fal(exp: config.Experiment, runs: list[Any], out: Path) -> None:
+    """train-fal's report: every further seed in a line, then the first seed's outcome."""
+    cfg = exp.fal
+    window = cfg.learned_window
+    for r in runs[1:]:
         typer.echo(
-            f"seed {r.seed}: learned at {r.learned_at or 'never'}, last "
-            f"{exp.fal.learned_window} trials mean steps "
-            f"{np.mean(r.steps[-exp.fal.learned_window :]):.1f}"
+            f"seed {r.seed}: learned at {r.learned_at or 'never'}, last {window} trials mean "
+            f"steps {np.mean(r.steps[-window:]):.1f}"
         )
-    mean_last = float(np.mean(run.returns[-exp.fal.learned_window :]))
+    run = runs[0]
     learned = (
         f"walking learned at trial {run.learned_at}"
         if run.learned_at
         else (
-            f"walking not learned in {run.trials} trials (criterion: {exp.fal.learned_success:.0%} "
-            f"of {exp.fal.learned_window} consecutive trials walk {exp.fal.steps_per_trial} steps)"
+            f"walking not learned in {run.trials} trials (criterion: {cfg.learned_success:.0%} "
+            f"of {window} consecutive trials walk {cfg.steps_per_trial} steps)"
         )
     )
     typer.echo(
-        f"{learned}; last {exp.fal.learned_window} trials: mean return {mean_last:.3f}, "
-        f"mean steps {np.mean(run.steps[-exp.fal.learned_window :]):.1f} (the paper: "
-        "within 100 trials)"
+        f"{learned}; last {window} trials: mean return {np.mean(run.returns[-window:]):.3f}, "
+        f"mean steps {np.mean(run.steps[-window:]):.1f} (the paper: within 100 trials)"
     )
     typer.echo(f"-> {out}")
-    flat = flat_floor_check(exp, target, run.w)
-    if flat.steps < exp.fal.steps_per_trial:
+
+
+def _warn_if_it_breaks_the_gait(flat: Any, steps: int) -> None:
+    """The trained policy on flat floor, where the target gait alone walks for ever."""
+    if flat.steps < steps:
         typer.echo(
             f"warning: the trained policy falls on flat floor at step {flat.steps + 1} "
             f"({flat.failure}), where the target gait alone walks; its rules learned offsets "
             "that break the gait (train on easier floors or for more trials; see the README)",
             err=True,
         )
-    if run.interrupted:
-        typer.echo(f"interrupted after {run.trials} trials; the file holds that policy", err=True)
-        raise typer.Exit(130)
 
 
 @app.command()
@@ -368,41 +355,49 @@ def evaluate(
     seed: Annotated[int | None, typer.Option(help="Seed of the held-out floors.")] = None,
 ) -> None:
     """Open loop, FAL and a feedback baseline on the same held-out floors, over floor ranges."""
-    from . import results
-    from .evaluate import evaluate as run_eval
-    from .learning.train_fal import target_from
-    from .run import evaluation_attrs, write_evaluation_file
+    from .run import write_evaluation_file
 
-    exp = config.load_experiment(experiment)
-    over: dict[str, Any] = {}
-    if terrains:
-        over["evaluate.terrains"] = terrains
-    if seed is not None:
-        over["evaluate.seed"] = seed
-    exp = config.apply_overrides(exp, over) if over else exp
-    has_fal = "fal" in results.groups(policy)
-    fal = results.read_fal(policy) if has_fal else None
-    target = target_from(fal["gait"] if fal else results.read_gait(policy))
-    cfg = exp.evaluate
+    exp = _overridden(experiment, {"evaluate.terrains": terrains, "evaluate.seed": seed})
     out = _output(exp, "evaluation", output)
-    n_jobs = len(cfg.ranges) * (3 if fal else 2)
-    with (
-        graceful_interrupt(
-            "stopping after this floor range's controller; Ctrl-C again to stop at once"
-        ) as stop,
-        _bar(n_jobs, "evaluating") as (bar, task),
-    ):
-        table = run_eval(exp, target, fal, lambda *_: bar.advance(task), lambda: stop.requested)
-    done = sum(len(c) for c in table.values())
-    table = {name: c for name, c in table.items() if c}
-    attrs = {**evaluation_attrs(exp), "interrupted": done < n_jobs}
-    if done == 0:
-        typer.echo("interrupted before any evaluation finished; nothing was written", err=True)
-        raise typer.Exit(130)
+    table, attrs, left = _evaluated(exp, policy)
+    if not table:
+        _interrupted("interrupted before any evaluation finished; nothing was written")
     write_evaluation_file(out, exp, table, attrs)
+    _echo_evaluation(table, attrs)
+    typer.echo(f"-> {out}")
+    if left:
+        done = sum(len(c) for c in table.values())
+        _interrupted(f"interrupted after {done} evaluations, {left} left; the file holds them")
+
+
+def _overridden(experiment: Path, over: dict[str, Any]) -> config.Experiment:
+    """The experiment with the options given on the command line (None: not given)."""
+    exp = config.load_experiment(experiment)
+    given = {k: v for k, v in over.items() if v is not None}
+    return config.apply_overrides(exp, given) if given else exp
+
+
+def _evaluated(exp: config.Experiment, policy: Path) -> tuple[dict, dict[str, Any], int]:
+    """evaluate_policy with a bar, and Ctrl-C stopping it after the (range, controller) in
+    hand."""
+    from .run import evaluate_policy
+
+    message = "stopping after this floor range's controller; Ctrl-C again to stop at once"
+    with graceful_interrupt(message) as stop, _bar(1, "evaluating") as (bar, task):
+        return evaluate_policy(
+            exp,
+            policy,
+            lambda n: bar.update(task, total=n),
+            lambda *_: bar.advance(task),
+            lambda: stop.requested,
+        )
+
+
+def _echo_evaluation(table: dict, attrs: dict[str, Any]) -> None:
+    """evaluate's table: a line per floor range and controller."""
     typer.echo(
         f"held-out floors: seeds {attrs['floor_seeds']} (training floors are below 1e9); "
-        f"success = {cfg.steps} steps"
+        f"success = {attrs['steps_required']} steps"
     )
     typer.echo(
         f"{'floor':22s} {'controller':10s} {'success':>8s} {'mean steps (95% CI)':>22s} "
@@ -420,14 +415,6 @@ def evaluate(
                 f"{r['mean_steps']:8.2f} ({lo:5.2f}–{hi:5.2f}) {r['speed']:7.3f} "
                 f"{r['cost_of_transport']:6.3f}  {fails}"
             )
-    typer.echo(f"-> {out}")
-    if done < n_jobs:
-        typer.echo(
-            f"interrupted after {done} of {n_jobs} (floor range, controller) evaluations; the "
-            "file holds them",
-            err=True,
-        )
-        raise typer.Exit(130)
 
 
 @app.command()
@@ -441,22 +428,10 @@ def export(
     ] = None,
 ) -> None:
     """The controller image of docs/protocol.md (Q10 tables, records, CRCs)."""
-    import yaml
-
     from .deploy.export import export_image
     from .deploy.image import c_header as header_text
 
-    deploy = None
-    if calibration is not None:
-        try:
-            data = yaml.safe_load(calibration.read_text(encoding="utf-8"))
-            deploy = config.DeployConfig.model_validate(data.get("deploy", data))
-        except (OSError, yaml.YAMLError, AttributeError) as exc:
-            raise config.ConfigError([f"{calibration}: cannot read calibration: {exc}"]) from None
-        except config.ValidationError as exc:
-            raise config.ConfigError(
-                [f"{calibration}: {e['loc']}: {e['msg']}" for e in exc.errors()]
-            ) from None
+    deploy = config.load_calibration(calibration) if calibration is not None else None
     image, ctrl = export_image(result, deploy)
     _atomic_write(output, image)
     typer.echo(f"wrote {output} ({len(image)} bytes, CRC-32 {image[-4:][::-1].hex()})")
@@ -602,22 +577,10 @@ def emulate(
     from .deploy.emulator import serve
 
     exp = config.load_experiment(experiment) if experiment else None
-    faults = Faults(
-        drop=set(drop or ()),
-        corrupt=set(corrupt or ()),
-        delay=delay,
-        cut_after=cut_after,
-        silent=silent,
-    )
+    faults = Faults(set(drop or ()), set(corrupt or ()), delay, cut_after, silent)
     typer.echo(f"emulating the controller at {link}", err=True)
-    serve(
-        link,
-        faults,
-        Device(Flash(path=flash_file)),
-        stop_after=duration,
-        experiment=exp,
-        speed=speed,
-    )
+    device = Device(Flash(path=flash_file))
+    serve(link, faults, device, stop_after=duration, experiment=exp, speed=speed)
 
 
 @app.command()
@@ -647,13 +610,22 @@ def monitor(
     telemetry). Exit 15 if the device sends no frame."""
     from . import results
     from .deploy.host import Host, open_port
-    from .deploy.host import monitor as record
-    from .deploy.telemetry import parse
+    from .run import write_telemetry_file
 
     exp = config.load_experiment(experiment or config.bundled_experiment("paper-flat"))
     results.check_writable(output)
     host = Host(open_port(port, baud, timeout), baud=baud, timeout=timeout, retries=retries)
     image = host.active_image()
+    records, problems = _recorded(host, period, duration, wait)
+    write_telemetry_file(output, exp, records, image)
+    _echo_monitor(records, problems, period, duration, wait, output)
+
+
+def _recorded(host: Any, period: int, duration: float, wait: float) -> tuple[list, list]:
+    """The parsed frames of a recording, with a bar by the device's clock, and its problems."""
+    from .deploy.host import monitor as record
+    from .deploy.telemetry import parse
+
     with _bar(max(1, round(duration * 10)), "recording (0 frames)") as (bar, task):
 
         def on_frames(count: int, seconds: float) -> None:
@@ -662,9 +634,13 @@ def monitor(
             )
 
         payloads, problems = record(host, period, duration, on_frames, wait)
-    records = [parse(p) for p in payloads]
-    with results.result_file(output, "telemetry", 0, exp.to_yaml()) as f:
-        results.write_telemetry(f, records, image)
+    return [parse(p) for p in payloads], problems
+
+
+def _echo_monitor(
+    records: list, problems: list, period: int, duration: float, wait: float, output: Path
+) -> None:
+    """monitor's report: what went wrong, a stream that stopped early, what was written."""
     span = (records[-1]["time_ms"] - records[0]["time_ms"] + period) / 1000
     for problem in problems:
         typer.echo(f"warning: {problem}; the {len(records)} frames received are kept", err=True)
@@ -693,24 +669,37 @@ def sweep(
     spec = load_sweep(sweep_file)
     out = outdir or Path("results") / "sweeps" / spec.name
     executor, client = make_executor(workers, scheduler)
-    counts = {"done": 0, "skipped": 0, "failed": 0, "interrupted": 0, "replaced": 0}
     try:
-        with _bar(len(runs_of(spec)), "runs") as (bar, task):
-
-            def on_done(o: Any) -> None:
-                counts[o.status] += 1
-                counts["replaced"] += o.error.startswith("replaced")
-                bar.advance(task)
-                if o.status == "failed":
-                    typer.echo(f"run {o.run.slug} failed: {o.error}", err=True)
-                if o.status == "interrupted":
-                    typer.echo(f"run {o.run.slug} was interrupted: a re-run redoes it", err=True)
-
+        with _sweep_progress(len(runs_of(spec))) as (on_done, counts):
             run_sweep(sweep_file, out, executor, on_done)
     finally:
         executor.shutdown()
         if client is not None:
             client.close()
+    _echo_sweep(counts, out)
+
+
+@contextmanager
+def _sweep_progress(total: int) -> Iterator[tuple[Callable[[Any], None], dict[str, int]]]:
+    """A bar over the runs, a line for each run that failed or was interrupted, and the
+    counts of every outcome."""
+    counts = {"done": 0, "skipped": 0, "failed": 0, "interrupted": 0, "replaced": 0}
+    with _bar(total, "runs") as (bar, task):
+
+        def on_done(o: Any) -> None:
+            counts[o.status] += 1
+            counts["replaced"] += o.error.startswith("replaced")
+            bar.advance(task)
+            if o.status == "failed":
+                typer.echo(f"run {o.run.slug} failed: {o.error}", err=True)
+            if o.status == "interrupted":
+                typer.echo(f"run {o.run.slug} was interrupted: a re-run redoes it", err=True)
+
+        yield on_done, counts
+
+
+def _echo_sweep(counts: dict[str, int], out: Path) -> None:
+    """The sweep's closing line, and its exit code: 7 when a run failed, 130 interrupted."""
     replaced = f" ({counts['replaced']} replaced stale or interrupted results)"
     typer.echo(
         f"{counts['done']} done{replaced if counts['replaced'] else ''}, {counts['skipped']} "

@@ -734,6 +734,23 @@ def parse_experiment(text: str, source: str = "<string>") -> Experiment:
         raise ConfigError(validation_problems(exc, marks, source)) from None
 
 
+def load_calibration(path: Path) -> DeployConfig:
+    """A deploy section (the joints' calibration) from a YAML file: a whole experiment's
+    ``deploy:``, or the section alone; read as safely as an experiment."""
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError([f"{path}: cannot read calibration: {exc}"]) from None
+    data, marks = read_yaml(text, str(path), "deploy")
+    if isinstance(data.get("deploy"), dict):
+        data = data["deploy"]
+        marks = {k[1:]: v for k, v in marks.items() if k[:1] == ("deploy",)}
+    try:
+        return DeployConfig.model_validate(data)
+    except ValidationError as exc:
+        raise ConfigError(validation_problems(exc, marks, str(path))) from None
+
+
 def bundled_experiment(name: str) -> Path:
     """A bundled experiment's file by its name (``paper-flat``)."""
     from . import bundled

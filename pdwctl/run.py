@@ -12,6 +12,7 @@ import numpy as np
 
 from .analysis import Gait, find_gait
 from .config import Experiment
+from .errors import ConfigError
 from .walker.simulate import Engine, Expanded, Walk, expand, servo_work, simulate
 
 
@@ -311,6 +312,16 @@ def write_policy(
         _write_walk(f, exp, walk)
 
 
+def write_telemetry_file(
+    out: Any, exp: Experiment, records: list, image: bytes | None = None
+) -> None:
+    """A ``telemetry`` file: what the device streamed, and the image it ran."""
+    from . import results
+
+    with _result(out, "telemetry", 0, exp, None) as f:
+        results.write_telemetry(f, records, image)
+
+
 def evaluation_attrs(exp: Experiment) -> dict[str, Any]:
     """/evaluation's attributes: which floors, what counts as success, the baseline."""
     from .evaluate import EVAL_SEED_BASE
@@ -334,3 +345,82 @@ def write_evaluation_file(
 
     with _result(out, "evaluation", exp.evaluate.seed, exp, run_attrs) as f:
         results.write_evaluation(f, table, attrs)
+
+
+def resumed_learning(path: Any, exp: Experiment, seeds: int) -> Any:
+    """The learn-gait state of an interrupted run's file, to continue exactly; ConfigError if
+    it cannot be (several seeds, another experiment, a finished run)."""
+    from . import results
+    from .learning.gait import GaitLearning
+
+    state = results.read_learning(path)
+    _check_resume(path, state, exp, seeds)
+    return GaitLearning(
+        seed=state["seed"],
+        q=state["q"],
+        valid=None,
+        returns=state["returns"],
+        steps=state["steps"],
+        success=state["success"],
+        rng_state=state["rng_state"],
+    )
+
+
+def _check_resume(path: Any, state: dict, exp: Experiment, seeds: int) -> None:
+    """A run resumes only what it can continue exactly: one seed, the same experiment (the
+    trial cap may be raised), a run that has not finished."""
+    if seeds != 1:
+        raise ConfigError([f"{path}: --resume continues one seed's run; drop --seeds"])
+    if state["trials_to_gait"] > 0:
+        raise ConfigError(
+            [
+                f"{path}: nothing to resume: that run found its gait at trial "
+                f"{state['trials_to_gait']}"
+            ]
+        )
+    from .config import apply_overrides, parse_experiment
+
+    before = parse_experiment(state["config_yaml"], f"{path}:config_yaml")
+    same = apply_overrides(before, {"learn_gait.trials": exp.learn_gait.trials})
+    if same != exp:
+        a, b = same.model_dump(), exp.model_dump()
+        differ = sorted(k for k in a if a[k] != b[k])
+        raise ConfigError(
+            [
+                f"{path}: learned with another experiment (it differs in {', '.join(differ)}); "
+                "resume with the experiment the file holds (`pdwctl validate` shows it)"
+            ]
+        )
+    if len(state["returns"]) >= exp.learn_gait.trials:
+        raise ConfigError(
+            [
+                f"{path}: its {len(state['returns'])} trials reach learn_gait.trials "
+                f"({exp.learn_gait.trials}): raise it to continue"
+            ]
+        )
+
+
+def evaluate_policy(
+    exp: Experiment,
+    policy: Any,
+    on_total: Callable[[int], None] | None = None,
+    on_done: Callable[[str, str], None] | None = None,
+    stop: Callable[[], bool] | None = None,
+) -> tuple[dict, dict[str, Any], int]:
+    """evaluate: the policy file's controllers (FAL when it has one, else open loop and the
+    baseline of its gait) on held-out floors. Returns the table of what was done (ranges with
+    no controller done left out), /evaluation's attributes, and how many (range, controller)
+    evaluations a ``stop`` left undone."""
+    from . import results
+    from .evaluate import evaluate
+    from .learning.train_fal import target_from
+
+    fal = results.read_fal(policy) if "fal" in results.groups(policy) else None
+    target = target_from(fal["gait"] if fal else results.read_gait(policy))
+    jobs = len(exp.evaluate.ranges) * (3 if fal else 2)
+    if on_total:
+        on_total(jobs)
+    table = evaluate(exp, target, fal, on_done, stop)
+    left = jobs - sum(len(c) for c in table.values())
+    table = {name: c for name, c in table.items() if c}
+    return table, {**evaluation_attrs(exp), "interrupted": left > 0}, left

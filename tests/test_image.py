@@ -334,3 +334,30 @@ def test_mutated_images_with_valid_crcs_are_active_only_if_they_can_run(mutation
         fx.offsets(1, np.zeros(4))
     else:
         assert device.active == 0xFF
+
+
+def test_a_calibration_file_sets_the_joints_and_a_bad_one_is_one_line(tmp_path, gait_file):
+    """--calibration: a deploy section alone (or a whole experiment's) changes the image; an
+    unknown field or a NaN is one line naming the file and the field, exit 1."""
+    base = tmp_path / "base.pdwc"
+    assert CliRunner().invoke(app, ["export", str(gait_file), "-o", str(base)]).exit_code == 0
+    cal = tmp_path / "cal.yaml"
+    cal.write_text("hip0: {pulse_min: 950}\n")
+    tuned = tmp_path / "tuned.pdwc"
+    ok = CliRunner().invoke(
+        app, ["export", str(gait_file), "-o", str(tuned), "--calibration", str(cal)]
+    )
+    assert ok.exit_code == 0, ok.output
+    assert tuned.read_bytes()[40:-4] != base.read_bytes()[40:-4]  # the records, not the stamp
+    for bad, field in (
+        ("hip0: {colour: red}\n", "hip0.colour"),
+        ("deploy:\n  hip0: {pulse_min: .nan}\n", "hip0.pulse_min"),
+    ):
+        cal.write_text(bad)
+        res = CliRunner().invoke(
+            app,
+            ["export", str(gait_file), "-o", str(tmp_path / "x.pdwc"), "--calibration", str(cal)],
+        )
+        assert res.exit_code == 1
+        lines = res.stderr.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith(f"{cal}:") and field in lines[0], lines

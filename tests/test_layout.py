@@ -37,3 +37,25 @@ def test_import_pdwctl_loads_no_physics():
     code = "import sys, pdwctl; print(sorted(m for m in sys.modules if m.startswith('pdwctl')))"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert out.stdout.strip() == "['pdwctl']", out.stdout + out.stderr
+
+
+def test_cli_commands_are_thin():
+    """A command parses, calls the application layer, prints and exits: at most 15 lines of
+    body (docstring aside); the work lives in run.py and below."""
+    tree = ast.parse((PACKAGE / "cli.py").read_text(encoding="utf-8"))
+    long = {}
+    for node in tree.body:
+        is_command = isinstance(node, ast.FunctionDef) and any(
+            (isinstance(d, ast.Call) and getattr(d.func, "attr", "") == "command")
+            or (isinstance(d, ast.Attribute) and d.attr == "command")
+            for d in node.decorator_list
+        )
+        if not is_command:
+            continue
+        body = node.body
+        doc = isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant)
+        first = body[1] if doc and len(body) > 1 else body[0]
+        lines = node.end_lineno - first.lineno + 1
+        if lines > 15:
+            long[node.name] = lines
+    assert long == {}
