@@ -6,6 +6,7 @@ import functools
 import sys
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
+from functools import partial
 from pathlib import Path
 from typing import Annotated, Any, TypeVar
 
@@ -198,17 +199,20 @@ def learn_gait(
     resume: Annotated[Path | None, typer.Option(help="Continue an interrupted run.")] = None,
 ) -> None:
     """Stage 1: Q(λ) learns a stable gait on flat floor; writes /gait, /learning, /trajectory."""
-    from .run import learned_episode, resumed_learning, seed_rows, trials_lines, write_learned
+    from . import run as app
+    from .learning.gait import learn_gait as learn
 
     exp = config.load_experiment(experiment)
     out = _output(exp, "learn-gait", output)
-    previous = resumed_learning(resume, exp, seeds) if resume is not None else None
+    previous = app.resumed_learning(resume, exp, seeds) if resume is not None else None
     first = previous.seed if previous else exp.learn_gait.seed if seed is None else seed
-    runs = _learn_gait_runs(exp, first, seeds, workers, previous)
+    one = partial(learn, exp, resume=previous)
+    runs = _seeded_runs(
+        exp.learn_gait.trials, first, seeds, one, partial(app.learn_many, exp, workers=workers)
+    )
     best = next((r for r in runs if r.gait is not None), runs[0])
-    write_learned(out, exp, best, learned_episode(exp, best), runs if seeds > 1 else None)
-    for line in trials_lines(runs, seed_rows):
-        typer.echo(line)
+    app.write_learned(out, exp, best, app.learned_episode(exp, best), runs if seeds > 1 else None)
+    typer.echo("\n".join(app.trials_lines(runs, app.seed_rows)))
     _finish_learn_gait(best, exp, experiment, out)
 
 
@@ -233,18 +237,20 @@ def _interrupted(message: str) -> None:
     raise typer.Exit(130)
 
 
-def _learn_gait_runs(
-    exp: config.Experiment, first: int, seeds: int, workers: int, previous: Any
+def _seeded_runs(
+    trials: int,
+    first: int,
+    seeds: int,
+    one: Callable[[int, Any], Any],
+    many: Callable[[list[int], Any], list[Any]],
 ) -> list[Any]:
-    """One seed with a trial bar (resumable), or several on a pool with a seed bar."""
-    from .learning.gait import learn_gait as learn
-    from .run import learn_many
-
+    """One seed with a trial bar (``one(seed, on_trial)``), or several on a pool with a seed
+    bar (``many(seeds, on_done)``): learn-gait's and train-fal's way to run."""
     if seeds == 1:
-        with _trial_progress(exp.learn_gait.trials) as on_trial:
-            return [learn(exp, first, on_trial, previous)]
+        with _trial_progress(trials) as on_trial:
+            return [one(first, on_trial)]
     with _seed_progress(seeds) as on_done:
-        return learn_many(exp, list(range(first, first + seeds)), workers, on_done)
+        return many(list(range(first, first + seeds)), on_done=on_done)
 
 
 @contextmanager
@@ -278,35 +284,21 @@ def train_fal(
     workers: Annotated[int, typer.Option(min=1, help="Processes for --seeds.")] = 2,
 ) -> None:
     """Stage 2: fuzzy advantage learning corrects the target gait on uneven floor; writes /fal."""
-    from . import results
-    from .learning.train_fal import flat_floor_check, greedy_walk, target_from
-    from .run import write_policy
+    from . import run as app
+    from .learning import train_fal as tf
 
     exp = config.load_experiment(experiment)
-    s = exp.fal.seed if seed is None else seed
-    target = target_from(results.read_gait(gait))
+    target = app.target_of(gait)
     out = _output(exp, "fal", output)
-    runs = _train_fal_runs(exp, target, s, seeds, workers)
-    walk = greedy_walk(exp, target, runs[0])  # over an uneven floor, for Figs. 9–10
-    write_policy(out, exp, runs[0], target, walk, runs if seeds > 1 else None)
+    many = partial(app.fal_many, exp, target, workers=workers)
+    first = exp.fal.seed if seed is None else seed
+    runs = _seeded_runs(exp.fal.trials, first, seeds, partial(tf.train_fal, exp, target), many)
+    walk = tf.greedy_walk(exp, target, runs[0])  # over an uneven floor, for Figs. 9–10
+    app.write_policy(out, exp, runs[0], target, walk, runs if seeds > 1 else None)
     _echo_fal(exp, runs, out)
-    _warn_if_it_breaks_the_gait(flat_floor_check(exp, target, runs[0].w), exp.fal.steps_per_trial)
+    _warn_if_it_breaks_the_gait(tf.flat_floor_check(exp, target, runs[0].w), exp)
     if runs[0].interrupted:
         _interrupted(f"interrupted after {runs[0].trials} trials; the file holds that policy")
-
-
-def _train_fal_runs(
-    exp: config.Experiment, target: Any, first: int, seeds: int, workers: int
-) -> list[Any]:
-    """One seed with a trial bar, or several on a pool with a seed bar."""
-    from .learning.train_fal import train_fal as train
-    from .run import fal_many
-
-    if seeds == 1:
-        with _trial_progress(exp.fal.trials) as on_trial:
-            return [train(exp, target, first, on_trial)]
-    with _seed_progress(seeds) as on_done:
-        return fal_many(exp, target, list(range(first, first + seeds)), workers, on_done)
 
 
 def _echo_fal(exp: config.Experiment, runs: list[Any], out: Path) -> None:
@@ -334,9 +326,9 @@ def _echo_fal(exp: config.Experiment, runs: list[Any], out: Path) -> None:
     typer.echo(f"-> {out}")
 
 
-def _warn_if_it_breaks_the_gait(flat: Any, steps: int) -> None:
+def _warn_if_it_breaks_the_gait(flat: Any, exp: config.Experiment) -> None:
     """The trained policy on flat floor, where the target gait alone walks for ever."""
-    if flat.steps < steps:
+    if flat.steps < exp.fal.steps_per_trial:
         typer.echo(
             f"warning: the trained policy falls on flat floor at step {flat.steps + 1} "
             f"({flat.failure}), where the target gait alone walks; its rules learned offsets "

@@ -424,3 +424,11 @@ def evaluate_policy(
     left = jobs - sum(len(c) for c in table.values())
     table = {name: c for name, c in table.items() if c}
     return table, {**evaluation_attrs(exp), "interrupted": left > 0}, left
+
+
+def target_of(path: Any) -> Any:
+    """The target gait (TargetGait) that a learn-gait or find-gait file holds."""
+    from . import results
+    from .learning.train_fal import target_from
+
+    return target_from(results.read_gait(path))
