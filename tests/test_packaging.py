@@ -125,3 +125,13 @@ def test_the_packages_names_load_on_first_use():
     assert set(pdwctl.__all__) <= set(dir(pdwctl))
     with pytest.raises(AttributeError):
         _ = pdwctl.no_such_name
+
+
+def test_version_prints_the_packages_version():
+    from typer.testing import CliRunner
+
+    from pdwctl import __version__
+    from pdwctl.cli import app
+
+    result = CliRunner().invoke(app, ["--version"])
+    assert result.exit_code == 0 and result.stdout.strip() == f"pdwctl {__version__}"
