@@ -416,7 +416,7 @@ def evaluate_policy(
     from .learning.train_fal import target_from
 
     fal = results.read_fal(policy) if "fal" in results.groups(policy) else None
-    target = target_from(fal["gait"] if fal else results.read_gait(policy))
+    target = target_from(fal["gait"]) if fal else target_of(policy)
     jobs = len(exp.evaluate.ranges) * (3 if fal else 2)
     if on_total:
         on_total(jobs)

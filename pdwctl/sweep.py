@@ -108,19 +108,9 @@ def axis_marks(path: Path, top: tuple[str, ...] = ()) -> dict[str, str]:
     from .config import _marks
 
     marks = _marks(yaml.compose(path.read_text(encoding="utf-8"), Loader=yaml.SafeLoader))
-    out = {
-        key[1]: f"{path}:{line}:{col}"
-        for key, (line, col) in marks.items()
-        if len(key) == 2 and key[0] == "axes"
-    }
-    out.update(
-        {
-            key[0]: f"{path}:{line}:{col}"
-            for key, (line, col) in marks.items()
-            if key in [(t,) for t in top]
-        }
-    )
-    return out
+    axes = {k[1]: v for k, v in marks.items() if len(k) == 2 and k[0] == "axes"}
+    named = {k[0]: v for k, v in marks.items() if len(k) == 1 and k[0] in top}
+    return {key: f"{path}:{line}:{col}" for key, (line, col) in {**axes, **named}.items()}
 
 
 def checked_experiments(sweep_path: Path, sweep: SweepFile, exp: Experiment) -> dict[int, str]:

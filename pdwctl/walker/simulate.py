@@ -406,8 +406,7 @@ def expand(walk: Walk) -> Expanded:
             phases,
             pars,
         )
-        table = np.array([walk.step_actions[k] for k in range(len(walk.step_actions))])
-        act = table[steps, phases - 1]
+        act = np.asarray(walk.step_actions)[steps, phases - 1]
         contact_x = np.array([_contact_x(p) for p in pars])
         foot = np.column_stack([contact_x[which.ravel()], np.asarray(walk.heights)[steps + 1]])
         legs = np.asarray(walk.step_stance, dtype=np.int64)[steps]
