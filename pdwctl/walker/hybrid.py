@@ -79,7 +79,6 @@ EV_C = 2
 I_KNEE_LOCKED = 0  # knees locked for good: a compass gait, C → phase 1 → M → phase 3 → C
 I_SCUFF_IGNORE = 1  # swing-foot penetration before heel strike is not a failure
 I_CAP_FAIL = 2  # a knee pushed into hyper-extension at phase 1 fails the step
-N_IOPT = 3
 # float options
 O_RTOL = 0
 O_ATOL = 1
@@ -102,6 +101,24 @@ def _set_actions(par: np.ndarray, a: np.ndarray) -> None:
 
 
 @njit(cache=True)
+def set_phase_inputs(par: np.ndarray, phase: int, heights: np.ndarray, action: np.ndarray) -> None:
+    """What is in force during a phase: the ground under its swing foot, knee and next
+    foothold (from ``heights`` = h_{k−1}, h_k, h_{k+1}) and its action."""
+    par[m.P_HSW] = heights[phase - 1]
+    par[m.P_HK] = heights[1]
+    par[m.P_HNEXT] = heights[2]
+    _set_actions(par, action)
+
+
+@njit(cache=True)
+def set_stance_contact(par: np.ndarray, cx: float, cy: float, theta1: float) -> None:
+    """The stance foot's contact: its arc centre and θ1 when it touched down."""
+    par[m.P_CX] = cx
+    par[m.P_CY] = cy
+    par[m.P_TH1P] = theta1
+
+
+@njit(cache=True)
 def _phase_start_check(
     y: np.ndarray, par: np.ndarray, knee: int, limits: np.ndarray, phase: int
 ) -> int:
@@ -119,28 +136,29 @@ def _phase_start_check(
     return OK
 
 
+# The failure each guard means when it is not the phase's own end event (M, F, C and the cap's
+# release end a phase; met elsewhere they are an integration fault). Index: the guard.
+_GUARD_FAILURE = np.full(N_GUARDS, F_INTEGRATION, dtype=np.int64)
+for _g, _f in (
+    (G_LIFT, F_LIFT),
+    (G_SLIP, F_SLIP),
+    (G_BACK, F_BACK),
+    (G_FALL, F_FALL),
+    (G_BEHIND, F_FALLBACK),
+    (G_ARC, F_ARC),
+    (G_KNEE, F_KNEE_EARLY),
+    (G_SCUFF, F_SCUFF),
+):
+    _GUARD_FAILURE[_g] = _f
+
+
 @njit(cache=True)
 def _guard_failure(gi: int, phase: int, y: np.ndarray, par: np.ndarray) -> int:
-    """The failure a guard means when it is not the phase's own end event."""
-    if gi == G_LIFT:
-        return F_LIFT
-    if gi == G_SLIP:
-        return F_SLIP
-    if gi == G_BACK:
-        return F_BACK
-    if gi == G_FALL:
-        return F_FALL
-    if gi == G_BEHIND:
-        return F_FALLBACK
-    if gi == G_ARC:
-        return F_ARC
-    if gi == G_KNEE:
-        return F_KNEE_EARLY
-    if gi == G_SCUFF:
-        if phase == 2 and _swing_ahead(y, par):
-            return F_BENT
-        return F_SCUFF
-    return F_INTEGRATION
+    """The failure a guard means when it is not the phase's own end event; a scuff in phase 2
+    with the swing foot already ahead is a bent-knee touchdown."""
+    if gi == G_SCUFF and phase == 2 and _swing_ahead(y, par):
+        return F_BENT
+    return _GUARD_FAILURE[gi]
 
 
 @njit(cache=True)
@@ -177,6 +195,10 @@ def _active(phase: int, knee: int, capped: bool, scuff_ignore: bool) -> np.ndarr
     return act
 
 
+# The compiled kernels (integrator.integrate_phase, _run_phase, run_segment, walk_step) share
+# one calling convention: state, parameters, options, then the caller's output buffers
+# (rec_t, rec_y, rec_p, nrec; ev_t, ev_kind, ev_y, nev) as flat arrays numba can take. Their
+# parameter lists repeat by that convention; the logic in each is its own.
 @njit(cache=True)
 def _run_phase(
     y: np.ndarray,
@@ -272,10 +294,7 @@ def run_segment(
     y = y0.copy()
     t = t0
     locked = iopt[I_KNEE_LOCKED] == 1
-    par[m.P_HSW] = heights[phase - 1]
-    par[m.P_HK] = heights[1]
-    par[m.P_HNEXT] = heights[2]
-    _set_actions(par, action)
+    set_phase_inputs(par, phase, heights, action)
     capped = False
     if phase == 1:
         knee = m.KNEE_LOCKED
@@ -411,14 +430,9 @@ def heel_strike(y: np.ndarray, par: np.ndarray) -> tuple[int, np.ndarray]:
     if vx * np.sin(gam) + vy * np.cos(gam) <= 0.0:
         return F_STUCK, y
     cx, cy = m.swing_arc_centre(q, par)
-    par[m.P_CX] = cx
-    par[m.P_CY] = cy
-    par[m.P_TH1P] = q[3]
+    set_stance_contact(par, cx, cy, q[3])
+    # the labels swap: the old swing leg (θ4 = θ3, locked) is the new stance leg
     y_new = y.copy()
-    y_new[0] = q[3]
-    y_new[1] = q[2]
-    y_new[2] = q[2]
-    y_new[3] = qdp[3]
-    y_new[4] = qdp[2]
-    y_new[5] = qdp[2]
+    y_new[0], y_new[1], y_new[2] = q[3], q[2], q[2]
+    y_new[3], y_new[4], y_new[5] = qdp[3], qdp[2], qdp[2]
     return OK, y_new

@@ -71,7 +71,7 @@ def guards_into(
     out[G_KNEE] = y[1] - y[2]
     if not fresh:
         m.dynamics_into(y, par, knee, wk, True)
-    fx, fy, lam4 = -wk[44], -wk[45], wk[47]
+    fx, fy, lam4 = m.contact_forces(wk)
     out[G_CAP] = lam4
     out[G_SCUFF] = m.swing_clearance_at(hx, hy, y[1], y[2], par, par[m.P_HSW])
     out[G_HEEL] = m.swing_clearance_at(hx, hy, y[1], y[2], par, par[m.P_HNEXT])

@@ -281,7 +281,10 @@ def _t_row(k: int, knee: int, out: np.ndarray, o: int) -> None:
         out[o + 1] = 0.5
 
 
-WK = 48  # scratch size of dynamics_into: q̈ at [38:44], λ at [44:48]
+# dynamics_into's scratch: q̈ at [WK_QDD : WK_QDD + 6], λ at [WK_LAMBDA : WK_LAMBDA + 4]
+WK_QDD = 38
+WK_LAMBDA = 44
+WK = 48
 
 
 @njit(cache=True)
@@ -289,7 +292,7 @@ def dynamics(y: np.ndarray, par: np.ndarray, knee: int) -> tuple[np.ndarray, np.
     """Eq. 5 for q̈ and λ by the null-space method (see ``dynamics_into``)."""
     wk = np.empty(WK)
     dynamics_into(y, par, knee, wk, True)
-    return wk[38:44].copy(), wk[44:48].copy()
+    return wk[WK_QDD:WK_LAMBDA].copy(), wk[WK_LAMBDA:WK].copy()
 
 
 @njit(cache=True)
@@ -380,12 +383,12 @@ def dynamics_into(
                     for b_ in range(nv):
                         wk[20 + 3 * a_ + b_] += wk[32 + a_] * mij * wk[35 + b_]
     vd0, vd1, vd2 = _solve_spd(wk, 20, 29, nv)
-    wk[38] = ax * vd0 + jx
-    wk[38 + 1] = ay * vd0 + jy
-    wk[38 + 2] = vd0
-    wk[38 + 3] = vd1
-    wk[38 + 4] = vd2 if knee == KNEE_FREE else vd1
-    wk[38 + 5] = 0.5 * (vd0 + vd1)
+    wk[WK_QDD] = ax * vd0 + jx
+    wk[WK_QDD + 1] = ay * vd0 + jy
+    wk[WK_QDD + 2] = vd0
+    wk[WK_QDD + 3] = vd1
+    wk[WK_QDD + 4] = vd2 if knee == KNEE_FREE else vd1
+    wk[WK_QDD + 5] = 0.5 * (vd0 + vd1)
     if not want_lambda:
         return
     # Aᵀλ = F − M q̈, read on the rows x_h, y_h, θ5, θ4
@@ -393,21 +396,21 @@ def dynamics_into(
     ry = fy
     for j in range(4):
         sj = par[P_S + j]
-        rx += sj * wk[0 + j] * wk[38 + 2 + j]
-        ry += sj * wk[4 + j] * wk[38 + 2 + j]
-    wk[44] = rx - mt * wk[38]
-    wk[44 + 1] = ry - mt * wk[38 + 1]
+        rx += sj * wk[0 + j] * wk[WK_QDD + 2 + j]
+        ry += sj * wk[4 + j] * wk[WK_QDD + 2 + j]
+    wk[WK_LAMBDA] = rx - mt * wk[WK_QDD]
+    wk[WK_LAMBDA + 1] = ry - mt * wk[WK_QDD + 1]
     for row, out in ((3, 2), (2, 3)):
         acc = wk[12 + row] - par[P_S + row] * (wk[0 + row] * jx + wk[4 + row] * jy)  # back to F
-        acc += par[P_S + row] * (wk[0 + row] * wk[38] + wk[4 + row] * wk[38 + 1])
+        acc += par[P_S + row] * (wk[0 + row] * wk[WK_QDD] + wk[4 + row] * wk[WK_QDD + 1])
         for j in range(4):
             mij = par[P_P + 4 * row + j] * (wk[0 + row] * wk[0 + j] + wk[4 + row] * wk[4 + j])
             if row == j:
                 mij += par[P_I + j]
-            acc -= mij * wk[38 + 2 + j]
-        wk[44 + out] = acc
+            acc -= mij * wk[WK_QDD + 2 + j]
+        wk[WK_LAMBDA + out] = acc
     if knee == KNEE_FREE:
-        wk[44 + 3] = 0.0
+        wk[WK_LAMBDA + 3] = 0.0
 
 
 @njit(cache=True)
@@ -451,15 +454,11 @@ def rhs_into(
     want_lambda: bool = False,
 ) -> None:
     """``rhs`` with a caller's scratch array: the integrator's inner call. With
-    ``want_lambda`` the multipliers stay in wk[44:48] for the guards at the same state."""
+    ``want_lambda`` the multipliers stay in wk[WK_LAMBDA:WK] for the guards at the same state."""
     dynamics_into(y, par, knee, wk, want_lambda)
-    qdd = wk[38:44]
-    out[0] = y[3]
-    out[1] = y[4]
-    out[2] = y[5]
-    out[3] = qdd[2]
-    out[4] = qdd[3]
-    out[5] = qdd[4]
+    qdd = wk[WK_QDD:WK_LAMBDA]
+    out[0:3] = y[3:6]  # (θ̇1, θ̇3, θ̇4)
+    out[3:6] = qdd[2:5]  # (θ̈1, θ̈3, θ̈4)
     w5 = 0.5 * (y[3] + y[4])
     p1 = w5 - y[3]
     p3 = w5 - y[4]
@@ -472,7 +471,13 @@ def ground_force(y: np.ndarray, par: np.ndarray, knee: int) -> tuple[float, floa
     """(F_x, N) = (−λ1, −λ2), the ground's force on the stance foot, and λ4 (knee lock)."""
     wk = np.empty(WK)
     dynamics_into(y, par, knee, wk, True)
-    return -wk[44], -wk[45], wk[47]
+    return contact_forces(wk)
+
+
+@njit(cache=True)
+def contact_forces(wk: np.ndarray) -> tuple[float, float, float]:
+    """(F_x, N, λ4) from a scratch array ``dynamics_into`` filled with ``want_lambda``."""
+    return -wk[WK_LAMBDA], -wk[WK_LAMBDA + 1], wk[WK_LAMBDA + 3]
 
 
 @njit(cache=True)

@@ -20,6 +20,8 @@ from . import model as m
 from .integrator import N_GUARDS, ST_EVENT, ST_FAIL, ST_TIME, guards
 
 
+# A deliberate oracle: this signature repeats integrator.integrate_phase's on purpose, so
+# that walk_step's own source runs unchanged with it swapped in.
 def integrate_phase_scipy(
     y0: np.ndarray,
     t0: float,

@@ -45,9 +45,7 @@ class Engine:
         y = np.array([th1, th3, th3, w1, w3, w3, 0.0])
         par = self.base.copy()
         gam, r = self.walker.slope, self.walker.foot_radius
-        par[m.P_CX] = r * np.sin(gam)
-        par[m.P_CY] = h0 + r * np.cos(gam)
-        par[m.P_TH1P] = th1
+        hy.set_stance_contact(par, r * np.sin(gam), h0 + r * np.cos(gam), float(th1))
         return y, par
 
     def no_record(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -336,11 +334,8 @@ def section_of(y: np.ndarray) -> np.ndarray:
 def phase_par(walk: Walk, step: int, phase: int) -> np.ndarray:
     """The parameter vector in force during a phase of a step."""
     par = walk.step_par[step].copy()
-    hy._set_actions(par, walk.step_actions[step][phase - 1])
-    h = walk.heights[step : step + 3]
-    par[m.P_HSW] = h[phase - 1]
-    par[m.P_HK] = h[1]
-    par[m.P_HNEXT] = h[2]
+    h = np.ascontiguousarray(walk.heights[step : step + 3], dtype=np.float64)
+    hy.set_phase_inputs(par, phase, h, walk.step_actions[step][phase - 1])
     return par
 
 
