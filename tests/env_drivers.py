@@ -1,16 +1,16 @@
-"""The paper's Q(λ) through the Gymnasium environment: the same numbers as the direct path.
-
-Any learner can then be compared with it on equal terms: same observations, same rewards.
+"""learn-gait's and train-fal's learners driven through the Gymnasium environment, as a
+cross-check: the env is an independent copy of the phase-decision task, and these drivers must
+give the direct paths' numbers exactly (tests/test_env.py). Any other learner can then be
+compared with ours on equal terms: same observations, same rewards.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from ..config import Experiment
-from ..learning.gait import GaitLearner, GaitLearning
-from ..learning.qlambda import QLambda
-from .walker_env import WalkerPhaseEnv
+from pdwctl.config import Experiment
+from pdwctl.envs.walker_env import WalkerPhaseEnv
+from pdwctl.learning.gait import GaitLearner, GaitLearning, q_learner
 
 
 def q_lambda_via_env(exp: Experiment, seed: int) -> GaitLearning:
@@ -19,19 +19,8 @@ def q_lambda_via_env(exp: Experiment, seed: int) -> GaitLearning:
     env = WalkerPhaseEnv(exp, reward="gait", max_steps=cfg.steps_per_trial, normalized=False)
     sets = cfg.actions.arrays()
     bins = cfg.energy_bins.count
-    valid = np.zeros((3 * bins, max(len(a) for a in sets)), dtype=bool)
-    for p, acts in enumerate(sets):
-        valid[p * bins : (p + 1) * bins, : len(acts)] = True
-    rng = np.random.default_rng(seed)
-    q = QLambda(
-        valid,
-        beta=cfg.beta,
-        gamma=cfg.gamma,
-        lam=cfg.lam,
-        epsilon=cfg.epsilon,
-        replacing=cfg.traces == "replacing",
-        rng=rng,
-    )
+    q = q_learner(cfg, np.random.default_rng(seed))
+    valid = q.valid
 
     def state(obs: np.ndarray) -> int:
         phase = int(np.argmax(obs[:3]))
@@ -78,8 +67,8 @@ def fal_via_env(exp: Experiment, gait: dict[str, np.ndarray], seed: int) -> list
 
     Returns the three advantage tables.
     """
-    from ..learning.fuzzy import truth_values
-    from ..learning.train_fal import FALWalker, apply_offsets, target_from
+    from pdwctl.learning.fuzzy import truth_values
+    from pdwctl.learning.train_fal import FALWalker, apply_offsets, target_from
 
     target = target_from(gait)
     walker = FALWalker(exp, target, seed)

@@ -81,8 +81,8 @@ def test_render_draws_the_stick_figure():
 @pytest.mark.parametrize("seed", [6, 8])
 def test_q_lambda_through_the_env_gives_the_direct_paths_numbers(seed):
     from conftest import experiment
+    from env_drivers import q_lambda_via_env
 
-    from pdwctl.envs.learners import q_lambda_via_env
     from pdwctl.learning.gait import learn_gait
 
     exp = experiment("paper-flat")
@@ -95,10 +95,10 @@ def test_q_lambda_through_the_env_gives_the_direct_paths_numbers(seed):
 
 def test_fal_through_the_env_gives_the_direct_paths_numbers():
     from conftest import experiment
+    from env_drivers import fal_via_env
 
     from pdwctl.analysis import find_gait
     from pdwctl.config import apply_overrides
-    from pdwctl.envs.learners import fal_via_env
     from pdwctl.learning.train_fal import target_from, train_fal
     from pdwctl.walker.simulate import Engine
 

@@ -16,6 +16,7 @@ from collections.abc import Callable
 import numpy as np
 
 from .fuzzy import N_RULES
+from .qlambda import TemporalDifference
 
 
 class OutputLearner:
@@ -51,7 +52,7 @@ class OutputLearner:
         return float(alpha @ self.w_.max(axis=1))
 
 
-class FAL:
+class FAL(TemporalDifference):
     """The three output learners and their shared update (eqs. 13–14)."""
 
     def __init__(
@@ -65,13 +66,9 @@ class FAL:
         rng: np.random.Generator | None = None,
         n_rules: int = N_RULES,
     ) -> None:
+        super().__init__(beta, gamma, lam, epsilon, rng)
         self.learners = [OutputLearner(v, n_rules) for v in outputs]
-        self.beta = beta
-        self.gamma = gamma
-        self.lam = lam
         self.big_gamma = big_gamma
-        self.epsilon = epsilon
-        self.rng = rng if rng is not None else np.random.default_rng(0)
         self._alpha: np.ndarray | None = None
 
     def reset(self) -> None:

@@ -23,15 +23,15 @@ from typing import Any
 import numpy as np
 
 from ..analysis import Gait, find_gait
-from ..config import Experiment, FixedPointConfig
+from ..config import Experiment, FixedPointConfig, LearnGaitConfig
 from ..errors import NoGaitError
-from ..interrupt import graceful_interrupt
 from ..walker import hybrid as hy
 from ..walker import model as m
 from ..walker.params import SimSettings
 from ..walker.simulate import Engine, Stepper, Walk, simulate
 from ..walker.terrain import Terrain
 from .qlambda import QLambda
+from .train import OnTrial, run_trials
 
 REWARD_FAIL = -1.0
 REWARD_STEP = 1.0
@@ -110,6 +110,16 @@ class GaitLearning:
         return len(self.returns)
 
 
+def q_learner(cfg: LearnGaitConfig, rng: np.random.Generator) -> QLambda:
+    """learn-gait's Q(λ): states (phase, bin of K), each phase's own action set valid."""
+    sets, bins = cfg.actions.arrays(), cfg.energy_bins.count
+    valid = np.zeros((3 * bins, max(len(a) for a in sets)), dtype=bool)
+    for p, acts in enumerate(sets):
+        valid[p * bins : (p + 1) * bins, : len(acts)] = True
+    rates = cfg.model_dump(include={"beta", "gamma", "lam", "epsilon"})
+    return QLambda(valid, replacing=cfg.traces == "replacing", rng=rng, **rates)
+
+
 class GaitLearner:
     """The walker as Q(λ)'s environment: states (phase, bin of K), per-phase action sets."""
 
@@ -121,20 +131,8 @@ class GaitLearner:
         self.refine_engine = refine_engine(exp)
         self.sets = cfg.actions.arrays()
         self.bins = cfg.energy_bins.count
-        n_act = max(len(a) for a in self.sets)
-        valid = np.zeros((3 * self.bins, n_act), dtype=bool)
-        for p, acts in enumerate(self.sets):
-            valid[p * self.bins : (p + 1) * self.bins, : len(acts)] = True
         self.rng = np.random.default_rng(seed)
-        self.q = QLambda(
-            valid,
-            beta=cfg.beta,
-            gamma=cfg.gamma,
-            lam=cfg.lam,
-            epsilon=cfg.epsilon,
-            replacing=cfg.traces == "replacing",
-            rng=self.rng,
-        )
+        self.q = q_learner(cfg, self.rng)
         self.s0 = exp.initial.section()
         self.heights = np.zeros(cfg.steps_per_trial + 2)
 
@@ -186,6 +184,11 @@ class GaitLearner:
             self.refine_engine,
         )
 
+    def restore(self, saved: tuple[np.ndarray, dict]) -> None:
+        """Back to a (Q-table, generator state) taken before a trial."""
+        self.q.q_[...] = saved[0]
+        self.rng.bit_generator.state = saved[1]
+
     def actions_of(self, index: tuple[int, ...]) -> np.ndarray:
         return np.array([self.sets[p][i] for p, i in enumerate(index)])
 
@@ -220,7 +223,7 @@ class GaitLearner:
 def learn_gait(
     exp: Experiment,
     seed: int,
-    on_trial: Callable[[int, float, int, bool], None] | None = None,
+    on_trial: OnTrial | None = None,
     resume: GaitLearning | None = None,
 ) -> GaitLearning:
     """Trials until the greedy policy settles onto a stable gait (``GaitLearner.settled``),
@@ -235,32 +238,30 @@ def learn_gait(
         out.returns, out.steps, out.success = resume.returns, resume.steps, resume.success
         if resume.rng_state:
             learner.rng.bit_generator.state = resume.rng_state
-    with graceful_interrupt() as stop:
-        while out.trials < exp.learn_gait.trials:
-            if stop.requested:
-                out.interrupted = True
-                break
-            q_before, rng_before = learner.q.q_.copy(), learner.rng.bit_generator.state
-            try:
-                ret, steps, gait, _ = learner.trial()
-            except KeyboardInterrupt:  # a second Ctrl-C, mid-trial: keep the trials done
-                learner.q.q_[...] = q_before
-                learner.rng.bit_generator.state = rng_before
-                out.interrupted = True
-                break
-            out.returns.append(ret)
-            out.steps.append(steps)
-            out.success.append(gait is not None)
-            if on_trial:
-                try:
-                    on_trial(out.trials, ret, steps, gait is not None)
-                except KeyboardInterrupt:
-                    stop.requested = True
-            settled = learner.settled() if gait is not None else None
-            if settled is not None:
-                out.gait, out.action_index, out.settled_distance = settled
-                out.trials_to_gait = out.trials
-                break
+
+    def trial(_i: int) -> tuple[float, int, bool]:
+        ret, steps, gait, _ = learner.trial()
+        out.returns.append(ret)
+        out.steps.append(steps)
+        out.success.append(gait is not None)
+        return ret, steps, gait is not None
+
+    def after(_i: int) -> bool:
+        settled = learner.settled() if out.success[-1] else None
+        if settled is not None:
+            out.gait, out.action_index, out.settled_distance = settled
+            out.trials_to_gait = out.trials
+        return settled is not None
+
+    out.interrupted = run_trials(
+        out.trials,
+        exp.learn_gait.trials,
+        trial,
+        lambda: (learner.q.q_.copy(), learner.rng.bit_generator.state),
+        learner.restore,
+        after,
+        on_trial,
+    )
     out.q = learner.q.q_.copy()
     out.rng_state = learner.rng.bit_generator.state
     return out

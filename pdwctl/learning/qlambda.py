@@ -11,7 +11,21 @@ from __future__ import annotations
 import numpy as np
 
 
-class QLambda:
+class TemporalDifference:
+    """What both learners share: step size β, discount γ, trace decay λ, ε-greedy
+    exploration, and the generator it draws from (seeded by the caller)."""
+
+    def __init__(
+        self, beta: float, gamma: float, lam: float, epsilon: float, rng: np.random.Generator | None
+    ) -> None:
+        self.beta = beta
+        self.gamma = gamma
+        self.lam = lam
+        self.epsilon = epsilon
+        self.rng = rng if rng is not None else np.random.default_rng(0)
+
+
+class QLambda(TemporalDifference):
     """Tabular Watkins Q(λ) over states × actions, with a mask of the actions valid in each state.
 
     The constructor only stores; ``reset`` starts an episode. Learned state ends in ``_``.
@@ -27,13 +41,9 @@ class QLambda:
         replacing: bool = False,
         rng: np.random.Generator | None = None,
     ) -> None:
+        super().__init__(beta, gamma, lam, epsilon, rng)
         self.valid = np.asarray(valid, dtype=bool)
-        self.beta = beta
-        self.gamma = gamma
-        self.lam = lam
-        self.epsilon = epsilon
         self.replacing = replacing
-        self.rng = rng if rng is not None else np.random.default_rng(0)
         self.q_ = np.zeros(self.valid.shape)
         self.e_ = np.zeros(self.valid.shape)
 

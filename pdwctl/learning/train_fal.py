@@ -16,17 +16,28 @@ from typing import Any
 import numpy as np
 
 from ..config import Experiment
-from ..interrupt import graceful_interrupt
 from ..walker import hybrid as hy
 from ..walker.simulate import Engine, Stepper, section_of
 from ..walker.terrain import Terrain
 from .fal import FAL, init_advantages
 from .fuzzy import N_RULES, rule_centre, truth_values
+from .train import OnTrial, run_trials
 
 FLOOR_SEED_BASE = 1_000_000  # training floors: FLOOR_SEED_BASE · (seed + 1) + trial
 # validation floors of fal.keep 'best': VALIDATION_FLOOR_BASE + k, the same for every seed,
 # apart from training floors, evaluate's held-out floors (1e9 on) and the examples' (2e9 on)
 VALIDATION_FLOOR_BASE = 3_000_000_000
+
+
+def training_seed(seed: int, trial: int) -> int:
+    """The terrain seed of a training trial's fresh floor (seed < 999, trial < 10⁶ keep it
+    below every held-out floor's seed)."""
+    return FLOOR_SEED_BASE * (seed + 1) + trial
+
+
+def validation_seed(k: int) -> int:
+    """The terrain seed of fal.keep 'best''s validation floor k (the same for every seed)."""
+    return VALIDATION_FLOOR_BASE + k
 
 
 @dataclass(frozen=True)
@@ -83,16 +94,8 @@ class FALWalker:
         self.rng = np.random.default_rng(seed)
         self.seed = seed
         self.blocks = rule_blocks(cfg)
-        self.fal = FAL(
-            cfg.output_values(),
-            n_rules=N_RULES * self.blocks,
-            beta=cfg.beta,
-            gamma=cfg.gamma,
-            lam=cfg.lam,
-            big_gamma=cfg.big_gamma,
-            epsilon=cfg.epsilon,
-            rng=self.rng,
-        )
+        rates = cfg.model_dump(include={"beta", "gamma", "lam", "big_gamma", "epsilon"})
+        self.fal = FAL(cfg.output_values(), n_rules=N_RULES * self.blocks, rng=self.rng, **rates)
 
     def alpha(self, step: int, phase: int, err: np.ndarray) -> np.ndarray:
         """The rules' truth values for a state error at the event starting ``phase``."""
@@ -146,11 +149,7 @@ class FALWalker:
     def floor(self, trial: int) -> Terrain:
         """The floor of a training trial: fresh per trial, or the one fixed floor."""
         cfg = self.cfg
-        seed = (
-            cfg.fixed_floor_seed
-            if cfg.floors == "fixed"
-            else FLOOR_SEED_BASE * (self.seed + 1) + trial
-        )
+        seed = cfg.fixed_floor_seed if cfg.floors == "fixed" else training_seed(self.seed, trial)
         return Terrain(kind=cfg.kind, low=cfg.low, high=cfg.high, seed=seed)
 
     def validation_floors(self) -> list[Terrain]:
@@ -160,7 +159,7 @@ class FALWalker:
         if cfg.floors == "fixed":
             return [self.floor(0)]
         return [
-            Terrain(kind=cfg.kind, low=cfg.low, high=cfg.high, seed=VALIDATION_FLOOR_BASE + k)
+            Terrain(kind=cfg.kind, low=cfg.low, high=cfg.high, seed=validation_seed(k))
             for k in range(cfg.validation_floors)
         ]
 
@@ -267,7 +266,7 @@ def train_fal(
     exp: Experiment,
     target: TargetGait,
     seed: int,
-    on_trial: Callable[[int, float, int, bool], None] | None = None,
+    on_trial: OnTrial | None = None,
 ) -> FALRun:
     """Eq. 17, then trials on fresh floors; ``learned_at`` by the configured criterion."""
     walker = FALWalker(exp, target, seed)
@@ -279,43 +278,38 @@ def train_fal(
         floors = walker.validation_floors()
         run.validation.append((0, walker.validate(floors)))
         best = (run.validation[0][1], 0, [lr.w_.copy() for lr in walker.fal.learners])
-    with graceful_interrupt() as stop:
-        for trial in range(cfg.trials):
-            if stop.requested:
-                run.interrupted = True
-                break
-            w_before = [lr.w_.copy() for lr in walker.fal.learners]
-            try:
-                ret, steps = walker.trial(walker.floor(trial))
-            except KeyboardInterrupt:  # a second Ctrl-C, mid-trial: keep the trials done
-                for lr, w in zip(walker.fal.learners, w_before, strict=True):
-                    lr.w_[...] = w
-                run.interrupted = True
-                break
-            run.returns.append(ret)
-            run.steps.append(steps)
-            run.success.append(steps >= cfg.steps_per_trial)
-            window = run.success[-cfg.learned_window :]
-            if (
-                run.learned_at is None
-                and len(window) == cfg.learned_window
-                and np.mean(window) >= cfg.learned_success
-            ):
-                run.learned_at = trial + 1
-            if keep_best and ((trial + 1) % cfg.validate_every == 0 or trial + 1 == cfg.trials):
-                try:
-                    score = walker.validate(floors)
-                except KeyboardInterrupt:  # a second Ctrl-C: the trials done are kept
-                    run.interrupted = True
-                    break
-                run.validation.append((trial + 1, score))
-                if score > best[0]:  # strictly better: a tie keeps the earlier advantages
-                    best = (score, trial + 1, [lr.w_.copy() for lr in walker.fal.learners])
-            if on_trial:
-                try:
-                    on_trial(trial + 1, ret, steps, run.success[-1])
-                except KeyboardInterrupt:
-                    stop.requested = True
+    learners = walker.fal.learners
+
+    def trial(i: int) -> tuple[float, int, bool]:
+        ret, steps = walker.trial(walker.floor(i))
+        run.returns.append(ret)
+        run.steps.append(steps)
+        run.success.append(steps >= cfg.steps_per_trial)
+        window = run.success[-cfg.learned_window :]
+        if (
+            run.learned_at is None
+            and len(window) == cfg.learned_window
+            and np.mean(window) >= cfg.learned_success
+        ):
+            run.learned_at = i + 1
+        return ret, steps, run.success[-1]
+
+    def after(i: int) -> bool:
+        nonlocal best
+        if keep_best and ((i + 1) % cfg.validate_every == 0 or i + 1 == cfg.trials):
+            score = walker.validate(floors)
+            run.validation.append((i + 1, score))
+            if score > best[0]:  # strictly better: a tie keeps the earlier advantages
+                best = (score, i + 1, [lr.w_.copy() for lr in learners])
+        return False
+
+    def restore(saved: list[np.ndarray]) -> None:
+        for lr, w in zip(learners, saved, strict=True):
+            lr.w_[...] = w
+
+    run.interrupted = run_trials(
+        0, cfg.trials, trial, lambda: [lr.w_.copy() for lr in learners], restore, after, on_trial
+    )
     if keep_best:
         run.kept_at, run.w = best[1], best[2]
     else:
