@@ -232,7 +232,7 @@ def learn_gait(
         exp.learn_gait.trials, first, seeds, one, partial(app.learn_many, exp, workers=workers)
     )
     best = next((r for r in runs if r.gait is not None), runs[0])
-    app.write_learned(out, exp, best, app.learned_episode(exp, best), runs if seeds > 1 else None)
+    app.write_trained(out, exp, best, app.learned_episode(exp, best), runs if seeds > 1 else None)
     typer.echo("\n".join(app.trials_lines(runs, app.seed_rows)))
     _finish_learn_gait(best, exp, experiment, out)
 
@@ -264,9 +264,18 @@ def _seeded_runs(
     seeds: int,
     one: Callable[[int, Any], Any],
     many: Callable[[list[int], Any], list[Any]],
+    max_seed: int | None = None,
 ) -> list[Any]:
     """One seed with a trial bar (``one(seed, on_trial)``), or several on a pool with a seed
-    bar (``many(seeds, on_done)``): learn-gait's and train-fal's way to run."""
+    bar (``many(seeds, on_done)``): learn-gait's and train-fal's way to run. ``max_seed``: the
+    largest seed the run may reach."""
+    if max_seed is not None and first + seeds - 1 > max_seed:
+        raise config.ConfigError(
+            [
+                f"--seed {first} --seeds {seeds}: the last seed, {first + seeds - 1}, is past "
+                f"{max_seed}, where training floors would meet held-out ones (docs/learning.md)"
+            ]
+        )
     if seeds == 1:
         with _trial_progress(trials) as on_trial:
             return [one(first, on_trial)]
@@ -308,14 +317,14 @@ def train_fal(
     from . import run as app
     from .learning import train_fal as tf
 
-    exp = config.load_experiment(experiment)
+    exp = _overridden(experiment, {"fal.seed": seed})
     target = app.target_of(gait)
     out = _output(exp, "fal", output)
     many = partial(app.fal_many, exp, target, workers=workers)
-    first = exp.fal.seed if seed is None else seed
-    runs = _seeded_runs(exp.fal.trials, first, seeds, partial(tf.train_fal, exp, target), many)
+    one = partial(tf.train_fal, exp, target)
+    runs = _seeded_runs(exp.fal.trials, exp.fal.seed, seeds, one, many, config.MAX_FLOOR_SEED)
     walk = tf.greedy_walk(exp, target, runs[0])  # over an uneven floor, for Figs. 9–10
-    app.write_policy(out, exp, runs[0], target, walk, runs if seeds > 1 else None)
+    app.write_trained(out, exp, runs[0], walk, runs if seeds > 1 else None, target=target)
     _echo_fal(exp, runs, out)
     _warn_if_it_breaks_the_gait(tf.flat_floor_check(exp, target, runs[0].w), exp)
     if runs[0].interrupted:
@@ -474,10 +483,10 @@ TimeoutOpt = Annotated[float, typer.Option(min=0.01, help="Reply timeout, s.")]
 TraceOpt = Annotated[bool, typer.Option("--trace", help="Hex dump of every frame.")]
 
 
-@app.command()
-@reported
-def flash(
-    image: Annotated[Path, typer.Argument(help="A controller image (.pdwc).")],
+def _upload(
+    source: Annotated[
+        Path, typer.Argument(help="A controller image (.pdwc), or a result to export first.")
+    ],
     port: PortOpt,
     baud: BaudOpt = 115200,
     dry_run: DryRunOpt = False,
@@ -486,32 +495,29 @@ def flash(
     timeout: TimeoutOpt = 1.0,
     trace: TraceOpt = False,
 ) -> None:
-    """Flash an image over the serial line: HELLO, BEGIN, DATA, END, READ-back, COMMIT."""
-    data = image.read_bytes() if image.exists() else _missing(image)
+    """flash and deploy: one command under two names, an image sent as it is and a train-fal
+    policy or gait file exported first."""
+    data = _image_or_export(source)
     _flash_bytes(data, port, baud, dry_run, no_commit, retries, timeout, trace)
 
 
-@app.command()
-@reported
-def deploy(
-    result: Annotated[Path, typer.Argument(help="A train-fal policy or a gait file.")],
-    port: PortOpt,
-    baud: BaudOpt = 115200,
-    dry_run: DryRunOpt = False,
-    no_commit: NoCommitOpt = False,
-    retries: RetriesOpt = 5,
-    timeout: TimeoutOpt = 1.0,
-    trace: TraceOpt = False,
-) -> None:
-    """Export a result's controller and flash it."""
+flash = app.command(
+    "flash",
+    help="Flash an image over the serial line: HELLO, BEGIN, DATA, END, READ-back, COMMIT.",
+)(reported(_upload))
+deploy = app.command("deploy", help="Export a result's controller and flash it.")(reported(_upload))
+
+
+def _image_or_export(path: Path) -> bytes:
+    """The bytes of an image file, or the image exported from a result file."""
     from .deploy.export import export_image
+    from .deploy.image import MAGIC
 
-    image, _ = export_image(result)
-    _flash_bytes(image, port, baud, dry_run, no_commit, retries, timeout, trace)
-
-
-def _missing(path: Path) -> bytes:
-    raise config.ConfigError([f"{path}: no such image"])
+    if not path.exists():
+        raise config.ConfigError([f"{path}: no such file"])
+    with path.open("rb") as fh:
+        is_image = fh.read(len(MAGIC)) == MAGIC
+    return path.read_bytes() if is_image else export_image(path)[0]
 
 
 def _flash_bytes(
@@ -765,7 +771,9 @@ def ports() -> None:
 @reported
 def plot(
     result: Annotated[Path, typer.Argument(help="A pdwctl result file.")],
-    outdir: Annotated[Path | None, typer.Option("-o", "--outdir")] = None,
+    outdir: Annotated[
+        Path | None, typer.Option("-o", "--outdir", help="Figure folder [default: RESULT's stem].")
+    ] = None,
 ) -> None:
     """Every figure a result supports: Figs. 6–8, learning curves (Fig. 11), success by floor
     range, telemetry."""
@@ -780,7 +788,7 @@ def plot(
 def animate(
     result: Annotated[Path, typer.Argument(help="A result file with /trajectory.")],
     output: Annotated[Path | None, typer.Option("-o", "--output", help="GIF to write.")] = None,
-    fps: Annotated[int, typer.Option(min=1, max=100)] = 25,
+    fps: Annotated[int, typer.Option(min=1, max=100, help="Frames per second.")] = 25,
 ) -> None:
     """A GIF of the stick figure walking over its terrain."""
     from . import plots

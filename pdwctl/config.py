@@ -28,6 +28,10 @@ SCHEMA_PATH = Path("schemas") / "experiment.schema.json"  # `pdwctl schema`'s de
 MAX_RECORD_SAMPLES = 2e7  # a recorded walk's worst case, ~5 GB: refused before allocating
 
 
+# train-fal's and evaluate's seeds pick disjoint floor streams (docs/learning.md) only below this
+MAX_FLOOR_SEED = 998
+
+
 class Strict(BaseModel):
     # every number finite: NaN would switch checks off (hip_height_min: NaN never falls)
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
@@ -439,7 +443,7 @@ class FALConfig(Strict):
     validation_floors: int = Field(
         10, ge=1, le=1000, description="'best', fresh floors: floors per validation."
     )
-    trials: int = Field(100, ge=1, description="Training trials.")
+    trials: int = Field(100, ge=1, lt=10**6, description="Training trials.")
     steps_per_trial: int = Field(20, ge=1, le=10_000, description="Step cap of a trial.")
     learned_window: int = Field(20, ge=1, description="Trials of the moving average.")
     learned_success: float = Field(
@@ -449,7 +453,13 @@ class FALConfig(Strict):
         description="Walking is learned at the first trial whose moving-average success rate "
         "(trials that walk the step cap) reaches this.",
     )
-    seed: int = Field(0, ge=0, description="Seed of exploration and training floors.")
+    seed: int = Field(
+        0,
+        ge=0,
+        le=MAX_FLOOR_SEED,
+        description="Seed of exploration and training floors (at most 998, so that training "
+        "floors never meet the held-out ones).",
+    )
 
     def output_values(self) -> list[np.ndarray]:
         """Table III's three action sets, in the learners' order (φ̄ hip, k hip, φ̄ knee)."""
@@ -471,7 +481,7 @@ class FALConfig(Strict):
 class EvaluateConfig(Strict):
     """Monte Carlo evaluation on held-out floors (seeds disjoint from training)."""
 
-    terrains: int = Field(200, ge=1, description="Floors per floor range.")
+    terrains: int = Field(200, ge=1, le=10**6, description="Floors per floor range.")
     steps: int = Field(20, ge=1, description="Steps that count as success.")
     ranges: list[tuple[Literal["flat", "steps", "uniform"], float, float]] = Field(
         [
@@ -499,7 +509,9 @@ class EvaluateConfig(Strict):
         description="Baseline: swing-hip equilibrium offset per rad of stance-angle error "
         "(tuned with the rate gain on training-range floors, never the held-out ones).",
     )
-    seed: int = Field(0, ge=0, description="Seed of the held-out floors.")
+    seed: int = Field(
+        0, ge=0, le=MAX_FLOOR_SEED, description="Seed of the held-out floors (at most 998)."
+    )
 
     @model_validator(mode="after")
     def _floor_ranges(self) -> EvaluateConfig:
@@ -737,11 +749,7 @@ def parse_experiment(text: str, source: str = "<string>") -> Experiment:
 def load_calibration(path: Path) -> DeployConfig:
     """A deploy section (the joints' calibration) from a YAML file: a whole experiment's
     ``deploy:``, or the section alone; read as safely as an experiment."""
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError([f"{path}: cannot read calibration: {exc}"]) from None
-    data, marks = read_yaml(text, str(path), "deploy")
+    data, marks = read_yaml(read_text(path, "calibration"), str(path), "deploy")
     if isinstance(data.get("deploy"), dict):
         data = data["deploy"]
         marks = {k[1:]: v for k, v in marks.items() if k[:1] == ("deploy",)}
@@ -780,13 +788,17 @@ def resolve_experiment(path: str | Path) -> Path:
 def load_experiment(path: str | Path) -> Experiment:
     """Read and validate an experiment file (or a bundled experiment by its name)."""
     p = resolve_experiment(path)
+    return parse_experiment(read_text(p, "the experiment"), str(p))
+
+
+def read_text(path: Path, what: str) -> str:
+    """A config file's UTF-8 text; ConfigError ``<path>: cannot read <what>: <why>``."""
     try:
-        text = p.read_text(encoding="utf-8")
+        return Path(path).read_text(encoding="utf-8")
     except FileNotFoundError:
-        raise ConfigError([f"{p}: cannot read the experiment: no such file"]) from None
+        raise ConfigError([f"{path}: cannot read {what}: no such file"]) from None
     except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError([f"{p}: cannot read the experiment: {exc}"]) from None
-    return parse_experiment(text, str(p))
+        raise ConfigError([f"{path}: cannot read {what}: {exc}"]) from None
 
 
 def apply_overrides(

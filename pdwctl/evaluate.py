@@ -32,8 +32,12 @@ def held_out_floors(kind: str, low: float, high: float, seed: int, n: int) -> li
     """The evaluation's n held-out floors of one range (seeds disjoint from training)."""
     if range_name(kind, low, high) == "flat":
         return [Terrain() for _ in range(n)]
-    first = EVAL_SEED_BASE + seed * 10**6
-    return [Terrain(kind=kind, low=low, high=high, seed=first + i) for i in range(n)]
+    return [Terrain(kind=kind, low=low, high=high, seed=held_out_seed(seed, i)) for i in range(n)]
+
+
+def held_out_seed(seed: int, i: int) -> int:
+    """The terrain seed of held-out floor i of an evaluation with this seed (i < 10⁶)."""
+    return EVAL_SEED_BASE + seed * 10**6 + i
 
 
 def baseline_controller(

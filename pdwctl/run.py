@@ -266,49 +266,41 @@ def _write_walk(f: Any, exp: Experiment, walk: Walk) -> None:
     )
 
 
-def write_learned(
+def write_trained(
     out: Any,
     exp: Experiment,
     run: Any,
     walk: Walk,
     runs: list | None = None,
     run_attrs: RunAttrs = None,
+    target: Any = None,
 ) -> None:
-    """A learn-gait ``gait`` file: /gait (when found), /learning, the greedy /trajectory, and
-    with several seeds /seeds."""
+    """A learned result: learn-gait's ``gait`` file (no ``target``: /gait when found,
+    /learning) or train-fal's ``fal`` file (/fal with the target /gait, /learning); either
+    with the greedy walk as /trajectory and, with several seeds, the per-seed table."""
     from . import results
 
-    with _result(out, "gait", run.seed, exp, run_attrs) as f:
-        if run.gait is not None:
-            extra = {
-                "trials_to_gait": run.trials_to_gait,
-                "action_index": np.array(run.action_index),
+    with _result(out, "gait" if target is None else "fal", run.seed, exp, run_attrs) as f:
+        if target is None:
+            if run.gait is not None:
+                extra = {
+                    "trials_to_gait": run.trials_to_gait,
+                    "action_index": np.array(run.action_index),
+                }
+                results.write_gait(f, run.gait, extra)
+            results.write_learning(f, run)
+            if runs is not None:
+                results.write_seed_table(f, *seed_rows(runs))
+        else:
+            gait = {
+                "state": target.state,
+                "actions": target.actions,
+                "fixed_point": target.fixed_point,
             }
-            results.write_gait(f, run.gait, extra)
-        results.write_learning(f, run)
-        _write_walk(f, exp, walk)
-        if runs is not None:
-            results.write_seed_table(f, *seed_rows(runs))
-
-
-def write_policy(
-    out: Any,
-    exp: Experiment,
-    run: Any,
-    target: Any,
-    walk: Walk,
-    runs: list | None = None,
-    run_attrs: RunAttrs = None,
-) -> None:
-    """A train-fal ``fal`` file: /fal with the target /gait, /learning, and the greedy walk
-    over a training-distribution floor as /trajectory."""
-    from . import results
-
-    gait = {"state": target.state, "actions": target.actions, "fixed_point": target.fixed_point}
-    cfg = exp.fal
-    with _result(out, "fal", run.seed, exp, run_attrs) as f:
-        results.write_fal(f, np.array(cfg.centres, dtype=float), cfg.output_values(), run.w, gait)
-        results.write_fal_learning(f, run, runs)
+            cfg = exp.fal
+            centres = np.array(cfg.centres, dtype=float)
+            results.write_fal(f, centres, cfg.output_values(), run.w, gait)
+            results.write_fal_learning(f, run, runs)
         _write_walk(f, exp, walk)
 
 
@@ -324,12 +316,11 @@ def write_telemetry_file(
 
 def evaluation_attrs(exp: Experiment) -> dict[str, Any]:
     """/evaluation's attributes: which floors, what counts as success, the baseline."""
-    from .evaluate import EVAL_SEED_BASE
+    from .evaluate import held_out_seed
 
     cfg = exp.evaluate
-    first = EVAL_SEED_BASE + cfg.seed * 10**6
     return {
-        "floor_seeds": f"{first}..{first + cfg.terrains - 1}",
+        "floor_seeds": f"{held_out_seed(cfg.seed, 0)}..{held_out_seed(cfg.seed, cfg.terrains - 1)}",
         "floors": cfg.terrains,
         "steps_required": cfg.steps,
         "baseline": f"swing-hip equilibrium offset -({cfg.baseline_rate_gain} x stance-rate "

@@ -87,15 +87,9 @@ class Outcome:
 
 def load_sweep(path: Path) -> SweepFile:
     """A sweep file, read as safely as an experiment (config.read_yaml) and validated."""
-    from .config import read_yaml, validation_problems
+    from .config import read_text, read_yaml, validation_problems
 
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ConfigError([f"{path}: cannot read the sweep: no such file"]) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError([f"{path}: cannot read the sweep: {exc}"]) from None
-    data, marks = read_yaml(text, str(path), "sweep")
+    data, marks = read_yaml(read_text(path, "the sweep"), str(path), "sweep")
     try:
         return SweepFile.model_validate(data)
     except ValidationError as exc:
@@ -215,9 +209,11 @@ def write_run(path: Path, res: dict[str, Any]) -> None:
     elif command == "find-gait":
         app.write_found_gait(path, exp, res["gait"], marks)
     elif command == "learn-gait":
-        app.write_learned(path, exp, res["learning"], res["episode"], run_attrs=marks)
+        app.write_trained(path, exp, res["learning"], res["episode"], run_attrs=marks)
     elif command == "train-fal":
-        app.write_policy(path, exp, res["fal"], res["target"], res["episode"], run_attrs=marks)
+        app.write_trained(
+            path, exp, res["fal"], res["episode"], run_attrs=marks, target=res["target"]
+        )
     else:
         app.write_evaluation_file(path, exp, res["table"], app.evaluation_attrs(exp), marks)
 

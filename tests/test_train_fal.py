@@ -122,12 +122,18 @@ def test_evaluate_writes_every_controller_on_every_range(tmp_path, policy_file):
     assert (figs / "success_by_floor.png").exists()
 
 
-def test_held_out_floors_are_not_training_floors():
-    from pdwctl.evaluate import EVAL_SEED_BASE
-    from pdwctl.learning.train_fal import FLOOR_SEED_BASE
+def test_held_out_floors_are_not_training_or_validation_floors():
+    """The seed streams the learners and the evaluation draw floors from, through the functions
+    that draw them, at the corners of their ranges: training seed < 999, trial < 10⁶, at most
+    10⁶ held-out floors of evaluation seeds < 999, validation floors k < 10⁶."""
+    from pdwctl.evaluate import held_out_seed
+    from pdwctl.learning.train_fal import training_seed, validation_seed
 
-    largest_training = FLOOR_SEED_BASE * (998 + 1) + 10**6 - 1  # seed < 999, trials < 1e6
-    assert largest_training < EVAL_SEED_BASE
+    training = [training_seed(s, t) for s in (0, 998) for t in (0, 10**6 - 1)]
+    held_out = [held_out_seed(s, i) for s in (0, 998) for i in (0, 10**6 - 1)]
+    validation = [validation_seed(k) for k in (0, 10**6 - 1)]
+    assert max(training) < min(held_out) and max(held_out) < min(validation)
+    assert min(training) >= 0 and max(validation) < 2**32  # numpy seeds; the image stores u32
 
 
 def test_eq16_reward_is_capped():
