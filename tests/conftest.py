@@ -61,3 +61,15 @@ def walking_policy(tmp_path_factory: pytest.TempPathFactory, learned_gait: Path)
     result = CliRunner().invoke(app, args)
     assert result.exit_code == 0, result.output
     return fal
+
+
+@pytest.fixture(autouse=True)
+def _benches_end_with_their_test():
+    yield
+    from bench import Bench
+
+    for bench in Bench.running:
+        bench.stop.set()
+    for bench in Bench.running:
+        bench.thread.join(timeout=30)  # a bound on a hung thread, not a speed
+    Bench.running.clear()

@@ -1,6 +1,6 @@
 """learn-gait's and train-fal's learners driven through the Gymnasium environment, as a
 cross-check: the env is an independent copy of the phase-decision task, and these drivers must
-give the direct paths' numbers exactly (tests/test_env.py). Any other learner can then be
+give the direct paths' numbers exactly (tests/envs/test_env.py). Any other learner can then be
 compared with ours on equal terms: same observations, same rewards.
 """
 

@@ -9,7 +9,7 @@ in ``firmware/pdw_fis.c`` is the same arithmetic, tested bit for bit against it)
   triangles are 0.08 rad and 0.24 rad/s wide and Table III moves the swing hip by up to
   1.2 rad across one of them, so the FIS multiplies an input error by ~15: read in Q10, one
   input LSB moves the command by ~15 LSB (measured: commands up to 10 LSB off the float
-  policy's, against ≤ 0.67 LSB in Q16; tests/test_fixed_point.py).
+  policy's, against ≤ 0.67 LSB in Q16; tests/deploy/test_fixed_point.py).
 - The error θe = θ_p^d − θ is formed in Q16 (the target and the centres shifted up by 6).
   Memberships are Q14 (16384 = 1, fits a 16-bit word), rounded, the two of a strong partition
   summing to exactly 16384. A rule's truth value is the product of its four memberships,

@@ -240,7 +240,7 @@ def sample_controller() -> Controller:
 def test_an_image_with_valid_crcs_but_broken_records_is_refused_on_both_sides(tmp_path):
     """Refused by the local check, never committed by the device (BAD_IMAGE at COMMIT, after
     a clean upload and read-back), and the previous image stays active, after a reset too."""
-    from test_deploy import Bench
+    from bench import Bench
 
     from pdwctl.deploy.device import Faults, Flash
     from pdwctl.deploy.host import DeviceRefusedError

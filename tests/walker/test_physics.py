@@ -282,3 +282,14 @@ def test_expand_compiled_over_all_samples_equals_the_model_sample_by_sample():
         np.testing.assert_array_equal(ex.actuators[i], walk.step_actions[k][p - 1])
         np.testing.assert_array_equal(ex.foothold[i], [_contact_x(par), walk.heights[k + 1]])
         assert ex.stance_leg[i] == walk.step_stance[k]
+
+
+def test_the_vendored_dop853_tableau_is_scipys():
+    """The integrator's tableau is vendored (no private scipy import); it must stay scipy's."""
+    from scipy.integrate._ivp import dop853_coefficients as theirs
+
+    from pdwctl.walker.vendor import dop853 as ours
+
+    for name in ("A", "B", "C", "D", "E3", "E5"):
+        np.testing.assert_array_equal(getattr(ours, name), getattr(theirs, name), err_msg=name)
+    assert (ours.N_STAGES, ours.N_STAGES_EXTENDED) == (theirs.N_STAGES, theirs.N_STAGES_EXTENDED)

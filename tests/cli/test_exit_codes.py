@@ -7,8 +7,8 @@ import re
 import sys
 
 import pytest
+from bench import Bench
 from conftest import EXPERIMENTS, ROOT
-from test_deploy import Bench
 from typer.testing import CliRunner
 
 from pdwctl import errors
@@ -341,3 +341,32 @@ def test_8_on_a_real_full_filesystem(full_filesystem):
         assert len(lines) == 1 and lines[0].startswith(str(old)), proc.stderr
         assert old.read_bytes() == before
         assert sorted(p.name for p in full_filesystem.iterdir()) == ["filler", "gait.h5"]
+
+
+@pytest.mark.parametrize(
+    "args",
+    [["--seed", "999"], ["--seed", "997", "--seeds", "3"]],
+    ids=["seed", "seeds"],
+)
+def test_1_train_fal_refuses_seeds_whose_floors_meet_the_held_out_ones(tmp_path, gait_file, args):
+    r = run(
+        "train-fal", "paper-uneven", "--gait", str(gait_file), "-o", str(tmp_path / "f.h5"), *args
+    )
+    assert r.exit_code == 1, r.output
+    assert "998" in r.stderr and "Traceback" not in r.stderr
+    assert not (tmp_path / "f.h5").exists()
+
+
+def test_flash_and_deploy_are_one_command_over_an_image_or_a_result(tmp_path, gait_file, image):
+    """Given a result, flash exports it first (as deploy does); given an image, deploy sends it
+    as it is. The dry run names what would go over the line."""
+    img = tmp_path / "g.pdwc"
+    img.write_bytes(image)
+    said = {
+        (cmd, src.suffix): run(cmd, str(src), "--port", "loop://", "--dry-run")
+        for cmd in ("flash", "deploy")
+        for src in (gait_file, img)
+    }
+    assert all(r.exit_code == 0 for r in said.values()), said
+    outs = {r.stdout for r in said.values()}
+    assert len(outs) == 1 and "BEGIN" in outs.pop()  # the same frames every way

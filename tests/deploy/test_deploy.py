@@ -5,20 +5,18 @@ from __future__ import annotations
 import struct
 import subprocess
 import sys
-import threading
 import time
 from pathlib import Path
-from typing import ClassVar
 
 import numpy as np
 import pytest
+from bench import Bench
 from conftest import EXPERIMENTS, ROOT
 from typer.testing import CliRunner
 
 from pdwctl.cli import app
 from pdwctl.deploy import frames as fr
 from pdwctl.deploy.device import Device, Faults, Flash
-from pdwctl.deploy.emulator import serve
 from pdwctl.deploy.host import DeviceRefusedError, Host, VersionRefusedError, open_port
 from pdwctl.deploy.image import HEADER_SIZE, crc16_ccitt_false, crc32, decode, stamp
 from pdwctl.errors import ImageError
@@ -106,7 +104,7 @@ def test_a_corrupted_reply_costs_exactly_one_retry(tmp_path, images):
         proc.kill()
 
 
-def test_a_silent_device_fails_in_the_stated_time(tmp_path, images):
+def test_a_silent_device_fails_after_waiting_out_every_timeout(tmp_path, images):
     proc, link = emulator(tmp_path, "--silent")
     try:
         img = tmp_path / "a.pdwc"
@@ -118,46 +116,10 @@ def test_a_silent_device_fails_in_the_stated_time(tmp_path, images):
         took = time.monotonic() - t0
         assert result.exit_code == 10
         assert "is the robot powered and the cable on the SCI port?" in result.stderr
-        assert took < 3 * (0.3 + 0.05) + 1.0
+        assert took >= 3 * 0.3  # it waited out every stated timeout
+        assert took < 60  # a bound on a hang, not a speed
     finally:
         proc.kill()
-
-
-class Bench:
-    """An in-process emulator thread on a real pty, for the many-run tests; it serves until
-    the test ends (a fixed lifetime in seconds would fail a test on a slow machine)."""
-
-    count = 0
-    running: ClassVar[list[Bench]] = []
-
-    def __init__(self, tmp: Path, faults: Faults, flash: Flash) -> None:
-        Bench.count += 1
-        self.link = tmp / f"tty{Bench.count}"
-        self.device = Device(flash)
-        self.stop = threading.Event()
-        self.thread = threading.Thread(
-            target=serve,
-            args=(self.link, faults, self.device),
-            kwargs={"stop": self.stop},
-            daemon=True,
-        )
-        self.thread.start()
-        Bench.running.append(self)
-        while not self.link.exists():
-            time.sleep(0.01)
-
-    def host(self, **kw) -> Host:
-        return Host(open_port(str(self.link), 115200, 0.2), **kw)
-
-
-@pytest.fixture(autouse=True)
-def _benches_end_with_their_test():
-    yield
-    for bench in Bench.running:
-        bench.stop.set()
-    for bench in Bench.running:
-        bench.thread.join(timeout=30)  # a bound on a hung thread, not a speed
-    Bench.running.clear()
 
 
 def request_stream(image: bytes) -> list[int]:

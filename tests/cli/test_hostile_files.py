@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-HOSTILE = Path(__file__).parent / "data" / "hostile"
+HOSTILE = Path(__file__).resolve().parent.parent / "data" / "hostile"
 FILES = sorted(HOSTILE.glob("*.yaml"))
 SWEEPS = sorted((HOSTILE.parent / "hostile-sweeps").glob("*.yaml"))
 CPU_SECONDS = 5

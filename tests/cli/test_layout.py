@@ -5,7 +5,7 @@ from __future__ import annotations
 import ast
 from pathlib import Path
 
-PACKAGE = Path(__file__).resolve().parent.parent / "pdwctl"
+PACKAGE = Path(__file__).resolve().parents[2] / "pdwctl"
 
 
 def _modules():
