@@ -15,7 +15,7 @@ from pathlib import Path
 import numba
 
 _HERE = Path(__file__).resolve().parent
-_SOURCES = ("model.py", "integrator.py", "hybrid.py")
+_SOURCES = ("model.py", "integrator.py", "hybrid.py", "vendor/dop853.py")
 
 
 def _cache_dir() -> Path:

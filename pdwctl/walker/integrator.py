@@ -11,9 +11,9 @@ from __future__ import annotations
 
 import numpy as np
 from numba import njit
-from scipy.integrate._ivp import dop853_coefficients as _c
 
 from . import model as m
+from .vendor import dop853 as _c
 
 A = np.ascontiguousarray(_c.A, dtype=np.float64)
 B = np.ascontiguousarray(_c.B, dtype=np.float64)
@@ -123,7 +123,6 @@ def _stage_sum(
 
 @njit(cache=True)
 def _dense_coeffs(
-    t_old: float,
     h: float,
     y_old: np.ndarray,
     y_new: np.ndarray,
@@ -329,7 +328,7 @@ def integrate_phase(
         for i in range(N_GUARDS):
             if active[i] and g_old[i] >= 0.0 and g_new[i] < 0.0:
                 if not have_dense:
-                    fc = _dense_coeffs(t, h, y, y_new, k, par, knee, wk)
+                    fc = _dense_coeffs(h, y, y_new, k, par, knee, wk)
                     have_dense = True
                 ti = _locate(i, t, h, y, fc, g_old[i], g_new[i], par, knee, gbuf)
                 if ti < t_hit or hit < 0:
@@ -338,7 +337,7 @@ def integrate_phase(
         t_end = t_hit if hit >= 0 else t_new
         if rec_dt > 0.0 and next_rec <= t_end:
             if not have_dense:
-                fc = _dense_coeffs(t, h, y, y_new, k, par, knee, wk)
+                fc = _dense_coeffs(h, y, y_new, k, par, knee, wk)
                 have_dense = True
             while next_rec <= t_end:
                 yr = _dense_eval((next_rec - t) / h, y, fc)
