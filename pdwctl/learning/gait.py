@@ -28,8 +28,9 @@ from ..errors import NoGaitError
 from ..walker import hybrid as hy
 from ..walker import model as m
 from ..walker.params import SimSettings
-from ..walker.simulate import Engine, Stepper, Walk, simulate
+from ..walker.simulate import Engine, Stepper, Walk, section_of, simulate
 from ..walker.terrain import Terrain
+from . import gait_kernel
 from .qlambda import QLambda
 from .train import OnTrial, run_trials
 
@@ -135,6 +136,31 @@ class GaitLearner:
         self.q = q_learner(cfg, self.rng)
         self.s0 = exp.initial.section()
         self.heights = np.zeros(cfg.steps_per_trial + 2)
+        self.width = cfg.energy_bins.width
+        sets = np.zeros((3, self.q.valid.shape[1], 6))
+        for p, acts in enumerate(self.sets):
+            sets[p, : len(acts)] = acts
+        fp = cfg.fixed_point
+        eng = self.engine
+        self._kernel_args = (
+            self.heights,
+            eng.limits,
+            eng.iopt,
+            eng.fopt.copy(),
+            sets,
+            self.q.q_,
+            self.q.e_,
+            self.q.valid,
+            np.array([self.q.beta, self.q.gamma, self.q.lam]),
+            self.q.epsilon,
+            self.q.replacing,
+            self.rng,
+            self.bins,
+            self.width,
+            np.array([fp.angle_tol, fp.rate_tol]),
+            cfg.steps_per_trial,
+            bool(eng.walker.knee_locked),
+        )
 
     def state(self, phase: int, y: np.ndarray, par: np.ndarray) -> int:
         """(phase, bin of K = ½ m |v_com|²) as one index."""
@@ -143,7 +169,40 @@ class GaitLearner:
         return (phase - 1) * self.bins + b
 
     def trial(self) -> tuple[float, int, Gait | None, tuple[int, int, int] | None]:
-        """One episode from the initial state; returns (return, steps, gait, its actions)."""
+        """One episode from the initial state; returns (return, steps, gait, its actions).
+
+        The phases run in compiled code (``gait_kernel.run_trial``), one call per trial (and
+        one more per fixed-point candidate the root solver rejects); ``trial_python`` is the
+        same trial phase by phase, the oracle the tests hold it to bit for bit."""
+        k = gait_kernel
+        y, par = self.engine.start(self.s0, self.heights[1])
+        fs = np.array([0.0, 0.0, self.engine.fopt[hy.O_H0], 0.0])
+        ints = np.zeros(7, dtype=np.int64)
+        ints[k.I_PHASE], ints[k.I_KNEE], ints[k.I_NPOST] = 1, m.KNEE_LOCKED, 1
+        used = np.full((2, 3), -1, dtype=np.int64)
+        post = np.zeros((3, 4))
+        post[2] = section_of(y)
+        q = self.q
+        q.reset()
+        k.first_action(ints, y, par, q.q_, q.valid, q.epsilon, self.rng, self.bins, self.width)
+        resume = False
+        while True:
+            out = k.run_trial(fs, ints, y, par, used, post, resume, *self._kernel_args)
+            if out != k.CANDIDATE:
+                return float(fs[k.F_TOTAL]), int(ints[k.I_STEP]), None, None
+            index = tuple(int(i) for i in used[1])
+            gait = detect_gait(
+                list(post), True, self.actions_of(index), self.cfg.fixed_point, self.refine_engine
+            )
+            if gait is not None:
+                q.update(int(ints[k.I_S]), int(ints[k.I_A]), REWARD_GAIT, None, None)
+                return float(fs[k.F_TOTAL]) + REWARD_GAIT, int(ints[k.I_STEP]), gait, index
+            resume = True
+
+    # A deliberate oracle: the trial phase by phase in Python, as it was before it was
+    # compiled; tests hold ``trial`` to it bit for bit.
+    def trial_python(self) -> tuple[float, int, Gait | None, tuple[int, int, int] | None]:
+        """``trial`` driven from Python, one ``Stepper.advance`` per phase."""
         cfg = self.cfg
         st = Stepper(self.engine, self.s0, self.heights)
         self.q.reset()
@@ -190,7 +249,17 @@ class GaitLearner:
         self.rng.bit_generator.state = saved[1]
 
     def actions_of(self, index: tuple[int, ...]) -> np.ndarray:
-        return np.array([self.sets[p][i] for p, i in enumerate(index)])
+        """The per-phase actions of action indices; −1 (a phase never run: phase 2 of a
+        walker whose knees are locked) is no action, zeros."""
+        return np.array([self.sets[p][i] if i >= 0 else np.zeros(6) for p, i in enumerate(index)])
+
+    def index_of(self, actions: np.ndarray) -> tuple[int, int, int]:
+        """The action indices of per-phase actions (−1 for a phase never run)."""
+        skipped = 1 if self.engine.walker.knee_locked else -1
+        return tuple(  # type: ignore[return-value]
+            -1 if p == skipped else int(np.flatnonzero((self.sets[p] == actions[p]).all(axis=1))[0])
+            for p in range(3)
+        )
 
     def greedy_policy(self) -> Callable[[int, int, np.ndarray, np.ndarray], np.ndarray]:
         """The learned policy with ε = 0 (ties broken by the lowest index)."""
@@ -213,9 +282,7 @@ class GaitLearner:
         gait = settled_gait(walk, n, self.cfg.fixed_point, self.refine_engine)
         if gait is None:
             return None
-        index = tuple(
-            int(np.flatnonzero((self.sets[p] == gait.actions[p]).all(axis=1))[0]) for p in range(3)
-        )
+        index = self.index_of(gait.actions)
         distance = float(np.max(np.abs(walk.post_heel[-1] - gait.fixed_point)))
         return gait, index, distance  # type: ignore[return-value]
 

@@ -220,3 +220,73 @@ def test_ctrl_c_inside_compiled_code_is_an_interruption_not_a_traceback():
     with pytest.raises(typer.Exit) as stop:
         compiled()
     assert stop.value.exit_code == 130
+
+
+def _both_paths(exp, seed, monkeypatch):
+    """learn_gait through the compiled trial, and through trial_python, its oracle."""
+    from pdwctl.learning import gait as g
+
+    compiled = learn_gait(exp, seed)
+    with monkeypatch.context() as mp:
+        mp.setattr(g.GaitLearner, "trial", g.GaitLearner.trial_python)
+        python = learn_gait(exp, seed)
+    return compiled, python
+
+
+@pytest.mark.parametrize(
+    ("name", "overrides", "seed"),
+    [
+        ("paper-flat", {}, 7),
+        ("paper-flat", {"learn_gait.traces": "replacing", "learn_gait.epsilon": 0.3}, 11),
+        ("kneed-walker", {"learn_gait.trials": 150}, 3),
+        ("compass-gait", {"learn_gait.trials": 150}, 5),  # knees locked: phases 1 and 3
+    ],
+    ids=["paper", "replacing", "kneed", "compass"],
+)
+def test_the_compiled_trial_is_the_python_trial_bit_for_bit(name, overrides, seed, monkeypatch):
+    from pdwctl.config import apply_overrides
+
+    exp = apply_overrides(experiment(name), {"learn_gait.trials": 400, **overrides})
+    compiled, python = _both_paths(exp, seed, monkeypatch)
+    np.testing.assert_array_equal(compiled.q, python.q)
+    assert compiled.returns == python.returns and compiled.steps == python.steps
+    assert compiled.trials_to_gait == python.trials_to_gait
+    assert compiled.rng_state == python.rng_state
+
+
+def test_a_rejected_candidate_carries_the_compiled_trial_on_as_the_python_one(monkeypatch):
+    """Loose tolerances make fixed-point candidates frequent; a root solver that rejects every
+    one sends the compiled trial back in to carry on each time."""
+    from pdwctl.config import apply_overrides
+    from pdwctl.learning import gait as g
+
+    calls = {"n": 0}
+
+    def reject(*_args, **_kw):
+        calls["n"] += 1
+
+    monkeypatch.setattr(g, "detect_gait", reject)
+    exp = apply_overrides(
+        experiment("paper-flat"),
+        {
+            "learn_gait.trials": 60,
+            "learn_gait.fixed_point.angle_tol": 0.5,
+            "learn_gait.fixed_point.rate_tol": 5.0,
+        },
+    )
+    compiled, python = _both_paths(exp, 2, monkeypatch)
+    assert calls["n"] > 20  # candidates were met, and rejected, on both paths
+    np.testing.assert_array_equal(compiled.q, python.q)
+    assert compiled.returns == python.returns and compiled.steps == python.steps
+
+
+def test_learn_gait_on_the_compass_gait_reports_the_phase_it_never_runs_as_minus_one(tmp_path):
+    """A walker whose knees are locked walks phases 1 and 3 only: phase 2 has no action (this
+    ended in an IndexError traceback when the gait was found)."""
+    out = tmp_path / "cg.h5"
+    result = CliRunner().invoke(app, ["learn-gait", "compass-gait", "-o", str(out)])
+    assert result.exit_code == 0, result.output
+    with h5py.File(out) as f:
+        index = f["gait"].attrs["action_index"]
+        assert index[1] == -1 and index[0] >= 0 and index[2] >= 0
+        assert f["gait"].attrs["stable"]

@@ -1,0 +1,262 @@
+"""learn-gait's trial in compiled code: one Python call per trial, not one per phase.
+
+The same trial as ``gait.GaitLearner.trial_python`` (the readable path, kept as the oracle the
+tests compare with): the phases walked through ``hybrid.run_segment`` exactly as ``Stepper``
+drives them, Watkins's Q(λ) exactly as ``qlambda.QLambda`` updates it, and the generator
+drawn in the same order (numba's ``Generator`` shares NumPy's bit generator and algorithms, so
+``random()`` and ``integers(0, n)`` give NumPy's draws: ``choice`` over n items is
+``integers(0, n)``). The result is bit for bit the Python path's.
+
+The one part that stays in Python is refining a fixed point with the root solver: when the
+last two sections agree within the tolerances under the same actions, ``run_trial`` returns
+``CANDIDATE`` with its state kept in ``TrialState``; the caller refines, and either ends the
+trial (a gait) or calls ``run_trial`` again to carry on.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from ..walker import hybrid as hy
+from ..walker import model as m
+
+# run_trial's outcomes
+FAILED = 0  # a phase failed: the terminal update is done
+CAPPED = 1  # the step cap: the trial ends with the last update done
+CANDIDATE = 2  # the last two sections agree: the caller refines, then ends or resumes
+
+REWARD_FAIL = -1.0
+REWARD_STEP = 1.0
+
+# the scalars of a trial in flight, in TrialState.f / TrialState.i
+F_T, F_TSTEP, F_H, F_TOTAL = 0, 1, 2, 3
+I_PHASE, I_STEP, I_KNEE, I_S, I_A, I_NPOST, I_CODE = 0, 1, 2, 3, 4, 5, 6
+
+
+@njit(cache=True)
+def _state(phase: int, y: np.ndarray, par: np.ndarray, width: float, bins: int) -> int:
+    """(phase, bin of K = ½ m |v_com|²) as one index (GaitLearner.state)."""
+    k = m.com_kinetic_energy(y, par)
+    b = min(int(k / width), bins - 1)
+    return (phase - 1) * bins + b
+
+
+@njit(cache=True)
+def _greedy(q: np.ndarray, valid: np.ndarray, s: int) -> np.ndarray:
+    """QLambda.greedy: the valid actions of s that tie for the largest Q."""
+    n = q.shape[1]
+    best = -np.inf
+    for j in range(n):
+        if valid[s, j] and q[s, j] > best:
+            best = q[s, j]
+    out = np.empty(n, dtype=np.int64)
+    c = 0
+    for j in range(n):
+        if valid[s, j] and q[s, j] == best:
+            out[c] = j
+            c += 1
+    return out[:c]
+
+
+@njit(cache=True)
+def _act(q: np.ndarray, valid: np.ndarray, s: int, epsilon: float, rng: np.random.Generator) -> int:
+    """QLambda.act: ε-greedy, a uniform choice among the valid or the tied-greedy actions."""
+    if rng.random() < epsilon:
+        idx = np.flatnonzero(valid[s])
+        return int(idx[rng.integers(0, idx.size)])
+    best = _greedy(q, valid, s)
+    return int(best[rng.integers(0, best.size)])
+
+
+@njit(cache=True)
+def q_update(
+    q: np.ndarray,
+    e: np.ndarray,
+    valid: np.ndarray,
+    s: int,
+    a: int,
+    r: float,
+    s2: int,
+    a2: int,
+    rates: np.ndarray,
+    replacing: bool,
+) -> float:
+    """QLambda.update, with s2 < 0 for a terminal transition; ``rates`` = (β, γ, λ)."""
+    beta, gamma, lam = rates[0], rates[1], rates[2]
+    if s2 < 0:
+        delta = r - q[s, a]
+        keep = False
+    else:
+        best = _greedy(q, valid, s2)
+        a_star = int(best[0])
+        for b in best:
+            if b == a2:
+                a_star = a2
+        delta = r + gamma * q[s2, a_star] - q[s, a]
+        keep = a2 == a_star
+    if replacing:
+        e[s, a] = 1.0
+    else:
+        e[s, a] += 1.0
+    step = beta * delta
+    for i in range(q.shape[0]):
+        for j in range(q.shape[1]):
+            q[i, j] += step * e[i, j]
+    if keep:
+        decay = gamma * lam
+        for i in range(e.shape[0]):
+            for j in range(e.shape[1]):
+                e[i, j] *= decay
+    else:
+        e[...] = 0.0
+    return delta
+
+
+@njit(cache=True)
+def _section(y: np.ndarray) -> np.ndarray:
+    return np.array([y[0], y[1], y[3], y[4]])
+
+
+@njit(cache=True)
+def run_trial(
+    fs: np.ndarray,
+    ints: np.ndarray,
+    y: np.ndarray,
+    par: np.ndarray,
+    used: np.ndarray,
+    post: np.ndarray,
+    resume: bool,
+    heights: np.ndarray,
+    limits: np.ndarray,
+    iopt: np.ndarray,
+    fopt: np.ndarray,
+    sets: np.ndarray,
+    q: np.ndarray,
+    e: np.ndarray,
+    valid: np.ndarray,
+    rates: np.ndarray,
+    epsilon: float,
+    replacing: bool,
+    rng: np.random.Generator,
+    bins: int,
+    width: float,
+    tols: np.ndarray,
+    steps_per_trial: int,
+    knee_locked: bool,
+) -> int:
+    """A trial from the state in (fs, ints, y, par, used, post) until it fails, reaches the
+    step cap, or meets a fixed-point candidate; ``resume``: carry on after a candidate the
+    caller rejected. ``used`` (2, 3): the action indices of the previous and the current step;
+    ``post`` (3, 4): the last three post-heel-strike sections, newest last."""
+    rec_t = np.zeros(0)
+    rec_y = np.zeros((0, m.N_Y))
+    rec_p = np.zeros(0, dtype=np.int64)
+    ev_t = np.zeros(1)
+    ev_kind = np.zeros(1, dtype=np.int64)
+    ev_y = np.zeros((1, 2, m.N_Y))
+    tlimit = fopt[hy.O_TLIMIT]
+    s, a = ints[I_S], ints[I_A]
+    total = fs[F_TOTAL]
+    if resume:
+        # a rejected candidate: the step's reward, then on as GaitLearner.trial goes on
+        used[0, :] = used[1, :]
+        used[1, :] = -1
+        r = REWARD_STEP
+    while True:
+        if not resume:
+            phase = ints[I_PHASE]
+            used[1, phase - 1] = a
+            step = ints[I_STEP]
+            code, t, y2, knee, _, h, _ = hy.run_segment(
+                phase,
+                y,
+                fs[F_T],
+                fs[F_TSTEP] + tlimit,
+                par,
+                sets[phase - 1, a],
+                heights[step : step + 3],
+                limits,
+                iopt,
+                fopt,
+                ints[I_KNEE],
+                rec_t,
+                rec_y,
+                rec_p,
+                0,
+                fs[F_H],
+                ev_t,
+                ev_kind,
+                ev_y,
+                0,
+            )
+            y[:] = y2
+            fs[F_T], fs[F_H] = t, h
+            ints[I_KNEE], ints[I_CODE] = knee, code
+            if code != hy.OK:
+                q_update(q, e, valid, s, a, REWARD_FAIL, -1, -1, rates, replacing)
+                fs[F_TOTAL] = total + REWARD_FAIL
+                return FAILED
+            r = 0.0
+            if phase == 3:
+                ints[I_STEP] = step + 1
+                fs[F_TSTEP] = t
+                ints[I_PHASE] = 1
+                post[0, :] = post[1, :]
+                post[1, :] = post[2, :]
+                post[2, :] = _section(y)
+                ints[I_NPOST] += 1
+                r = REWARD_STEP
+                if ints[I_NPOST] >= 3 and _same(used) and _close(post, tols):
+                    ints[I_S], ints[I_A] = s, a
+                    fs[F_TOTAL] = total
+                    return CANDIDATE
+                used[0, :] = used[1, :]
+                used[1, :] = -1
+            else:
+                ints[I_PHASE] = 3 if (phase == 1 and knee_locked) else phase + 1
+        resume = False
+        total += r
+        s2 = _state(ints[I_PHASE], y, par, width, bins)
+        a2 = _act(q, valid, s2, epsilon, rng)
+        q_update(q, e, valid, s, a, r, s2, a2, rates, replacing)
+        if ints[I_STEP] >= steps_per_trial:
+            ints[I_S], ints[I_A] = s2, a2
+            fs[F_TOTAL] = total
+            return CAPPED
+        s, a = s2, a2
+
+
+@njit(cache=True)
+def _same(used: np.ndarray) -> bool:
+    for p in range(3):  # noqa: SIM110 (a plain loop compiles; all() over a generator may not)
+        if used[0, p] != used[1, p]:
+            return False
+    return True
+
+
+@njit(cache=True)
+def _close(post: np.ndarray, tols: np.ndarray) -> bool:
+    """detect_gait's tolerance test on the last two sections; tols = (angle, rate)."""
+    for i in range(4):  # noqa: SIM110 (as in _same)
+        if abs(post[2, i] - post[1, i]) > tols[0 if i < 2 else 1]:
+            return False
+    return True
+
+
+@njit(cache=True)
+def first_action(
+    ints: np.ndarray,
+    y: np.ndarray,
+    par: np.ndarray,
+    q: np.ndarray,
+    valid: np.ndarray,
+    epsilon: float,
+    rng: np.random.Generator,
+    bins: int,
+    width: float,
+) -> None:
+    """The trial's first state and ε-greedy action, into ints."""
+    s = _state(ints[I_PHASE], y, par, width, bins)
+    ints[I_S] = s
+    ints[I_A] = _act(q, valid, s, epsilon, rng)
