@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schemas/experiment.schema.json
 # The passive compass gait of Goswami, Thuilot & Espiau, "Compass-like biped robot part I:
 # stability and bifurcation of passive gaits", INRIA RR-2996 (1996): legs 1 m, leg mass 5 kg at
 # 0.5 m from the hip, hip mass 10 kg, point feet, slope 3°, g = 9.8. Published period-one gait

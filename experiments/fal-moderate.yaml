@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schemas/experiment.schema.json
 # FAL where it can work: the paper's robot and learner, trained for 400 trials on footholds
 # uniform in [-1, +1] cm (the paper trains 100 trials on [-4, +2] cm, where even a search with
 # foresight over FAL's action set walks no floor; see the README's stage-2 section).

@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schemas/experiment.schema.json
 # The passive kneed walker with point feet of V. F. Hsu Chen, "Passive Dynamic Walking with
 # Knees: A Point Foot Model", M.Eng. thesis, MIT (2007, advisor R. Tedrake), Table 3.1 and
 # sec. 3.3: point masses m_H = 0.5 kg at the hip, m_t = 0.5 kg on the thigh 0.325 m below the

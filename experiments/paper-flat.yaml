@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schemas/experiment.schema.json
 # The paper's robot (Table I) on flat floor with hand-set per-phase actions.
 # From s0 it walks onto a stable period-one gait (step ≈ 0.37 m, period ≈ 0.53 s).
 name: paper-flat

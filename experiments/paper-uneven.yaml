@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schemas/experiment.schema.json
 # The paper's robot on the uneven floor of section IV.B: each foothold's height changes from
 # the last one's by d in [-4, +2] cm (terrain kind `steps`, MODEL.md's reading of the paper).
 # Open loop, the hand-set gait of paper-flat.yaml soon falls here; train-fal is what it needs.

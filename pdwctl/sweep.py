@@ -19,7 +19,7 @@ import json
 import re
 import traceback
 from collections.abc import Callable
-from concurrent.futures import Executor, as_completed
+from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
@@ -196,6 +196,20 @@ def task(
     return out
 
 
+def task_writing(
+    path: str | None, print_: str, command: str, exp_yaml: str, values: dict[str, Any], *inputs: Any
+) -> dict[str, Any]:
+    """``task``, then (``path`` given: a local pool, whose workers share the driver's disk) the
+    run file written in the worker, so that writing runs in parallel and only the headline
+    travels back; else the whole result goes back for the driver to write (a cluster)."""
+    res = task(command, exp_yaml, values, *inputs)
+    res["fingerprint"] = print_
+    if path is None:
+        return res
+    write_run(Path(path), res)
+    return {"written": True, "headline": res["headline"], "interrupted": res.get("interrupted")}
+
+
 def write_run(path: Path, res: dict[str, Any]) -> None:
     """The driver's writer: one result file per run, through the writer its command uses."""
     from . import run as app
@@ -270,6 +284,7 @@ def run_sweep(
     resolved = checked_experiments(sweep_path, sweep, exp)
     runs = runs_of(sweep)
     (outdir / "runs").mkdir(parents=True, exist_ok=True)
+    local = isinstance(executor, ProcessPoolExecutor)  # workers on this machine's disk
     outcomes: dict[int, Outcome] = {}
     futures = {}
     prints: dict[int, str] = {}
@@ -287,13 +302,15 @@ def run_sweep(
             continue
         if state in ("stale", "interrupted"):
             replaced[run.index] = state
-        futures[executor.submit(task, sweep.command, exp.to_yaml(), run.values, gait, policy)] = run
+        to = str(path) if local else None
+        args = (to, prints[run.index], sweep.command, exp.to_yaml(), run.values, gait, policy)
+        futures[executor.submit(task_writing, *args)] = run
     for fut in as_completed(futures):
         run = futures[fut]
         try:
             res = fut.result()
-            res["fingerprint"] = prints[run.index]
-            write_run(outdir / "runs" / f"{run.slug}.h5", res)
+            if not res.get("written"):
+                write_run(outdir / "runs" / f"{run.slug}.h5", res)
             status = "interrupted" if res.get("interrupted") else "done"
             outcomes[run.index] = Outcome(run, status, res["headline"])
             if run.index in replaced:

@@ -34,6 +34,11 @@ from ..walker import model as m
 from ..walker.simulate import Engine, Stepper, section_of
 from ..walker.terrain import Terrain
 
+# observation bounds: phase one-hot, K (J), angle errors (rad), rate errors (rad/s); the
+# failure checks end an episode long before a walker gets near them
+OBS_LOW = np.array([0.0, 0.0, 0.0, 0.0, -2 * np.pi, -2 * np.pi, -100.0, -100.0])
+OBS_HIGH = np.array([1.0, 1.0, 1.0, 1e4, 2 * np.pi, 2 * np.pi, 100.0, 100.0])
+
 
 class WalkerPhaseEnv(gym.Env):
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 25}
@@ -75,8 +80,9 @@ class WalkerPhaseEnv(gym.Env):
             self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(6,), dtype=np.float64)
         else:  # physical units: learners with their own action sets, bit-exact
             self.action_space = gym.spaces.Box(self.low, self.high, dtype=np.float64)
-        self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(8,), dtype=np.float64)
+        self.observation_space = gym.spaces.Box(OBS_LOW, OBS_HIGH, dtype=np.float64)
         self.stepper: Stepper | None = None
+        self._done = False
 
     # --- gymnasium API
     def reset(
@@ -110,11 +116,15 @@ class WalkerPhaseEnv(gym.Env):
         )
         self._used: list[np.ndarray] = [np.full((3, 6), np.nan)]
         self._e_last = self._error_norm()
+        self._done = False
         return self._obs(), self._info()
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         st = self.stepper
-        assert st is not None, "call reset() first"
+        if st is None or self._done:
+            raise RuntimeError(
+                "WalkerPhaseEnv.step() after the episode ended (or before reset()): call reset()"
+            )
         a = np.asarray(action, dtype=np.float64)
         if self.normalized:
             a = self.scale(np.clip(a, -1.0, 1.0))
@@ -124,6 +134,7 @@ class WalkerPhaseEnv(gym.Env):
         self._used[-1][phase - 1] = a
         code = st.advance(a)
         if code != hy.OK:
+            self._done = True
             return self._obs(), REWARD_FAIL, True, False, self._info()
         reward, terminated = 0.0, False
         if self.reward_kind == "gait":
@@ -137,6 +148,7 @@ class WalkerPhaseEnv(gym.Env):
             reward = eq16_reward(e_now, self._e_last, self.exp.fal.reward_cap)
             self._e_last = e_now
         truncated = not terminated and st.step >= self.max_steps
+        self._done = terminated or truncated
         return self._obs(), reward, terminated, truncated, self._info()
 
     def render(self) -> np.ndarray | None:
@@ -182,7 +194,8 @@ class WalkerPhaseEnv(gym.Env):
         onehot[st.phase - 1] = 1.0
         k = m.com_kinetic_energy(st.y, st.par)
         err = self.target.state[st.phase - 1] - section_of(st.y)
-        return np.concatenate([onehot, [k], err])
+        # within the space's bounds (a walker that still stands is far inside them)
+        return np.clip(np.concatenate([onehot, [k], err]), OBS_LOW, OBS_HIGH)
 
     def _error_norm(self) -> float:
         st = self.stepper

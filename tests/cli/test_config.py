@@ -211,3 +211,16 @@ def test_a_config_error_crosses_a_process_boundary_whole():
     err = pickle.loads(pickle.dumps(ConfigError(["a.yaml:1:1: x: bad", "a.yaml:2:1: y: bad"])))
     assert err.problems == ["a.yaml:1:1: x: bad", "a.yaml:2:1: y: bad"]
     assert str(err) == "a.yaml:1:1: x: bad\na.yaml:2:1: y: bad"
+
+
+def test_bundled_experiments_point_editors_at_the_schema():
+    """The first line names the JSON schema (yaml-language-server), by a path that resolves
+    both in a checkout and in the wheel (experiments/ and schemas/ sit side by side in both)."""
+    from pdwctl import bundled
+
+    for name in bundled.experiment_names():
+        path = bundled.experiment(name)
+        first = path.read_text(encoding="utf-8").splitlines()[0]
+        assert first.startswith("# yaml-language-server: $schema="), name
+        schema = (path.parent / first.split("$schema=", 1)[1]).resolve()
+        assert schema == bundled.schema().resolve() and schema.is_file(), name

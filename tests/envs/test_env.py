@@ -13,13 +13,35 @@ from pdwctl.walker.simulate import Stepper  # noqa: E402
 
 
 @pytest.mark.parametrize(("reward", "normalized"), [("gait", True), ("fal", True), ("gait", False)])
-def test_passes_gymnasiums_env_checker(reward, normalized):
+def test_passes_gymnasiums_env_checker_without_a_warning(reward, normalized):
+    import warnings
+
     from gymnasium.utils.env_checker import check_env
 
     env = gym.make(
         "pdwctl/WalkerPhaseEnv-v0", reward=reward, render_mode="rgb_array", normalized=normalized
     )
-    check_env(env.unwrapped)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        if not normalized:  # physical units on purpose (bit-exact learners): the one we accept
+            warnings.filterwarnings("ignore", message=".*symmetric and normalized space.*")
+        check_env(env.unwrapped)
+
+
+def test_registered_with_a_time_limit_and_refuses_a_step_after_the_end():
+    env = gym.make("pdwctl/WalkerPhaseEnv-v0", reward="gait")
+    assert env.spec.max_episode_steps == 120
+    env.reset(seed=0)
+    flop = env.unwrapped.unscale(np.zeros(6))  # no springs at all: it falls
+    for _ in range(200):
+        _, _, term, trunc, _ = env.step(flop)
+        if term or trunc:
+            break
+    assert term
+    with pytest.raises(RuntimeError, match="call reset"):
+        env.unwrapped.step(flop)
+    env.reset(seed=0)
+    env.step(flop)  # a reset starts a new episode
 
 
 def rollout(seed, reward="fal", n=30):
