@@ -756,6 +756,84 @@ def reproduce(
 
 
 @app.command()
+@reported
+def show(
+    result: Annotated[Path, typer.Argument(help="A pdwctl result file.")],
+    config_out: Annotated[
+        Path | None,
+        typer.Option(
+            "--config", help="Write the resolved experiment to this YAML file (- for stdout)."
+        ),
+    ] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="The same, as JSON.")] = False,
+) -> None:
+    """What a result is: its kind, provenance (version, commit, seed, created), every group's
+    headline attributes and datasets, and the experiment it ran (docs/results.md)."""
+    from . import results
+
+    described = results.describe(result)
+    if config_out is not None:
+        _write_config(described, config_out)
+    elif as_json:
+        typer.echo(_json(described))
+    else:
+        _echo_description(described)
+
+
+def _write_config(described: dict[str, Any], out: Path) -> None:
+    """The resolved experiment a result holds, as YAML: the run can be repeated from it."""
+    text = described["config_yaml"]
+    if not text:
+        raise config.ConfigError([f"{described['file']}: holds no experiment (config_yaml)"])
+    if str(out) == "-":
+        typer.echo(text, nl=False)
+        return
+    _atomic_write(out, text.encode("utf-8"))
+    typer.echo(f"wrote {out}: repeat the run with `pdwctl <command> {out}`", err=True)
+
+
+def _json(value: Any) -> str:
+    """JSON for scripts: non-finite numbers become null (strict JSON has no NaN)."""
+    import json
+    import math
+
+    def clean(v: Any) -> Any:
+        if isinstance(v, float) and not math.isfinite(v):
+            return None
+        if isinstance(v, dict):
+            return {str(k): clean(x) for k, x in v.items()}
+        if isinstance(v, list | tuple):
+            return [clean(x) for x in v]
+        return v
+
+    return json.dumps(clean(value), indent=2, ensure_ascii=False)
+
+
+def _echo_description(d: dict[str, Any]) -> None:
+    """show's text: provenance, then each group's attributes and datasets."""
+    prov = d["provenance"]
+    typer.echo(f"{d['file']}: {prov.get('kind', '?')} result")
+    typer.echo(
+        f"  pdwctl {prov.get('pdwctl_version', '?')}, commit {prov.get('source_commit', '-')}, "
+        f"seed {prov.get('seed', '?')}, created {prov.get('created', '?')}"
+    )
+    typer.echo(f"  command: {prov.get('command', '?')}")
+    for name, group in sorted(d["groups"].items()):
+        if not name:
+            continue
+        typer.echo(f"/{name}")
+        for key, value in group["attributes"].items():
+            typer.echo(
+                f"  {key} = {value:.6g}" if isinstance(value, float) else f"  {key} = {value}"
+            )
+        for key, ds in group["datasets"].items():
+            units = f" [{ds['units']}]" if "units" in ds else ""
+            typer.echo(f"  {key} {tuple(ds['shape'])} {ds['dtype']}{units}")
+    lines = d["config_yaml"].count("\n")
+    typer.echo(f"experiment: {lines} lines of YAML (--config FILE writes it)")
+
+
+@app.command()
 def ports() -> None:
     """List serial ports."""
     from serial.tools import list_ports

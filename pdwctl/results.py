@@ -269,6 +269,56 @@ def root_attrs(path: str | Path) -> dict[str, Any]:
         return dict(f.attrs)
 
 
+PROVENANCE = ("kind", "pdwctl_version", "source_commit", "seed", "created", "command")
+
+
+def describe(path: str | Path) -> dict[str, Any]:
+    """What ``pdwctl show`` prints: a result's kind and provenance, every group's scalar and
+    small attributes (its headline figures, two levels deep), each dataset's shape and units,
+    and the resolved experiment it ran."""
+    with _reading(path) as f:
+        out: dict[str, Any] = {
+            "file": str(path),
+            "provenance": {k: plain(f.attrs[k]) for k in PROVENANCE if k in f.attrs},
+            "groups": {},
+            "config_yaml": str(f.attrs.get("config_yaml", "")),
+        }
+        run = {k: plain(v) for k, v in f.attrs.items() if str(k).startswith(("run_", "headline"))}
+        if run:
+            out["sweep_run"] = run
+
+        def visit(name: str, obj: Any) -> None:
+            if name.count("/") > 1:
+                return
+            if isinstance(obj, h5py.Group):
+                attrs = {k: plain(v) for k, v in obj.attrs.items() if np.size(v) <= 8}
+                out["groups"][name] = {"attributes": attrs, "datasets": {}}
+            else:
+                parent = name.rsplit("/", 1)[0] if "/" in name else ""
+                entry = {"shape": list(obj.shape), "dtype": str(obj.dtype)}
+                if "units" in obj.attrs:
+                    entry["units"] = plain(obj.attrs["units"])
+                out["groups"].setdefault(parent, {"attributes": {}, "datasets": {}})
+                out["groups"][parent]["datasets"][name.rsplit("/", 1)[-1]] = entry
+
+        f.visititems(visit)
+        return out
+
+
+def plain(v: Any) -> Any:
+    """An attribute or value as plain Python: str for bytes, lists for arrays, (re, im) for
+    complex numbers."""
+    if isinstance(v, bytes):
+        return v.decode("utf-8", "replace")
+    if isinstance(v, np.ndarray):
+        return [plain(x) for x in v.tolist()]
+    if isinstance(v, np.generic):
+        return plain(v.item())
+    if isinstance(v, complex):
+        return [v.real, v.imag]
+    return v
+
+
 def read_trajectory(path: str | Path, data: bool = True) -> dict[str, Any]:
     """``/trajectory``: its attributes (``attrs``), the file's ``config_yaml`` and, with
     ``data``, the samples (t, q, qd, phase, stance_leg, foothold) and the footholds."""

@@ -1,12 +1,13 @@
 """Many runs on an executor: a local process pool, or an existing Dask cluster.
 
 A sweep file names a base experiment, a command and axes (``seed`` or any experiment field
-by its dotted path, each a list or a range). Every combination is one task; tasks return
-their results and only the driver writes files (atomically, so a complete file means a
-finished run). Every run file carries a fingerprint of its command, resolved experiment, axis
-values and input files: a re-run skips a run only when that fingerprint matches and the run was
-not interrupted; a stale or interrupted result is run again. A failed run is recorded with its
-error.
+by its dotted path, each a list or a range). Every combination is one task. On a local pool
+each worker writes its own run file; on a cluster, whose workers may not share this disk, the
+tasks return their results and the driver writes them. Either way a file is written
+atomically, so a complete file means a finished run. Every run file carries a fingerprint of
+its command, resolved experiment, axis values and input files: a re-run skips a run only when
+that fingerprint matches and the run was not interrupted; a stale or interrupted result is
+run again. A failed run is recorded with its error.
 """
 
 from __future__ import annotations
@@ -31,8 +32,6 @@ from pydantic import Field, ValidationError, field_validator
 from . import results
 from .config import ConfigError, Experiment, Strict, apply_overrides, load_experiment
 from .pool import process_pool
-
-COMMANDS = ("simulate", "find-gait", "learn-gait", "train-fal", "evaluate")
 
 
 class SweepFile(Strict):
@@ -340,7 +339,7 @@ def write_summary(outdir: Path, sweep: SweepFile, outcomes: list[Outcome]) -> No
             "status": o.status,
             "error": o.error,
             **{a: o.run.values[a] for a in axes},
-            **{k: _plain(o.headline.get(k, "")) for k in keys},
+            **{k: results.plain(o.headline.get(k, "")) for k in keys},
         }
         rows.append(row)
     fields = ["run", *axes, "status", *keys, "error"]
@@ -361,14 +360,6 @@ def write_summary(outdir: Path, sweep: SweepFile, outcomes: list[Outcome]) -> No
         yaml.safe_dump(sweep.model_dump(mode="json"), sort_keys=False),
         columns,
     )
-
-
-def _plain(v: Any) -> Any:
-    if isinstance(v, np.generic):
-        return v.item()
-    if isinstance(v, bytes):
-        return v.decode()
-    return v
 
 
 def make_executor(workers: int, scheduler: str | None) -> tuple[Executor, Any]:

@@ -24,31 +24,39 @@ def write(tmp_path: Path, text: str) -> Path:
     return p
 
 
+def line(text: str, needle: str) -> int:
+    """The 1-based line on which ``needle`` first stands in ``text``."""
+    return text[: text.index(needle)].count("\n") + 1
+
+
+G = line(GOOD, "gravity: 9.81")  # the lines the messages must name, found, not hard-coded
 BAD = {
     "unknown field": (
         GOOD.replace("gravity: 9.81", "gravity: 9.81\n  gravty: 9.8"),
-        ":14:3: robot.gravty: unknown field",
+        f":{G + 1}:3: robot.gravty: unknown field",
     ),
     "wrong type": (
         GOOD.replace("theta1: 0.345", "theta1: fast"),
-        ":20:3: initial.theta1: Input should be a valid number",
+        f":{line(GOOD, 'theta1: 0.345')}:3: initial.theta1: Input should be a valid number",
     ),
     "negative mass": (
         GOOD.replace("thigh: {mass: 0.5", "thigh: {mass: -0.5"),
-        ":10:11: robot.thigh.mass: Input should be greater than or equal to 0",
+        f":{line(GOOD, 'thigh: {mass')}:11: robot.thigh.mass: Input should be greater than or "
+        "equal to 0",
     ),
     "malformed yaml": (GOOD.replace("phase2: [9.54", "phase2: [[9.54"), ": yaml: "),
     "missing field": (
         GOOD.replace("  theta1_dot: -1.56\n", ""),
-        ":19:1: initial.theta1_dot: required field is missing",
+        f":{line(GOOD, 'initial:')}:1: initial.theta1_dot: required field is missing",
     ),
     "a key given twice": (
         GOOD + "name: other\n",
-        f":{GOOD.count(chr(10)) + 1}:1: name: given twice (lines 3 and {GOOD.count(chr(10)) + 1})",
+        f":{GOOD.count(chr(10)) + 1}:1: name: given twice (lines {line(GOOD, 'name:')} and "
+        f"{GOOD.count(chr(10)) + 1})",
     ),
     "a nested key given twice": (
         GOOD.replace("gravity: 9.81", "gravity: 9.81\n  gravity: 3.0"),
-        ":14:3: robot.gravity: given twice (lines 13 and 14)",
+        f":{G + 1}:3: robot.gravity: given twice (lines {G} and {G + 1})",
     ),
 }
 

@@ -230,3 +230,31 @@ def test_a_killed_writers_temporary_is_removed_by_the_next_write(tmp_path):
     assert target.read_bytes() == b"new"
     assert not left.exists()
     assert live.exists()
+
+
+def test_show_tells_what_a_result_is_and_gives_back_the_experiment_to_repeat_it(sim_file, tmp_path):
+    import json
+
+    r = CliRunner().invoke(app, ["show", str(sim_file)])
+    assert r.exit_code == 0, r.output
+    assert "simulation result" in r.stdout and "/trajectory" in r.stdout
+    assert "steps = 3" in r.stdout
+    r = CliRunner().invoke(app, ["show", str(sim_file), "--json"])
+    d = json.loads(r.stdout)
+    assert d["provenance"]["kind"] == "simulation" and d["provenance"]["seed"] == 0
+    assert d["groups"]["trajectory"]["datasets"]["q"]["shape"][1] == 6
+    # the experiment the file holds repeats the run, number for number
+    exp = tmp_path / "again.yaml"
+    assert CliRunner().invoke(app, ["show", str(sim_file), "--config", str(exp)]).exit_code == 0
+    again = tmp_path / "again.h5"
+    r = CliRunner().invoke(app, ["simulate", str(exp), "--steps", "3", "-o", str(again)])
+    assert r.exit_code == 0, r.output
+    with h5py.File(sim_file) as a, h5py.File(again) as b:
+        np.testing.assert_array_equal(a["trajectory/q"][()], b["trajectory/q"][()])
+
+
+def test_show_refuses_what_is_not_a_result(tmp_path):
+    junk = tmp_path / "junk.h5"
+    junk.write_bytes(b"not hdf5")
+    r = CliRunner().invoke(app, ["show", str(junk)])
+    assert r.exit_code == 4 and "not an HDF5 file" in r.stderr
