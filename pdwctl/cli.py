@@ -3,13 +3,15 @@
 from __future__ import annotations
 
 import functools
+import logging
 import sys
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from functools import partial
 from pathlib import Path
-from typing import Annotated, Any, TypeVar
+from typing import Annotated, Any, NoReturn, TypeVar
 
+import click
 import numpy as np
 import typer
 
@@ -21,9 +23,25 @@ app = typer.Typer(
     name="pdwctl",
     help="Simulate, teach and deploy quasi-passive dynamic walking robots.",
     no_args_is_help=True,
-    add_completion=False,
     pretty_exceptions_enable=False,
+    rich_markup_mode="markdown",  # a docstring's line breaks are not kept in the help
 )
+
+
+def _no_flag_metavar() -> None:
+    """A flag takes no value, so its help shows none (typer prints ``<bool>`` beside every
+    flag, --help included)."""
+    from typer import core
+
+    shown = core.TyperOption.display_type_rich
+
+    def display(self: Any, ctx: Any) -> str | None:
+        return None if getattr(self, "is_flag", False) else shown(self, ctx)
+
+    core.TyperOption.display_type_rich = display  # type: ignore[method-assign]
+
+
+_no_flag_metavar()
 
 
 def _print_version(value: bool) -> None:
@@ -42,8 +60,45 @@ def _main(
             "--version", callback=_print_version, is_eager=True, help="Print the version and exit."
         ),
     ] = False,
+    quiet: Annotated[
+        bool, typer.Option("-q", "--quiet", help="Only warnings and errors; no progress bars.")
+    ] = False,
+    verbose: Annotated[
+        bool, typer.Option("-v", "--verbose", help="Say more, and show tracebacks of bugs.")
+    ] = False,
 ) -> None:
     """Simulate, teach and deploy quasi-passive dynamic walking robots."""
+    _set_verbosity(-1 if quiet else 1 if verbose else 0)
+
+
+log = logging.getLogger("pdwctl")
+_verbosity = [0]  # −1 quiet, 0 normal, 1 verbose: set once per invocation by _main
+
+
+def _set_verbosity(level: int) -> None:
+    """pdwctl's messages on stderr, through rich's logging handler on a terminal: INFO by
+    default, WARNING with -q, DEBUG with -v."""
+    from rich.console import Console
+    from rich.logging import RichHandler
+
+    _verbosity[0] = level
+    log.handlers.clear()
+    handler: logging.Handler
+    if sys.stderr.isatty():
+        handler = RichHandler(
+            console=Console(stderr=True),
+            show_time=False,
+            show_path=False,
+            show_level=level > 0,
+            markup=False,
+            highlighter=None,
+        )
+    else:  # a log file or a pipe: plain lines, neither wrapped nor padded
+        handler = logging.StreamHandler(sys.stderr)
+    handler.setFormatter(logging.Formatter("%(message)s"))
+    log.addHandler(handler)
+    log.setLevel({-1: logging.WARNING, 0: logging.INFO, 1: logging.DEBUG}[level])
+    log.propagate = False
 
 
 F = TypeVar("F", bound=Callable[..., Any])
@@ -55,6 +110,15 @@ ExpArg = Annotated[
     ),
 ]
 OutOpt = Annotated[Path | None, typer.Option("-o", "--output", help="Result file to write.")]
+SetOpt = Annotated[
+    list[str] | None,
+    typer.Option(
+        "--set",
+        metavar="FIELD=VALUE",
+        help="Override an experiment field for this run, by its dotted path as in sweeps "
+        "(--set learn_gait.trials=500; a YAML value); repeatable.",
+    ),
+]
 
 
 def reported(fn: F) -> F:
@@ -77,24 +141,46 @@ def reported(fn: F) -> F:
             if isinstance(exc.__context__ or exc.__cause__, KeyboardInterrupt):
                 typer.echo("pdwctl: interrupted; nothing was written", err=True)
                 raise typer.Exit(130) from None
+            _internal(exc)
+        except (typer.Exit, typer.Abort, click.exceptions.ClickException):
             raise
+        except Exception as exc:  # a bug: one line, the traceback with -v
+            _internal(exc)
 
     return wrapper  # type: ignore[return-value]
 
 
-def _output(exp: config.Experiment, kind: str, given: Path | None) -> Path:
+def _internal(exc: BaseException) -> NoReturn:
+    """A bug in pdwctl: its traceback with -v, else one line saying how to see it."""
+    from .errors import INTERNAL
+
+    if _verbosity[0] > 0:
+        raise exc
+    what = " ".join(str(exc).split()) or "no message"
+    typer.echo(
+        f"pdwctl: internal error: {type(exc).__name__}: {what}; rerun with -v for the traceback",
+        err=True,
+    )
+    raise typer.Exit(INTERNAL) from None
+
+
+def _output(exp: config.Experiment, kind: str, given: Path | None, seed: int | None = None) -> Path:
     """The result file to write (``results/<experiment>-<kind>.h5`` unless given), checked
-    before any work starts, so a long run never ends unable to write."""
+    before any work starts, so a long run never ends unable to write; and the line that says
+    what is starting: the experiment, its seed, where the result goes."""
     from . import results
 
     out = given if given is not None else Path("results") / f"{exp.name}-{kind}.h5"
     results.check_writable(out)
+    seeded = "" if seed is None else f", seed {seed}"
+    log.info(f"{kind}: experiment {exp.name}{seeded} -> {out}")
     return out
 
 
 @contextmanager
 def _bar(total: int, what: str, time_left: bool = False) -> Iterator[tuple[Any, Any]]:
-    """A rich progress bar on stderr when it is a terminal; silent elsewhere."""
+    """Progress on stderr: a rich bar on a terminal; elsewhere (a log, CI) a line every few
+    seconds; nothing with -q."""
     from rich.console import Console
     from rich.progress import (
         BarColumn,
@@ -104,6 +190,11 @@ def _bar(total: int, what: str, time_left: bool = False) -> Iterator[tuple[Any, 
         TimeRemainingColumn,
     )
 
+    if not sys.stderr.isatty():
+        lines = _ProgressLines(what, total, quiet=_verbosity[0] < 0)
+        yield lines, 0
+        lines.finish()
+        return
     clock = TimeRemainingColumn() if time_left else TimeElapsedColumn()
     with Progress(
         "[progress.description]{task.description}",
@@ -112,9 +203,48 @@ def _bar(total: int, what: str, time_left: bool = False) -> Iterator[tuple[Any, 
         clock,
         transient=True,
         console=Console(stderr=True),  # rich's default is stdout, which a user may redirect
-        disable=not sys.stderr.isatty(),
+        disable=_verbosity[0] < 0,
     ) as bar:
         yield bar, bar.add_task(what, total=total)
+
+
+class _ProgressLines:
+    """rich.Progress's update/advance, as a log line at most every ``every`` seconds: what a
+    bar would show, for output that is not a terminal."""
+
+    def __init__(self, what: str, total: float, quiet: bool, every: float = 5.0) -> None:
+        import time
+
+        self.what, self.total, self.done, self.quiet, self.every = what, total, 0.0, quiet, every
+        self.clock = time.monotonic
+        self.start = self.last = self.clock()
+
+    def update(
+        self,
+        _task: Any,
+        completed: float | None = None,
+        total: float | None = None,
+        description: str | None = None,
+    ) -> None:
+        self.done = self.done if completed is None else completed
+        self.total = self.total if total is None else total
+        self.what = self.what if description is None else description
+        self._say()
+
+    def advance(self, _task: Any, by: float = 1.0) -> None:
+        self.done += by
+        self._say()
+
+    def _say(self, final: bool = False) -> None:
+        now = self.clock()
+        if self.quiet or (not final and now - self.last < self.every):
+            return
+        self.last = now
+        log.info(f"{self.what}: {self.done:g}/{self.total:g} ({now - self.start:.0f} s)")
+
+    def finish(self) -> None:
+        if self.clock() - self.start >= self.every:  # a long task says where it ended
+            self._say(final=True)
 
 
 @contextmanager
@@ -131,9 +261,9 @@ def _step_progress(total: int, what: str) -> Iterator[Callable[[int, str], None]
 
 @app.command()
 @reported
-def validate(experiment: ExpArg) -> None:
+def validate(experiment: ExpArg, set_: SetOpt = None) -> None:
     """Validate an experiment and print it resolved, every default filled in."""
-    exp = config.load_experiment(experiment)
+    exp = _overridden(experiment, {}, set_)
     typer.echo(exp.to_yaml(), nl=False)
 
 
@@ -160,14 +290,15 @@ def simulate(
         Path | None,
         typer.Option(help="Replay the /gait of a result file: its actions from its fixed point."),
     ] = None,
+    set_: SetOpt = None,
 ) -> None:
     """Walk the robot and write /trajectory and /events (docs/results.md)."""
     from . import results
     from .run import run_simulation, summary_line, write_simulation
 
-    exp = _simulated_experiment(experiment, gait, steps)
+    exp = _simulated_experiment(experiment, gait, steps, set_)
     n = exp.simulation.steps
-    out = _output(exp, "simulation", output)
+    out = _output(exp, "simulation", output, exp.terrain.seed)
     message = "stopping after this step; Ctrl-C again to stop at once"
     with graceful_interrupt(message) as stop, _step_progress(n, "walking") as on_step:
         sim = run_simulation(exp, n, on_step, lambda: stop.requested)
@@ -178,13 +309,15 @@ def simulate(
         _interrupted(f"interrupted after {sim.walk.steps} of {n} steps; the file holds them")
 
 
-def _simulated_experiment(experiment: Path, gait: Path | None, steps: int | None) -> Any:
+def _simulated_experiment(
+    experiment: Path, gait: Path | None, steps: int | None, sets: list[str] | None
+) -> Any:
     """The experiment, with a result's /gait replayed and --steps applied (validated with the
     rest: the record must fit)."""
     from . import results
     from .run import gait_overrides
 
-    exp = config.load_experiment(experiment)
+    exp = _overridden(experiment, {}, sets)
     if gait is not None:
         exp = config.apply_overrides(exp, gait_overrides(results.read_gait(gait)))
     if steps is not None:
@@ -196,11 +329,11 @@ def _simulated_experiment(experiment: Path, gait: Path | None, steps: int | None
 
 @app.command("find-gait")
 @reported
-def find_gait(experiment: ExpArg, output: OutOpt = None) -> None:
+def find_gait(experiment: ExpArg, output: OutOpt = None, set_: SetOpt = None) -> None:
     """Solve for the fixed point of the step map near the initial state; write /gait."""
     from .run import gait_lines, run_find_gait, write_found_gait
 
-    exp = config.load_experiment(experiment)
+    exp = _overridden(experiment, {}, set_)
     out = _output(exp, "gait", output)
     gait = run_find_gait(exp)
     write_found_gait(out, exp, gait)
@@ -218,13 +351,14 @@ def learn_gait(
     seeds: Annotated[int, typer.Option(min=1, help="Independent seeds from --seed on.")] = 1,
     workers: Annotated[int, typer.Option(min=1, help="Processes for --seeds.")] = 2,
     resume: Annotated[Path | None, typer.Option(help="Continue an interrupted run.")] = None,
+    set_: SetOpt = None,
 ) -> None:
     """Stage 1: Q(λ) learns a stable gait on flat floor; writes /gait, /learning, /trajectory."""
     from . import run as app
     from .learning.gait import learn_gait as learn
 
-    exp = config.load_experiment(experiment)
-    out = _output(exp, "learn-gait", output)
+    exp = _overridden(experiment, {}, set_)
+    out = _output(exp, "learn-gait", output, exp.learn_gait.seed if seed is None else seed)
     previous = app.resumed_learning(resume, exp, seeds) if resume is not None else None
     first = previous.seed if previous else exp.learn_gait.seed if seed is None else seed
     one = partial(learn, exp, resume=previous)
@@ -312,14 +446,15 @@ def train_fal(
     seed: Annotated[int | None, typer.Option(help="Seed (default: the experiment's).")] = None,
     seeds: Annotated[int, typer.Option(min=1, help="Independent seeds from --seed on.")] = 1,
     workers: Annotated[int, typer.Option(min=1, help="Processes for --seeds.")] = 2,
+    set_: SetOpt = None,
 ) -> None:
     """Stage 2: fuzzy advantage learning corrects the target gait on uneven floor; writes /fal."""
     from . import run as app
     from .learning import train_fal as tf
 
-    exp = _overridden(experiment, {"fal.seed": seed})
+    exp = _overridden(experiment, {"fal.seed": seed}, set_)
     target = app.target_of(gait)
-    out = _output(exp, "fal", output)
+    out = _output(exp, "fal", output, exp.fal.seed)
     many = partial(app.fal_many, exp, target, workers=workers)
     one = partial(tf.train_fal, exp, target)
     runs = _seeded_runs(exp.fal.trials, exp.fal.seed, seeds, one, many, config.MAX_FLOOR_SEED)
@@ -359,11 +494,10 @@ def _echo_fal(exp: config.Experiment, runs: list[Any], out: Path) -> None:
 def _warn_if_it_breaks_the_gait(flat: Any, exp: config.Experiment) -> None:
     """The trained policy on flat floor, where the target gait alone walks for ever."""
     if flat.steps < exp.fal.steps_per_trial:
-        typer.echo(
+        log.warning(
             f"warning: the trained policy falls on flat floor at step {flat.steps + 1} "
             f"({flat.failure}), where the target gait alone walks; its rules learned offsets "
-            "that break the gait (train on easier floors or for more trials; see the README)",
-            err=True,
+            "that break the gait (train on easier floors or for more trials; see the README)"
         )
 
 
@@ -375,12 +509,13 @@ def evaluate(
     output: OutOpt = None,
     terrains: Annotated[int | None, typer.Option(min=1, help="Floors per range.")] = None,
     seed: Annotated[int | None, typer.Option(help="Seed of the held-out floors.")] = None,
+    set_: SetOpt = None,
 ) -> None:
     """Open loop, FAL and a feedback baseline on the same held-out floors, over floor ranges."""
     from .run import write_evaluation_file
 
-    exp = _overridden(experiment, {"evaluate.terrains": terrains, "evaluate.seed": seed})
-    out = _output(exp, "evaluation", output)
+    exp = _overridden(experiment, {"evaluate.terrains": terrains, "evaluate.seed": seed}, set_)
+    out = _output(exp, "evaluation", output, exp.evaluate.seed)
     table, attrs, left = _evaluated(exp, policy)
     if not table:
         _interrupted("interrupted before any evaluation finished; nothing was written")
@@ -392,9 +527,27 @@ def evaluate(
         _interrupted(f"interrupted after {done} evaluations, {left} left; the file holds them")
 
 
-def _overridden(experiment: Path, over: dict[str, Any]) -> config.Experiment:
-    """The experiment with the options given on the command line (None: not given)."""
+def _overridden(
+    experiment: Path, over: dict[str, Any], sets: list[str] | None = None
+) -> config.Experiment:
+    """The experiment with ``--set FIELD=VALUE`` applied, then the command's own options
+    (None: not given); validated again, each problem naming the option it came from."""
+    import yaml
+
     exp = config.load_experiment(experiment)
+    parsed: dict[str, Any] = {}
+    where: dict[str, str] = {}
+    for item in sets or []:
+        field, eq, text = item.partition("=")
+        if not eq or not field.strip():
+            raise config.ConfigError([f"--set {item}: expected FIELD=VALUE (a dotted path)"])
+        try:
+            parsed[field.strip()] = yaml.safe_load(text)
+        except yaml.YAMLError as exc:
+            raise config.ConfigError([f"--set {item}: not a YAML value ({exc})"]) from None
+        where[field.strip()] = f"--set {item}"
+    if parsed:
+        exp = config.apply_overrides(exp, parsed, where)
     given = {k: v for k, v in over.items() if v is not None}
     return config.apply_overrides(exp, given) if given else exp
 
@@ -662,12 +815,11 @@ def _echo_monitor(
     """monitor's report: what went wrong, a stream that stopped early, what was written."""
     span = (records[-1]["time_ms"] - records[0]["time_ms"] + period) / 1000
     for problem in problems:
-        typer.echo(f"warning: {problem}; the {len(records)} frames received are kept", err=True)
+        log.warning(f"warning: {problem}; the {len(records)} frames received are kept")
     if span < duration - 1e-9:
-        typer.echo(
+        log.warning(
             f"warning: the stream stopped after {span:g} s of the {duration:g} s asked for "
-            f"(no frame for {wait:g} s)",
-            err=True,
+            f"(no frame for {wait:g} s)"
         )
     typer.echo(f"{len(records)} telemetry frames, {span:g} s -> {output}")
 

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 USAGE = 2  # click's own code for a command line it cannot parse
 INTERRUPTED = 130  # Ctrl-C: stopped cleanly, what was done is kept
+INTERNAL = 70  # a bug in pdwctl (BSD's EX_SOFTWARE): one line, -v for the traceback
 
 
 class PdwctlError(Exception):
@@ -141,5 +142,6 @@ EXIT_CODES: dict[int, str] = {
     DeviceRefusedError.exit_code: "the device refused a request",
     PortError.exit_code: "the port cannot be opened (no such device, a dangling link, permissions)",
     NoTelemetryError.exit_code: "monitor: the device sent no telemetry frame",
+    INTERNAL: "an internal error (a bug in pdwctl): one line; rerun with -v for the traceback",
     INTERRUPTED: "interrupted (Ctrl-C); what was done is kept, and the message says how to resume",
 }

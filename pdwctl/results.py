@@ -11,6 +11,7 @@ import datetime as _dt
 import glob
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -134,11 +135,131 @@ def result_file(
             if commit:
                 f.attrs["source_commit"] = commit
             yield f
+            describe_datasets(f)
     except OSError as exc:  # disk full, I/O error: h5py's and the rename's
         kept = "the old file is kept" if target.exists() else "nothing was written"
         # h5py's own message runs over several lines of its internals: the errno says it
         reason = os.strerror(exc.errno) if exc.errno else " ".join(str(exc).split())
         raise WriteError(f"{target}: could not write the result ({reason}); {kept}") from None
+
+
+# Every dataset's units and dimensions (docs/results.md), applied to each file as it is
+# finished (``describe_datasets``): a reader without pdwctl, bare h5py or xarray through
+# h5netcdf, sees what each number is. Units "1": a count, index, flag or ratio.
+Q = ("x_h", "y_h", "theta1", "theta3", "theta4", "theta5")
+Q_UNITS, QD_UNITS = "m, m, rad, rad, rad, rad", "m/s, m/s, rad/s, rad/s, rad/s, rad/s"
+ACT_UNITS = "N m/rad, N m/rad, N m/rad, rad, rad, rad"
+SECTION_UNITS = "rad, rad, rad/s, rad/s"
+COORDINATES: dict[str, tuple[Any, ...]] = {  # dimensions whose entries have names
+    "q_column": Q,
+    "actuator": ("k1", "k3", "k4", "phi1_bar", "phi3_bar", "phi4_bar"),
+    "section": ("theta1", "theta3", "theta1_dot", "theta3_dot"),
+    "foothold_column": ("x", "h"),
+    "force": ("F_x", "N"),
+    "energy_column": ("kinetic", "gravitational", "spring", "dissipated"),
+    "phi": ("phi1", "phi3", "phi4"),
+    "membership": ("low", "zero", "high"),
+    "output": ("phi_hip", "k_hip", "phi_knee"),
+    "validation_column": ("trial", "mean_steps"),
+    "phase": (1, 2, 3),
+}
+LAYOUT: tuple[tuple[str, str, tuple[str, ...]], ...] = (  # (path pattern, units, dimensions)
+    (r"(trajectory|events|telemetry)/t", "s", ("t",)),
+    (r"trajectory/q", Q_UNITS, ("t", "q_column")),
+    (r"trajectory/qd", QD_UNITS, ("t", "q_column")),
+    (r"trajectory/(phase|stance_leg)", "1", ("t",)),
+    (r"(trajectory|telemetry)/actuators", ACT_UNITS, ("t", "actuator")),
+    (r"trajectory/foothold", "m", ("t", "foothold_column")),
+    (r"trajectory/ground_force", "N", ("t", "force")),
+    (r"trajectory/energy", "J", ("t", "energy_column")),
+    (r"trajectory/footholds", "m", ("foothold",)),
+    (r"events/(kind|step)", "1", ("t",)),
+    (r"events/q_(minus|plus)", Q_UNITS, ("t", "q_column")),
+    (r"events/qd_(minus|plus)", QD_UNITS, ("t", "q_column")),
+    (r"gait/state", SECTION_UNITS, ("phase", "section")),
+    (r"gait/actions", ACT_UNITS, ("phase", "actuator")),
+    (r"gait/fixed_point", SECTION_UNITS, ("section",)),
+    (r"gait/multipliers", "1", ("multiplier",)),
+    (r"learning/(return|success)", "1", ("trial",)),
+    (r"learning/steps", "steps", ("trial",)),
+    (r"learning/(q_table|valid)", "1", ("q_state", "q_action")),
+    (r"learning/validation", "trial, steps", ("validation", "validation_column")),
+    (r"learning/seeds", "1", ("seed",)),
+    (r"learning/return_all", "1", ("seed", "trial")),
+    (r"learning/steps_all", "steps", ("seed", "trial")),
+    (r"learning/learned_at_all", "trial", ("seed",)),
+    (r"seeds/(seed|found|max_multiplier|residual)", "1", ("seed",)),
+    (r"seeds/trials_to_gait", "trial", ("seed",)),
+    (r"seeds/fixed_point", SECTION_UNITS, ("seed", "section")),
+    (r"seeds/settled_distance", "rad or rad/s (∞-norm over the section)", ("seed",)),
+    (r"fal/centres", SECTION_UNITS, ("section", "membership")),
+    (r"fal/actions/(phi_hip|phi_knee)", "rad", ("{0}",)),
+    (r"fal/actions/(k_hip)", "N m/rad", ("{0}",)),
+    (r"fal/advantages/(phi_hip|k_hip|phi_knee)", "1", ("rule", "{0}_action")),
+    (r"fal/greedy", "1", ("rule", "output")),
+    (r"evaluation/[^/]+/[^/]+/steps", "steps", ("floor",)),
+    (r"evaluation/[^/]+/[^/]+/failure", "1", ("floor",)),
+    (r"telemetry/(phase|stance_leg|switches)", "1", ("t",)),
+    (r"telemetry/phi", "rad", ("t", "phi")),
+    (r"telemetry/image", "1", ("image_byte",)),
+    (r"sweep/.+", "1", ("run",)),
+)
+
+
+def dataset_layout(name: str) -> tuple[str, tuple[str, ...]] | None:
+    """(units, dimension names) of a dataset by its path, from LAYOUT; None if unknown."""
+    for pattern, units, dims in LAYOUT:
+        hit = re.fullmatch(pattern, name)
+        if hit:
+            return units, tuple(d.format(*hit.groups()) for d in dims)
+    return None
+
+
+def describe_datasets(f: h5py.File) -> None:
+    """Give every dataset of a finished result its ``units``, ``columns`` (where its last
+    dimension has named entries) and a dimension scale per axis, in its own group: the time
+    axis ``t`` (or the dataset that names the axis, like /sweep/run), else a coordinate made
+    here (names, or 0 … n − 1; footholds −1 … S)."""
+    found: list[tuple[str, h5py.Dataset]] = []
+    f.visititems(lambda n, o: found.append((n, o)) if isinstance(o, h5py.Dataset) else None)
+    for name, ds in found:
+        layout = dataset_layout(name)
+        if layout is None:  # a coordinate made here, or nothing docs/results.md names
+            continue
+        units, dims = layout
+        ds.attrs["units"] = units
+        if dims[-1] in COORDINATES and ds.ndim == len(dims):
+            ds.attrs["columns"] = ", ".join(str(c) for c in COORDINATES[dims[-1]])
+        for axis, dim in enumerate(dims[: ds.ndim]):
+            _attach(ds, axis, dim)
+
+
+def _attach(ds: h5py.Dataset, axis: int, dim: str) -> None:
+    """Attach (making it first if need be) the scale ``dim`` of the dataset's group to one
+    axis; a scale of another length gets its own name, ``dim_n``."""
+    group, n = ds.parent, ds.shape[axis]
+    own = ds.name.rsplit("/", 1)[-1] == dim and ds.ndim == 1
+    name = dim if dim not in group or group[dim].shape == (n,) else f"{dim}_{n}"
+    if own:
+        ds.make_scale(dim)
+        return
+    if name not in group:
+        values = COORDINATES.get(dim)
+        if values is not None and len(values) == n:
+            text = isinstance(values[0], str)
+            group.create_dataset(
+                name, data=np.array(values, dtype=h5py.string_dtype("utf-8") if text else None)
+            )
+            if not text:
+                group[name].attrs["units"] = "1"
+        else:
+            first = -1 if dim == "foothold" else 0
+            group.create_dataset(name, data=np.arange(first, first + n))
+            group[name].attrs["units"] = "1"
+    scale = group[name]
+    if scale.attrs.get("CLASS") != b"DIMENSION_SCALE":
+        scale.make_scale(name)
+    ds.dims[axis].attach_scale(scale)
 
 
 BYTES_PER_SAMPLE = 8 * (1 + 6 + 6 + 1 + 1 + 6 + 2 + 2 + 4)  # a /trajectory row, uncompressed
@@ -187,7 +308,7 @@ def write_trajectory(f: h5py.File, ex: Any, walk: Any, outcome: dict[str, Any]) 
         g.attrs[key] = value
     e = f.create_group("events")
     e.create_dataset("t", data=walk.ev_t)
-    names = np.array([b"MFC"[k : k + 1] for k in walk.ev_kind], dtype="S1")
+    names = np.array(["MFC"[k] for k in walk.ev_kind], dtype=h5py.string_dtype("utf-8"))
     e.create_dataset("kind", data=names)
     e.create_dataset("step", data=walk.ev_step.astype(np.int32))
     e.create_dataset("q_minus", data=ex.ev_q[:, 0])
@@ -545,7 +666,8 @@ def write_evaluation(f: h5py.File, table: dict[str, Any], attrs: dict[str, Any])
                 g.attrs[key] = res[key]
             g.attrs["mean_steps_ci"] = res["mean_steps_ci"]
             g.create_dataset("steps", data=np.asarray(res["steps"], dtype=np.int32))
-            g.create_dataset("failure", data=np.array(res["failure"], dtype="S24"))
+            text = [str(x) for x in res["failure"]]
+            g.create_dataset("failure", data=np.array(text, dtype=h5py.string_dtype("utf-8")))
 
 
 def write_telemetry(

@@ -333,8 +333,8 @@ def test_8_on_a_real_full_filesystem(full_filesystem):
     finally:
         os.close(fd)
     for args in (["find-gait", PAPER, "-o", str(old)], ["simulate", PAPER, "-o", str(old)]):
-        proc = subprocess.run(
-            [sys.executable, "-m", "pdwctl", *args], capture_output=True, text=True
+        proc = subprocess.run(  # -q: no start line, so stderr is the error alone
+            [sys.executable, "-m", "pdwctl", "-q", *args], capture_output=True, text=True
         )
         assert proc.returncode == 8, proc.stderr
         lines = proc.stderr.strip().splitlines()
@@ -370,3 +370,63 @@ def test_flash_and_deploy_are_one_command_over_an_image_or_a_result(tmp_path, ga
     assert all(r.exit_code == 0 for r in said.values()), said
     outs = {r.stdout for r in said.values()}
     assert len(outs) == 1 and "BEGIN" in outs.pop()  # the same frames every way
+
+
+def test_70_a_bug_is_one_line_and_v_shows_its_traceback(monkeypatch, tmp_path):
+    """An exception pdwctl does not expect (a bug) is one line saying how to see more, and
+    exit 70; with -v the traceback itself."""
+    import pdwctl.run
+
+    def broken(*_a, **_k):
+        raise RuntimeError("an invariant broke\nover two lines")
+
+    monkeypatch.setattr(pdwctl.run, "run_find_gait", broken)
+    out = str(tmp_path / "g.h5")
+    r = run("find-gait", PAPER, "-o", out)
+    assert r.exit_code == errors.INTERNAL == 70
+    lines = r.stderr.strip().splitlines()
+    assert lines[-1] == (
+        "pdwctl: internal error: RuntimeError: an invariant broke over two lines; "
+        "rerun with -v for the traceback"
+    )
+    r = run("-v", "find-gait", PAPER, "-o", out)
+    assert isinstance(r.exception, RuntimeError)  # raised, so the traceback prints
+
+
+def test_set_overrides_a_field_for_one_run_and_names_itself_when_wrong():
+    r = run("validate", PAPER, "--set", "learn_gait.trials=77", "--set", "robot.gravity=9.7")
+    assert r.exit_code == 0 and "trials: 77" in r.stdout and "gravity: 9.7" in r.stdout
+    r = run("validate", PAPER, "--set", "robot.gravity=-3")
+    assert r.exit_code == 1
+    assert r.stderr.startswith("--set robot.gravity=-3: robot.gravity: Input should be greater")
+    assert run("validate", PAPER, "--set", "no-equals-sign").exit_code == 1
+
+
+def test_a_run_says_what_starts_and_quiet_keeps_it_to_warnings(tmp_path):
+    out = str(tmp_path / "s.h5")
+    r = run("simulate", PAPER, "--steps", "1", "-o", out)
+    assert r.exit_code == 0 and f"simulation: experiment paper-flat, seed 0 -> {out}" in r.stderr
+    r = run("-q", "simulate", PAPER, "--steps", "1", "-o", out)
+    assert r.exit_code == 0 and r.stderr == ""
+
+
+def test_progress_without_a_terminal_is_a_line_every_few_seconds():
+    from pdwctl import cli
+
+    now = [0.0]
+    said: list[str] = []
+    lines = cli._ProgressLines("trials", 100, quiet=False, every=5.0)
+    lines.clock = lambda: now[0]
+    lines.start = lines.last = 0.0
+    real = cli.log.info
+    cli.log.info = said.append  # type: ignore[method-assign]
+    try:
+        for k in range(1, 101):
+            now[0] = 0.2 * k  # 20 s in all
+            lines.update(None, completed=k)
+        lines.finish()
+    finally:
+        cli.log.info = real  # type: ignore[method-assign]
+    assert (
+        said[0] == "trials: 25/100 (5 s)" and len(said) == 5 and said[-1].startswith("trials: 100")
+    )

@@ -1,0 +1,122 @@
+"""The README's console blocks, run as written, print what the README says they print.
+
+Each ```console block is a sequence of ``$ command`` lines, each followed by the output the
+README shows. Every shown line must appear, in order, in what the command prints to stdout;
+``...`` stands for lines left out. Two things are not as written, on purpose: a fixed path
+under /tmp becomes one under the test's own folder (two runs at once must not share a
+pseudo-terminal), and a CRC-32 that the README says changes with the image's creation time is
+compared as eight hex digits. The fast blocks run in every test run; the slow ones (minutes
+of learning and evaluation) run with ``PDWCTL_README_ALL=1``, and are skipped, with that said,
+otherwise.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shlex
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from conftest import ROOT
+
+README = ROOT / "README.md"
+SLOW = ("--seeds 10", "--seeds 5", "fal-moderate")  # minutes: learn-gait 10 seeds, FAL 400 trials
+VARIABLE = re.compile(r"CRC-32 [0-9a-f]{8}")
+
+
+def console_blocks() -> list[list[tuple[str, list[str]]]]:
+    """Every ```console block as (command, the lines shown after it)."""
+    blocks, current, inside = [], [], False
+    for line in README.read_text(encoding="utf-8").splitlines():
+        if line.startswith("```console"):
+            inside, current = True, []
+        elif inside and line.startswith("```"):
+            inside = False
+            blocks.append(current)
+        elif inside and line.startswith("$ "):
+            current.append((line[2:], []))
+        elif inside and current:
+            current[-1][1].append(line)
+    return blocks
+
+
+BLOCKS = console_blocks()
+
+
+def _slow(block: list[tuple[str, list[str]]]) -> bool:
+    return any(s in cmd for cmd, _ in block for s in SLOW)
+
+
+def _shown_in(shown: list[str], printed: list[str]) -> str | None:
+    """None if every shown line (but ``...``) stands in ``printed`` in order, else the first
+    that does not."""
+    at = 0
+    for want in shown:
+        if want.strip() == "...":
+            continue
+        pattern = VARIABLE.sub("CRC-32 ########", want)
+        while at < len(printed) and VARIABLE.sub("CRC-32 ########", printed[at]) != pattern:
+            at += 1
+        if at == len(printed):
+            return want
+        at += 1
+    return None
+
+
+def test_the_readme_has_console_blocks_and_says_what_they_print():
+    assert len(BLOCKS) >= 4 and all(BLOCKS)
+    assert sum(len(out) for block in BLOCKS for _, out in block) >= 10
+
+
+@pytest.mark.parametrize("block", BLOCKS, ids=[f"block{i}" for i in range(len(BLOCKS))])
+def test_a_console_block_runs_as_written(block, tmp_path):
+    if _slow(block) and not os.environ.get("PDWCTL_README_ALL"):
+        pytest.skip("minutes of learning: run with PDWCTL_README_ALL=1")
+    (tmp_path / "experiments").symlink_to(ROOT / "experiments")
+    bin_dir = Path(sys.executable).parent
+    env = {**os.environ, "PATH": f"{bin_dir}{os.pathsep}{os.environ.get('PATH', '')}"}
+    background: list[subprocess.Popen] = []
+    try:
+        for command, shown in block:
+            command = command.replace("/tmp/", f"{tmp_path}/")
+            if command.endswith(" &"):
+                args = shlex.split(command[:-2])
+                background.append(subprocess.Popen(args, cwd=tmp_path, env=env))
+                link = Path(args[args.index("--link") + 1])
+                deadline = time.monotonic() + 120  # a bound on a hang, not a speed
+                while not link.exists() and time.monotonic() < deadline:
+                    time.sleep(0.05)
+                continue
+            run = subprocess.run(
+                shlex.split(command),
+                cwd=tmp_path,
+                env=env,
+                capture_output=True,
+                text=True,
+                timeout=1800,
+            )
+            assert run.returncode == 0, f"$ {command}\n{run.stderr}"
+            missing = _shown_in(shown, run.stdout.splitlines())
+            assert missing is None, f"$ {command}\nREADME shows: {missing}\nprinted:\n{run.stdout}"
+    finally:
+        for proc in background:
+            proc.kill()
+            proc.wait()
+
+
+def test_no_link_in_the_docs_leaves_the_repository():
+    """Every Markdown link of README, ARCHITECTURE, CHANGELOG and docs/ points at a file in
+    the repository (a clone has nothing else)."""
+    pages = [ROOT / "README.md", ROOT / "ARCHITECTURE.md", ROOT / "CHANGELOG.md"]
+    pages += sorted((ROOT / "docs").glob("*.md"))
+    for page in pages:
+        text = page.read_text(encoding="utf-8")
+        assert "../shared" not in text, page
+        for target in re.findall(r"\]\(([^)\s]+)\)", text):
+            assert not re.match(r"[a-z]+://", target), f"{page.name}: {target} leaves the repo"
+            path = (page.parent / target.split("#", 1)[0]).resolve()
+            assert path.exists(), f"{page.name}: {target} does not exist"
