@@ -69,6 +69,7 @@ def _main(
 ) -> None:
     """Simulate, teach and deploy quasi-passive dynamic walking robots."""
     _set_verbosity(-1 if quiet else 1 if verbose else 0)
+    _as_json[0] = False  # a command's --json sets it again
 
 
 log = logging.getLogger("pdwctl")
@@ -110,6 +111,28 @@ ExpArg = Annotated[
     ),
 ]
 OutOpt = Annotated[Path | None, typer.Option("-o", "--output", help="Result file to write.")]
+JsonOpt = Annotated[
+    bool,
+    typer.Option(
+        "--json", help="Print the written result as `pdwctl show --json` does; the text to stderr."
+    ),
+]
+_as_json = [False]  # set by a command's --json: its text report goes to stderr
+
+
+def _say(text: str) -> None:
+    """A line of a command's report: stdout, or stderr when stdout carries --json."""
+    typer.echo(text, err=_as_json[0])
+
+
+def _json_result(out: Path) -> None:
+    """With --json, the result just written, described, on stdout."""
+    from . import results
+
+    if _as_json[0]:
+        typer.echo(_json(results.describe(out)))
+
+
 SetOpt = Annotated[
     list[str] | None,
     typer.Option(
@@ -174,11 +197,23 @@ def _output(exp: config.Experiment, kind: str, given: Path | None, seed: int | N
     results.check_writable(out)
     seeded = "" if seed is None else f", seed {seed}"
     log.info(f"{kind}: experiment {exp.name}{seeded} -> {out}")
+    _compile_notice()
     return out
 
 
+def _compile_notice() -> None:
+    """Say so when the physics is about to be compiled (a cold cache: the first run)."""
+    from .walker import COMPILE_SECONDS, cache_is_cold
+
+    if cache_is_cold():
+        log.info(
+            "compiling the physics for this machine (first run only: about "
+            f"{COMPILE_SECONDS['simulate']} s, learn-gait about {COMPILE_SECONDS['learn-gait']} s)"
+        )
+
+
 @contextmanager
-def _bar(total: int, what: str, time_left: bool = False) -> Iterator[tuple[Any, Any]]:
+def _bar(total: int | None, what: str, time_left: bool = False) -> Iterator[tuple[Any, Any]]:
     """Progress on stderr: a rich bar on a terminal; elsewhere (a log, CI) a line every few
     seconds; nothing with -q."""
     from rich.console import Console
@@ -212,12 +247,13 @@ class _ProgressLines:
     """rich.Progress's update/advance, as a log line at most every ``every`` seconds: what a
     bar would show, for output that is not a terminal."""
 
-    def __init__(self, what: str, total: float, quiet: bool, every: float = 5.0) -> None:
+    def __init__(self, what: str, total: float | None, quiet: bool, every: float = 5.0) -> None:
         import time
 
         self.what, self.total, self.done, self.quiet, self.every = what, total, 0.0, quiet, every
         self.clock = time.monotonic
         self.start = self.last = self.clock()
+        self.said = ""
 
     def update(
         self,
@@ -225,7 +261,7 @@ class _ProgressLines:
         completed: float | None = None,
         total: float | None = None,
         description: str | None = None,
-    ) -> None:
+    ) -> None:  # (total None leaves it as it was, as rich's does)
         self.done = self.done if completed is None else completed
         self.total = self.total if total is None else total
         self.what = self.what if description is None else description
@@ -240,10 +276,17 @@ class _ProgressLines:
         if self.quiet or (not final and now - self.last < self.every):
             return
         self.last = now
-        log.info(f"{self.what}: {self.done:g}/{self.total:g} ({now - self.start:.0f} s)")
+        of = "" if self.total is None else f"/{self.total:g}"
+        self.said = f"{self.what}: {self.done:g}{of}"
+        log.info(f"{self.said} ({now - self.start:.0f} s)")
 
     def finish(self) -> None:
-        if self.clock() - self.start >= self.every:  # a long task says where it ended
+        """A long task says where it ended (unless its last line said just that)."""
+        of = "" if self.total is None else f"/{self.total:g}"
+        if (
+            self.clock() - self.start >= self.every
+            and self.said != f"{self.what}: {self.done:g}{of}"
+        ):
             self._say(final=True)
 
 
@@ -270,7 +313,9 @@ def validate(experiment: ExpArg, set_: SetOpt = None) -> None:
 @app.command()
 @reported
 def schema(
-    output: Annotated[Path, typer.Option("-o", "--output")] = config.SCHEMA_PATH,
+    output: Annotated[
+        Path, typer.Option("-o", "--output", help="Where to write the JSON schema.")
+    ] = config.SCHEMA_PATH,
 ) -> None:
     """Write the experiment JSON schema (for editors and validation elsewhere)."""
     output.parent.mkdir(parents=True, exist_ok=True)
@@ -329,17 +374,20 @@ def _simulated_experiment(
 
 @app.command("find-gait")
 @reported
-def find_gait(experiment: ExpArg, output: OutOpt = None, set_: SetOpt = None) -> None:
+def find_gait(
+    experiment: ExpArg, output: OutOpt = None, set_: SetOpt = None, as_json: JsonOpt = False
+) -> None:
     """Solve for the fixed point of the step map near the initial state; write /gait."""
     from .run import gait_lines, run_find_gait, write_found_gait
 
+    _as_json[0] = as_json
     exp = _overridden(experiment, {}, set_)
     out = _output(exp, "gait", output)
     gait = run_find_gait(exp)
     write_found_gait(out, exp, gait)
-    for line in gait_lines(gait):
-        typer.echo(line)
-    typer.echo(f"-> {out}")
+    for line in [*gait_lines(gait), f"-> {out}"]:
+        _say(line)
+    _json_result(out)
 
 
 @app.command("learn-gait")
@@ -352,32 +400,39 @@ def learn_gait(
     workers: Annotated[int, typer.Option(min=1, help="Processes for --seeds.")] = 2,
     resume: Annotated[Path | None, typer.Option(help="Continue an interrupted run.")] = None,
     set_: SetOpt = None,
+    as_json: JsonOpt = False,
 ) -> None:
     """Stage 1: Q(λ) learns a stable gait on flat floor; writes /gait, /learning, /trajectory."""
     from . import run as app
     from .learning.gait import learn_gait as learn
 
+    _as_json[0] = as_json
     exp = _overridden(experiment, {}, set_)
     out = _output(exp, "learn-gait", output, exp.learn_gait.seed if seed is None else seed)
     previous = app.resumed_learning(resume, exp, seeds) if resume is not None else None
     first = previous.seed if previous else exp.learn_gait.seed if seed is None else seed
     one = partial(learn, exp, resume=previous)
-    runs = _seeded_runs(
-        exp.learn_gait.trials, first, seeds, one, partial(app.learn_many, exp, workers=workers)
+    runs = _seeded_runs(  # no trial total: learn-gait stops at its first stable gait
+        None, first, seeds, one, partial(app.learn_many, exp, workers=workers)
     )
     best = next((r for r in runs if r.gait is not None), runs[0])
     app.write_trained(out, exp, best, app.learned_episode(exp, best), runs if seeds > 1 else None)
-    typer.echo("\n".join(app.trials_lines(runs, app.seed_rows)))
-    _finish_learn_gait(best, exp, experiment, out)
+    _finish_learn_gait(runs, best, exp, experiment, out)
 
 
-def _finish_learn_gait(best: Any, exp: config.Experiment, experiment: Path, out: Path) -> None:
-    """After the file is written: how to resume an interrupted run (exit 130), or exit 3 if
-    no gait was found."""
+def _finish_learn_gait(
+    runs: list[Any], best: Any, exp: config.Experiment, experiment: Path, out: Path
+) -> None:
+    """After the file is written: the report, how to resume an interrupted run (exit 130), or
+    exit 3 if no gait was found."""
+    from .run import seed_rows, trials_lines
+
+    _say("\n".join(trials_lines(runs, seed_rows)))
+    _json_result(out)
     if best.interrupted:
         resume_with = f"pdwctl learn-gait {experiment} --resume {out} -o {out}"
         _interrupted(f"interrupted after {best.trials} trials; resume with: {resume_with}")
-    typer.echo(f"-> {out}")
+    _say(f"-> {out}")
     if best.gait is None:
         raise NoGaitError(
             f"no gait: the greedy policy did not settle onto a stable gait within "
@@ -393,7 +448,7 @@ def _interrupted(message: str) -> None:
 
 
 def _seeded_runs(
-    trials: int,
+    trials: int | None,
     first: int,
     seeds: int,
     one: Callable[[int, Any], Any],
@@ -418,10 +473,11 @@ def _seeded_runs(
 
 
 @contextmanager
-def _trial_progress(total: int) -> Iterator[Callable[[int, float, int, bool], None]]:
-    """Trials, the best walk so far and the time left."""
+def _trial_progress(total: int | None) -> Iterator[Callable[[int, float, int, bool], None]]:
+    """Trials, the best walk so far and the time left (no total: a run that stops when it
+    has learned, whose cap is no promise)."""
     best = [0]
-    with _bar(total, "trials", time_left=True) as (bar, task):
+    with _bar(total, "trials", time_left=total is not None) as (bar, task):
 
         def on_trial(n: int, ret: float, steps: int, found: bool) -> None:
             best[0] = max(best[0], steps)
@@ -510,18 +566,19 @@ def evaluate(
     terrains: Annotated[int | None, typer.Option(min=1, help="Floors per range.")] = None,
     seed: Annotated[int | None, typer.Option(help="Seed of the held-out floors.")] = None,
     set_: SetOpt = None,
+    as_json: JsonOpt = False,
 ) -> None:
     """Open loop, FAL and a feedback baseline on the same held-out floors, over floor ranges."""
     from .run import write_evaluation_file
 
+    _as_json[0] = as_json
     exp = _overridden(experiment, {"evaluate.terrains": terrains, "evaluate.seed": seed}, set_)
     out = _output(exp, "evaluation", output, exp.evaluate.seed)
     table, attrs, left = _evaluated(exp, policy)
     if not table:
         _interrupted("interrupted before any evaluation finished; nothing was written")
     write_evaluation_file(out, exp, table, attrs)
-    _echo_evaluation(table, attrs)
-    typer.echo(f"-> {out}")
+    _echo_evaluation(table, attrs, out)
     if left:
         done = sum(len(c) for c in table.values())
         _interrupted(f"interrupted after {done} evaluations, {left} left; the file holds them")
@@ -568,13 +625,13 @@ def _evaluated(exp: config.Experiment, policy: Path) -> tuple[dict, dict[str, An
         )
 
 
-def _echo_evaluation(table: dict, attrs: dict[str, Any]) -> None:
-    """evaluate's table: a line per floor range and controller."""
-    typer.echo(
+def _echo_evaluation(table: dict, attrs: dict[str, Any], out: Path) -> None:
+    """evaluate's table: a line per floor range and controller, and where it went."""
+    _say(
         f"held-out floors: seeds {attrs['floor_seeds']} (training floors are below 1e9); "
         f"success = {attrs['steps_required']} steps"
     )
-    typer.echo(
+    _say(
         f"{'floor':22s} {'controller':10s} {'success':>8s} {'mean steps (95% CI)':>22s} "
         f"{'speed':>7s} {'CoT':>6s}  failures"
     )
@@ -585,11 +642,13 @@ def _echo_evaluation(table: dict, attrs: dict[str, Any]) -> None:
                 f"{k} {v}"
                 for k, v in sorted(r["failure_counts"].items(), key=lambda kv: -kv[1])[:3]
             )
-            typer.echo(
+            _say(
                 f"{rng_name:22s} {cname:10s} {r['success_rate']:8.1%} "
                 f"{r['mean_steps']:8.2f} ({lo:5.2f}–{hi:5.2f}) {r['speed']:7.3f} "
                 f"{r['cost_of_transport']:6.3f}  {fails}"
             )
+    _say(f"-> {out}")
+    _json_result(out)
 
 
 @app.command()
@@ -898,8 +957,9 @@ def reproduce(
 
     out = outdir or Path("results") / ("reproduction-quick" if quick else "reproduction")
     executor, client = make_executor(workers, scheduler)
+    _compile_notice()
     try:
-        report = run_all(out, executor, quick)
+        report = run_all(out, executor, quick, on_progress=log.info)
     finally:
         executor.shutdown()
         if client is not None:
@@ -1023,7 +1083,9 @@ def animate(
     """A GIF of the stick figure walking over its terrain."""
     from . import plots
 
-    out = plots.animate_result(result, output or result.with_suffix(".gif"), fps)
+    with _bar(1, "drawing frames") as (bar, task):
+        frame = lambda i, n: bar.update(task, completed=i + 1, total=n)  # noqa: E731
+        out = plots.animate_result(result, output or result.with_suffix(".gif"), fps, frame)
     typer.echo(f"wrote {out}")
 
 

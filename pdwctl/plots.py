@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 
 from . import results
-from .config import parse_experiment
+from .config import apply_overrides, parse_experiment
 
 
 def _pyplot() -> Any:
@@ -39,6 +39,33 @@ def _read(path: Path) -> dict[str, Any]:
     return results.read_trajectory(path)
 
 
+def caption(path: Path) -> str:
+    """Which run a figure shows: the experiment, the seed, and the walk's outcome ("walked 15
+    steps", "slip at step 2")."""
+    import yaml
+
+    attrs = results.root_attrs(path)
+    try:
+        name = yaml.safe_load(str(attrs.get("config_yaml", ""))).get("name", path.stem)
+    except (yaml.YAMLError, AttributeError):
+        name = path.stem
+    text = f"{name}, seed {int(attrs.get('seed', 0))}"
+    if "trajectory" in results.groups(path):
+        t = results.read_trajectory(path, data=False)["attrs"]
+        steps, failure = int(t.get("steps", 0)), str(t.get("failure", ""))
+        text += (
+            f": {failure.replace('_', ' ')} at step {steps + 1}"
+            if failure
+            else (f": walked {steps} steps")
+        )
+    return text
+
+
+def _legend_outside(ax: Any, **kw: Any) -> None:
+    """The legend beside the axes, never over the data."""
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0, **kw)
+
+
 def plot_result(path: Path, outdir: Path) -> list[Path]:
     """Every figure a result file supports: Figs. 6–8 of its trajectory, its learning curve
     (Fig. 11 for train-fal), its evaluation's success rate against floor range."""
@@ -56,6 +83,10 @@ def plot_result(path: Path, outdir: Path) -> list[Path]:
         written.extend(_trajectory_plots(path, outdir, plt))
     elif has_learning:
         written.append(_learning_curve(path, outdir, plt))
+    if "gait" in held and "fal" not in held:
+        written.append(_limit_cycle(path, outdir, plt))
+    if "sweep" in held:
+        written.extend(_sweep_plots(path, outdir, plt))
     if not written:
         raise results.ResultFileError(f"{path}: nothing to plot")
     return written
@@ -120,19 +151,21 @@ def _telemetry_plot(path: Path, outdir: Path, plt: Any) -> Path:
         ax.axhline(-1.0, color="k", lw=0.6, ls=":")
         ax.set(ylabel="device − simulation (Q10 LSB)")
         ax.grid(alpha=0.3)
-        ax.legend(loc="upper right", fontsize=7)
+        _legend_outside(ax, fontsize=7)
     axes[-1, 0].set_xlabel("device time (s)")
     fig.tight_layout()
     return _save(fig, outdir / "telemetry.png", plt)
 
 
 def range_label(name: str) -> str:
-    """A floor range's name as a reader says it: ``steps_-0.04_0.02`` → "−4/+2 cm"."""
+    """A floor range's name as a reader says it: ``steps_-0.04_0.02`` → "−4/+2 cm (steps)",
+    ``uniform_-0.01_0.01`` → "±1 cm (uniform)"."""
     if name == "flat":
         return "flat"
-    _, low, high = name.rsplit("_", 2)
+    kind, low, high = name.rsplit("_", 2)
     lo, hi = 100 * float(low), 100 * float(high)
-    return f"±{hi:g} cm" if lo == -hi else f"{lo:+g}/{hi:+g} cm".replace("-", "−")
+    span = f"±{hi:g} cm" if lo == -hi else f"{lo:+g}/{hi:+g} cm".replace("-", "−")
+    return f"{span} ({kind})"
 
 
 def _evaluation_plot(path: Path, outdir: Path, plt: Any) -> Path:
@@ -165,8 +198,10 @@ def _evaluation_plot(path: Path, outdir: Path, plt: Any) -> Path:
         ax.set(xlabel=f"floor range ({kind})", ylim=(-3, 103), title=f"{kind} floors")
         ax.grid(alpha=0.3)
     axes[0][0].set_ylabel("success rate (%)")
-    axes[0][-1].legend(loc="lower left", frameon=True)
-    fig.suptitle(f"Walks that reach the step count, {n} held-out floors per range")
+    _legend_outside(axes[0][-1], frameon=True)
+    fig.suptitle(
+        f"Walks that reach the step count, {n} held-out floors per range — {caption(path)}"
+    )
     fig.tight_layout()
     return _save(fig, outdir / "success_by_floor.png", plt)
 
@@ -175,6 +210,7 @@ def _trajectory_plots(path: Path, outdir: Path, plt: Any) -> list[Path]:
     d = _read(path)
     j = physical_joints(d["q"], d["qd"], d["stance_leg"].astype(int))
     written = []
+    run = caption(path)
     colours = ("tab:blue", "tab:orange")
     figures = [
         ("hip_angles.png", "Hip joint angles", "hip joint angle φ (rad)", j["hip"]),
@@ -184,9 +220,9 @@ def _trajectory_plots(path: Path, outdir: Path, plt: Any) -> list[Path]:
         fig, ax = plt.subplots(figsize=(8, 3.5), dpi=120)
         for leg in (0, 1):
             ax.plot(d["t"], series[:, leg], color=colours[leg], lw=1.2, label=f"leg {leg}")
-        ax.set(xlabel="time (s)", ylabel=ylabel, title=title)
+        ax.set(xlabel="time (s)", ylabel=ylabel, title=f"{title} — {run}")
         ax.grid(alpha=0.3)
-        ax.legend(loc="upper right")
+        _legend_outside(ax)
         fig.tight_layout()
         written.append(_save(fig, outdir / name, plt))
     fig, ax = plt.subplots(figsize=(5.5, 5), dpi=120)
@@ -197,16 +233,67 @@ def _trajectory_plots(path: Path, outdir: Path, plt: Any) -> list[Path]:
     ax.set(
         xlabel="hip joint angle φ (rad)",
         ylabel="hip joint velocity φ̇ (rad/s)",
-        title=f"Hip phase portrait, {int(d['attrs'].get('steps', 0))} steps",
+        title=f"Hip phase portrait — {run}",
     )
     ax.grid(alpha=0.3)
-    ax.legend()
+    _legend_outside(ax)
     fig.tight_layout()
     written.append(_save(fig, outdir / "hip_phase_portrait.png", plt))
     curve = _learning_curve(path, outdir, plt)
     if curve is not None:
         written.append(curve)
     return written
+
+
+def _limit_cycle(path: Path, outdir: Path, plt: Any) -> Path:
+    """A gait's limit cycle: two steps walked from its fixed point s* with its actions, in
+    the hip joints' phase plane, s* marked (one closed loop per leg when the gait is periodic)."""
+    from .run import gait_overrides, run_simulation
+
+    attrs = results.root_attrs(path)
+    exp = parse_experiment(str(attrs["config_yaml"]), f"{path}:config_yaml")
+    gait = results.read_gait(path)
+    sim = run_simulation(apply_overrides(exp, gait_overrides(gait)), 2)
+    ex = sim.expanded
+    j = physical_joints(ex.q, ex.qd, ex.stance_leg.astype(int))
+    fig, ax = plt.subplots(figsize=(5.5, 5), dpi=120)
+    for leg, colour in ((0, "tab:blue"), (1, "tab:orange")):
+        ax.plot(j["hip"][:, leg], j["hip_rate"][:, leg], color=colour, lw=1.0, label=f"leg {leg}")
+    # the walk starts at s*: its first sample is the fixed point, in both legs' hip joints
+    ax.plot(j["hip"][0], j["hip_rate"][0], "k*", ms=10, ls="none", label="s* (heel strike)")
+    ax.set(
+        xlabel="hip joint angle φ (rad)",
+        ylabel="hip joint velocity φ̇ (rad/s)",
+        title=f"Limit cycle, two steps from s* — {caption(path)}",
+    )
+    ax.grid(alpha=0.3)
+    _legend_outside(ax)
+    fig.tight_layout()
+    return _save(fig, outdir / "limit_cycle.png", plt)
+
+
+def _sweep_plots(path: Path, outdir: Path, plt: Any) -> list[Path]:
+    """A sweep summary: each numeric headline figure against the first axis that varies."""
+    summary = results.read_sweep_summary(path)
+    axes, heads = summary["axes"], summary["headline"]
+    varied = [a for a, v in axes.items() if v.dtype.kind in "iuf" and np.unique(v).size > 1]
+    numeric = {k: v for k, v in heads.items() if v.dtype.kind in "iufb"}
+    if not varied or not numeric:
+        raise results.ResultFileError(f"{path}: no numeric axis or headline to plot")
+    x_name = varied[0]
+    x = axes[x_name]
+    fig, panels = plt.subplots(
+        len(numeric), 1, figsize=(7, 2.6 * len(numeric)), dpi=120, sharex=True, squeeze=False
+    )
+    for ax, (name, y) in zip(panels[:, 0], numeric.items(), strict=True):
+        order = np.argsort(x, kind="stable")
+        ax.plot(x[order], y[order].astype(float), marker="o", lw=1.0)
+        ax.set(ylabel=name)
+        ax.grid(alpha=0.3)
+    panels[-1, 0].set_xlabel(x_name)
+    panels[0, 0].set_title(f"Sweep: headline figures against {x_name} ({x.size} runs)")
+    fig.tight_layout()
+    return [_save(fig, outdir / "sweep.png", plt)]
 
 
 def moving_average(x: np.ndarray, n: int = 20) -> np.ndarray:
@@ -236,11 +323,26 @@ def _learning_curve(path: Path, outdir: Path, plt: Any) -> Path | None:
             ax.plot(trials, moving_average(curve), lw=1.0, label=f"seed {sd} (20-trial average)")
     if found > 0:
         ax.axvline(found, color="tab:green", ls="--", lw=1, label=f"learned (trial {found})")
-    ax.set(xlabel="trial", ylabel="return", title="Learning curve")
-    if ret.size and np.max(np.abs(ret)) > 20:
-        ax.set_yscale("symlog")
+    ax.set(xlabel="trial", ylabel="return", title=f"Learning curve — {caption(path)}")
+    if ret.size and np.max(np.abs(ret)) > 20:  # a +100 gait trial: the averages stay readable
+        shown = (
+            moving_average(ret)
+            if every is None
+            else np.concatenate([moving_average(c) for c in every])
+        )
+        lo, hi = float(np.min(shown)), float(np.max(shown))
+        ax.set_ylim(lo - 0.1 * (hi - lo + 1), hi + 0.1 * (hi - lo + 1))
+        ax.text(
+            0.01,
+            0.97,
+            "single trials beyond the axis are clipped",
+            transform=ax.transAxes,
+            va="top",
+            fontsize=7,
+            color="0.4",
+        )
     ax.grid(alpha=0.3)
-    ax.legend(loc="lower right")
+    _legend_outside(ax, fontsize=7)
     fig.tight_layout()
     return _save(fig, outdir / "learning_curve.png", plt)
 
@@ -282,8 +384,9 @@ def stick_figure(q: np.ndarray, exp: Any) -> dict[str, np.ndarray]:
     }
 
 
-def animate_result(path: Path, output: Path, fps: int = 25) -> Path:
-    """A GIF of the walk at real time, subsampled to ``fps``."""
+def animate_result(path: Path, output: Path, fps: int = 25, on_frame: Any = None) -> Path:
+    """A GIF of the walk at real time, subsampled to ``fps``; ``on_frame(i, n)`` hears each
+    frame drawn."""
     plt = _pyplot()
     from matplotlib.animation import FuncAnimation, PillowWriter
 
@@ -292,8 +395,10 @@ def animate_result(path: Path, output: Path, fps: int = 25) -> Path:
     t = d["t"]
     frames = np.searchsorted(t, np.arange(t[0], t[-1], 1.0 / fps))
     frames = np.clip(frames, 0, t.size - 1)
+    if d["attrs"].get("failure"):  # end on the moment it failed, held for a second
+        frames = np.concatenate([frames, np.full(fps, t.size - 1)])
     slope = exp.terrain.slope
-    fig, ax = plt.subplots(figsize=(7, 3.2), dpi=90)
+    fig, ax = plt.subplots(figsize=(7, 3.6), dpi=90)
     x0, x1 = float(d["q"][:, 0].min()) - 0.6, float(d["q"][:, 0].max()) + 0.6
     contacts = _with_next_foothold(np.unique(np.round(d["foothold"], 9), axis=0), d["footholds"])
     _draw_terrain(ax, contacts, slope, x0, x1)
@@ -306,6 +411,12 @@ def animate_result(path: Path, output: Path, fps: int = 25) -> Path:
     }
     arcs = [ax.plot([], [], lw=2, color=c)[0] for c in ("tab:blue", "tab:orange")]
     label = ax.text(0.02, 0.92, "", transform=ax.transAxes)
+    ax.set(xlabel="x (m)", ylabel="height (m)", title=caption(path))
+    failure = str(d["attrs"].get("failure", ""))
+    ended = ax.text(
+        0.98, 0.92, "", transform=ax.transAxes, ha="right", color="tab:red", fontweight="bold"
+    )
+    last = int(frames[-1]) if frames.size else t.size - 1
 
     def draw(i: int) -> list:
         fig_pts = stick_figure(d["q"][i], exp)
@@ -317,12 +428,15 @@ def animate_result(path: Path, output: Path, fps: int = 25) -> Path:
         hx = d["q"][i, 0]
         ax.set_xlim(hx - 1.0, hx + 1.0)
         label.set_text(f"t = {t[i]:.2f} s  phase {int(d['phase'][i])}")
-        return [*lines.values(), *arcs, label]
+        if failure and i == last:  # the walk ends here: say how
+            steps = int(d["attrs"].get("steps", 0))
+            ended.set_text(f"{failure.replace('_', ' ')} at step {steps + 1}")
+        return [*lines.values(), *arcs, label, ended]
 
     anim = FuncAnimation(fig, draw, frames=frames, blit=False)
     try:
         with results.replacing(output, ".part.gif") as tmp:
-            anim.save(tmp, writer=PillowWriter(fps=fps))
+            anim.save(tmp, writer=PillowWriter(fps=fps), progress_callback=on_frame)
     except OSError as exc:
         from .errors import WriteError
 

@@ -10,6 +10,7 @@ import datetime as dt
 import os
 import sys
 import time
+from collections.abc import Callable
 from concurrent.futures import Executor
 from pathlib import Path
 
@@ -91,12 +92,44 @@ def _stage(
     folder = outdir / (folder_name or command)
     folder.mkdir(parents=True, exist_ok=True)
     spec = _sweep(folder / "sweep.yaml", command, base, command, axes, **inputs)
-    outcomes = _checked(command, run_sweep(spec, folder, executor))
+    total = int(np.prod([len(v) for v in axes.values()]))
+    done = [0]
+
+    def one_more(_outcome: object) -> None:
+        done[0] += 1
+        _tell(f"{folder.name}: {done[0]}/{total} runs")
+
+    _tell(f"{folder.name}: {total} runs ({command})")
+    outcomes = _checked(command, run_sweep(spec, folder, executor, one_more))
     return [folder / "runs" / f"{o.run.slug}.h5" for o in outcomes]
 
 
-def reproduce(outdir: Path, executor: Executor, quick: bool = False) -> Path:
-    """Run the pipeline into ``outdir`` and write ``outdir/REPORT.md``; returns its path."""
+_listeners: list[Callable[[str], None]] = []  # reproduce(on_progress=...) for its duration
+
+
+def _tell(text: str) -> None:
+    for listener in _listeners:
+        listener(text)
+
+
+def reproduce(
+    outdir: Path,
+    executor: Executor,
+    quick: bool = False,
+    on_progress: Callable[[str], None] | None = None,
+) -> Path:
+    """Run the pipeline into ``outdir`` and write ``outdir/REPORT.md``; returns its path.
+    ``on_progress`` hears a line as each stage starts and as each of its runs ends."""
+    if on_progress is not None:
+        _listeners.append(on_progress)
+    try:
+        return _reproduce(outdir, executor, quick)
+    finally:
+        if on_progress is not None:
+            _listeners.remove(on_progress)
+
+
+def _reproduce(outdir: Path, executor: Executor, quick: bool) -> Path:
     size = QUICK if quick else FULL
     t0 = time.monotonic()
     outdir.mkdir(parents=True, exist_ok=True)
@@ -242,8 +275,10 @@ def _bounds(base: Path, executor: Executor, size: dict, target: Path) -> dict[tu
         for k in range(size["bound_floors"])
     }
     out: dict[tuple, list[dict]] = {r: [] for r in BOUND_RANGES}
-    for (r, _), job in jobs.items():
+    _tell(f"search bounds: {len(jobs)} floors")
+    for n, ((r, _), job) in enumerate(jobs.items(), 1):
         out[r].append(job.result())
+        _tell(f"search bounds: {n}/{len(jobs)} floors")
     return out
 
 

@@ -395,7 +395,7 @@ PROVENANCE = ("kind", "pdwctl_version", "source_commit", "seed", "created", "com
 
 def describe(path: str | Path) -> dict[str, Any]:
     """What ``pdwctl show`` prints: a result's kind and provenance, every group's scalar and
-    small attributes (its headline figures, two levels deep), each dataset's shape and units,
+    small attributes (its headline figures, three levels deep), each dataset's shape and units,
     and the resolved experiment it ran."""
     with _reading(path) as f:
         out: dict[str, Any] = {
@@ -409,7 +409,7 @@ def describe(path: str | Path) -> dict[str, Any]:
             out["sweep_run"] = run
 
         def visit(name: str, obj: Any) -> None:
-            if name.count("/") > 1:
+            if name.count("/") > 2:  # /evaluation/<range>/<controller> is the deepest
                 return
             if isinstance(obj, h5py.Group):
                 attrs = {k: plain(v) for k, v in obj.attrs.items() if np.size(v) <= 8}
@@ -493,6 +493,21 @@ def read_learning_curve(path: str | Path) -> dict[str, Any] | None:
             "return_all": g["return_all"][()] if "return_all" in g else None,
             "seeds": g["seeds"][()] if "seeds" in g else None,
         }
+
+
+def read_sweep_summary(path: str | Path) -> dict[str, dict[str, np.ndarray]]:
+    """A sweep's ``summary.h5``: its ``axes`` and ``headline`` columns, one entry per run, and
+    ``status``."""
+    with _reading(path, need="sweep") as f:
+        g = f["sweep"]
+
+        def columns(name: str) -> dict[str, np.ndarray]:
+            if name not in g:
+                return {}
+            return {k: g[name][k][()] for k in g[name] if k not in ("run",) and g[name][k].ndim}
+
+        status = g["status"].asstr()[()] if "status" in g else np.array([])
+        return {"axes": columns("axes"), "headline": columns("headline"), "status": status}
 
 
 def read_gait_figures(path: str | Path) -> dict[str, Any]:

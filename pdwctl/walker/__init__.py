@@ -31,3 +31,12 @@ def _cache_dir() -> Path:
 
 if not os.environ.get("NUMBA_CACHE_DIR"):
     numba.config.CACHE_DIR = str(_cache_dir())
+
+
+COMPILE_SECONDS = {"simulate": 30, "learn-gait": 50}  # cold cache, 2 cores (README, Speed)
+
+
+def cache_is_cold() -> bool:
+    """Nothing compiled yet for this code and this numba: the next run compiles first."""
+    d = Path(numba.config.CACHE_DIR)
+    return not d.is_dir() or not any(d.rglob("*.nbi"))

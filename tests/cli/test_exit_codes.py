@@ -427,6 +427,16 @@ def test_progress_without_a_terminal_is_a_line_every_few_seconds():
         lines.finish()
     finally:
         cli.log.info = real  # type: ignore[method-assign]
-    assert (
-        said[0] == "trials: 25/100 (5 s)" and len(said) == 5 and said[-1].startswith("trials: 100")
-    )
+    assert said == [f"trials: {k}/100 ({k // 5} s)" for k in (25, 50, 75, 100)]  # no repeat
+
+
+def test_every_option_has_help_and_flags_show_no_metavar():
+    from typer.main import get_command
+
+    cmd = get_command(app)
+    for name, sub in cmd.commands.items():
+        for p in sub.params:
+            if p.name != "help":
+                assert getattr(p, "help", None), f"{name} {p.name}: no help text"
+    r = run("train-fal", "--help")
+    assert "<bool>" not in r.stdout and "[default: 2]" in r.stdout

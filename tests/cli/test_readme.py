@@ -24,7 +24,8 @@ import pytest
 from conftest import ROOT
 
 README = ROOT / "README.md"
-SLOW = ("--seeds 10", "--seeds 5", "fal-moderate")  # minutes: learn-gait 10 seeds, FAL 400 trials
+# minutes: learn-gait over 10 seeds, and the blocks that train and evaluate on its result
+SLOW = ("--seeds 10", "--seeds 5", "fal-moderate")
 VARIABLE = re.compile(r"CRC-32 [0-9a-f]{8}")
 
 
@@ -72,32 +73,26 @@ def test_the_readme_has_console_blocks_and_says_what_they_print():
     assert sum(len(out) for block in BLOCKS for _, out in block) >= 10
 
 
-@pytest.mark.parametrize("block", BLOCKS, ids=[f"block{i}" for i in range(len(BLOCKS))])
-def test_a_console_block_runs_as_written(block, tmp_path):
-    if _slow(block) and not os.environ.get("PDWCTL_README_ALL"):
-        pytest.skip("minutes of learning: run with PDWCTL_README_ALL=1")
-    (tmp_path / "experiments").symlink_to(ROOT / "experiments")
+def _run_blocks(blocks: list[list[tuple[str, list[str]]]], where: Path) -> None:
+    """The blocks' commands in order, in one folder (a later block reads what an earlier one
+    wrote, as a reader following the README would)."""
+    (where / "experiments").symlink_to(ROOT / "experiments")
     bin_dir = Path(sys.executable).parent
     env = {**os.environ, "PATH": f"{bin_dir}{os.pathsep}{os.environ.get('PATH', '')}"}
     background: list[subprocess.Popen] = []
     try:
-        for command, shown in block:
-            command = command.replace("/tmp/", f"{tmp_path}/")
+        for command, shown in (step for block in blocks for step in block):
+            command = command.replace("/tmp/", f"{where}/")
             if command.endswith(" &"):
                 args = shlex.split(command[:-2])
-                background.append(subprocess.Popen(args, cwd=tmp_path, env=env))
+                background.append(subprocess.Popen(args, cwd=where, env=env))
                 link = Path(args[args.index("--link") + 1])
                 deadline = time.monotonic() + 120  # a bound on a hang, not a speed
                 while not link.exists() and time.monotonic() < deadline:
                     time.sleep(0.05)
                 continue
             run = subprocess.run(
-                shlex.split(command),
-                cwd=tmp_path,
-                env=env,
-                capture_output=True,
-                text=True,
-                timeout=1800,
+                shlex.split(command), cwd=where, env=env, capture_output=True, text=True
             )
             assert run.returncode == 0, f"$ {command}\n{run.stderr}"
             missing = _shown_in(shown, run.stdout.splitlines())
@@ -106,6 +101,18 @@ def test_a_console_block_runs_as_written(block, tmp_path):
         for proc in background:
             proc.kill()
             proc.wait()
+
+
+def test_the_fast_console_blocks_run_as_written(tmp_path):
+    """Every block but the minutes-long learning ones (and those that read their results)."""
+    _run_blocks([b for b in BLOCKS if not _slow(b)], tmp_path)
+
+
+@pytest.mark.skipif(
+    not os.environ.get("PDWCTL_README_ALL"), reason="minutes of learning: PDWCTL_README_ALL=1"
+)
+def test_every_console_block_runs_as_written_in_order(tmp_path):
+    _run_blocks(BLOCKS, tmp_path)
 
 
 def test_no_link_in_the_docs_leaves_the_repository():

@@ -122,6 +122,21 @@ def test_evaluate_writes_every_controller_on_every_range(tmp_path, policy_file):
     assert (figs / "success_by_floor.png").exists()
 
 
+def test_evaluate_json_describes_the_written_evaluation(tmp_path, policy_file):
+    import json
+
+    out = tmp_path / "ev.h5"
+    exp = short_experiment(tmp_path)
+    r = CliRunner().invoke(
+        app, ["evaluate", str(exp), "--policy", str(policy_file), "-o", str(out), "--json"]
+    )
+    assert r.exit_code == 0, r.output
+    d = json.loads(r.stdout)
+    assert d["provenance"]["kind"] == "evaluation"
+    assert 0.0 <= d["groups"]["evaluation/flat/fal"]["attributes"]["success_rate"] <= 1.0
+    assert "held-out floors" in r.stderr
+
+
 def test_held_out_floors_are_not_training_or_validation_floors():
     """The seed streams the learners and the evaluation draw floors from, through the functions
     that draw them, at the corners of their ranges: training seed < 999, trial < 10⁶, at most

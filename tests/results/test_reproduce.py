@@ -26,6 +26,10 @@ def test_quick_reproduction_fills_every_row(tmp_path):
             target = line[line.index("(") + 1 : line.index(")")]
             assert (out / target).exists(), target
     assert "nan" not in text.split("## Figures")[0]
+    # it is not silent while it works: each stage says it starts and counts its runs
+    for stage in ("learn-gait: ", "train-fal: ", "evaluate: ", "search bounds: "):
+        assert stage in result.stderr, stage
+    assert "learn-gait: 3/3 runs" in result.stderr  # QUICK: three learn-gait seeds
 
 
 def test_report_check_spots_an_empty_row():

@@ -258,3 +258,49 @@ def test_show_refuses_what_is_not_a_result(tmp_path):
     junk.write_bytes(b"not hdf5")
     r = CliRunner().invoke(app, ["show", str(junk)])
     assert r.exit_code == 4 and "not an HDF5 file" in r.stderr
+
+
+@pytest.mark.parametrize(
+    ("args", "kind"),
+    [(["find-gait", PAPER], "gait"), (["learn-gait", "compass-gait"], "gait")],
+    ids=["find-gait", "learn-gait"],
+)
+def test_json_puts_the_written_result_on_stdout_and_the_report_on_stderr(tmp_path, args, kind):
+    import json
+
+    out = tmp_path / "r.h5"
+    r = CliRunner().invoke(app, [*args, "-o", str(out), "--json"])
+    assert r.exit_code == 0, r.output
+    d = json.loads(r.stdout)  # stdout is the JSON alone
+    assert d["file"] == str(out) and d["provenance"]["kind"] == kind
+    assert "stable" in d["groups"]["gait"]["attributes"]
+    assert "fixed point s*" in r.stderr
+
+
+def test_plot_draws_a_gait_files_limit_cycle_and_a_sweeps_figures_against_its_axis(tmp_path):
+    gait = tmp_path / "g.h5"
+    assert CliRunner().invoke(app, ["find-gait", "compass-gait", "-o", str(gait)]).exit_code == 0
+    r = CliRunner().invoke(app, ["plot", str(gait), "-o", str(tmp_path / "g")])
+    assert r.exit_code == 0, r.output
+    assert (tmp_path / "g" / "limit_cycle.png").stat().st_size > 10_000
+    sweep = tmp_path / "sweep.yaml"
+    sweep.write_text(
+        f"name: s\nexperiment: {PAPER}\ncommand: simulate\naxes: {{simulation.steps: [1, 2, 3]}}\n"
+    )
+    assert CliRunner().invoke(app, ["sweep", str(sweep), "-o", str(tmp_path / "sw")]).exit_code == 0
+    summary = tmp_path / "sw" / "summary.h5"
+    r = CliRunner().invoke(app, ["plot", str(summary), "-o", str(tmp_path / "swf")])
+    assert r.exit_code == 0, r.output
+    assert (tmp_path / "swf" / "sweep.png").stat().st_size > 10_000
+
+
+def test_figure_captions_name_the_run_and_how_it_ended(sim_file, tmp_path):
+    from pdwctl.plots import caption, range_label
+
+    assert caption(sim_file) == "paper-flat, seed 0: walked 3 steps"
+    out = tmp_path / "off.h5"
+    args = ["simulate", PAPER, "--set", "robot.foot.half_angle=0.2", "-o", str(out)]
+    assert CliRunner().invoke(app, args).exit_code == 0
+    assert caption(out) == "paper-flat, seed 0: off foot at step 1"
+    assert range_label("uniform_-0.01_0.01") == "±1 cm (uniform)"
+    assert range_label("steps_-0.04_0.02") == "−4/+2 cm (steps)"
