@@ -11,7 +11,6 @@ from functools import partial
 from pathlib import Path
 from typing import Annotated, Any, NoReturn, TypeVar
 
-import click
 import numpy as np
 import typer
 
@@ -165,7 +164,7 @@ def reported(fn: F) -> F:
                 typer.echo("pdwctl: interrupted; nothing was written", err=True)
                 raise typer.Exit(130) from None
             _internal(exc)
-        except (typer.Exit, typer.Abort, click.exceptions.ClickException):
+        except (typer.Exit, typer.Abort, typer.TyperException):  # typer's own exits
             raise
         except Exception as exc:  # a bug: one line, the traceback with -v
             _internal(exc)

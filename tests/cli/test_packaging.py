@@ -135,3 +135,37 @@ def test_version_prints_the_packages_version():
 
     result = CliRunner().invoke(app, ["--version"])
     assert result.exit_code == 0 and result.stdout.strip() == f"pdwctl {__version__}"
+
+
+def test_every_package_pdwctl_imports_is_declared():
+    """A regular install gets only the declared dependencies: every third-party module that
+    pdwctl imports must come from one of them (the core, or the extra that guards it). The
+    test environment has more installed (click came with dask), so only this check sees it."""
+    import ast
+    import importlib.metadata as md
+    import re
+
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))["project"]
+
+    def names(specs: list[str]) -> set[str]:
+        return {re.split(r"[<>=!\[ ;]", s, maxsplit=1)[0].lower().replace("_", "-") for s in specs}
+
+    core = names(project["dependencies"])
+    extras = {k: names(v) for k, v in project["optional-dependencies"].items()}
+    owners = md.packages_distributions()
+    for path in (ROOT / "pdwctl").rglob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.Import):
+                modules = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+                modules = [node.module]
+            else:
+                continue
+            for module in modules:
+                top = module.split(".")[0]
+                if top in sys.stdlib_module_names or top == "pdwctl":
+                    continue
+                dists = {d.lower().replace("_", "-") for d in owners.get(top, [top])}
+                extra = {"gymnasium": "gym", "distributed": "cluster"}.get(top)
+                allowed = core | (extras[extra] if extra else set())
+                assert dists & allowed, f"{path.relative_to(ROOT)} imports {module}: not declared"
