@@ -172,7 +172,7 @@ LAYOUT: tuple[tuple[str, str, tuple[str, ...]], ...] = (  # (path pattern, units
     (r"trajectory/foothold", "m", ("t", "foothold_column")),
     (r"trajectory/ground_force", "N", ("t", "force")),
     (r"trajectory/energy", "J", ("t", "energy_column")),
-    (r"trajectory/footholds", "m", ("foothold",)),
+    (r"trajectory/footholds", "m", ("foothold_index",)),
     (r"events/(kind|step)", "1", ("t",)),
     (r"events/q_(minus|plus)", Q_UNITS, ("t", "q_column")),
     (r"events/qd_(minus|plus)", QD_UNITS, ("t", "q_column")),
@@ -253,7 +253,7 @@ def _attach(ds: h5py.Dataset, axis: int, dim: str) -> None:
             if not text:
                 group[name].attrs["units"] = "1"
         else:
-            first = -1 if dim == "foothold" else 0
+            first = -1 if dim == "foothold_index" else 0
             group.create_dataset(name, data=np.arange(first, first + n))
             group[name].attrs["units"] = "1"
     scale = group[name]
