@@ -37,6 +37,9 @@ COMPILE_SECONDS = {"simulate": 30, "learn-gait": 50}  # cold cache, 2 cores (REA
 
 
 def cache_is_cold() -> bool:
-    """Nothing compiled yet for this code and this numba: the next run compiles first."""
-    d = Path(numba.config.CACHE_DIR)
-    return not d.is_dir() or not any(d.rglob("*.nbi"))
+    """Nothing compiled yet for this copy of the code and this numba: the next run compiles
+    first. numba files each source folder's cache under ``<folder name>_<sha1 of its path>``
+    (numba.core.caching's get_suitable_cache_subpath), so a checkout and an installed copy
+    of the same sources have caches of their own."""
+    sub = f"{_HERE.name}_{hashlib.sha1(str(_HERE).encode()).hexdigest()}"
+    return not any((Path(numba.config.CACHE_DIR) / sub).glob("*.nbi"))
