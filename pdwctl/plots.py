@@ -225,24 +225,27 @@ def _trajectory_plots(path: Path, outdir: Path, plt: Any) -> list[Path]:
         _legend_outside(ax)
         fig.tight_layout()
         written.append(_save(fig, outdir / name, plt))
-    fig, ax = plt.subplots(figsize=(5.5, 5), dpi=120)
-    for leg in (0, 1):
-        ax.plot(
-            j["hip"][:, leg], j["hip_rate"][:, leg], color=colours[leg], lw=0.9, label=f"leg {leg}"
-        )
-    ax.set(
-        xlabel="hip joint angle φ (rad)",
-        ylabel="hip joint velocity φ̇ (rad/s)",
-        title=f"Hip phase portrait — {run}",
-    )
-    ax.grid(alpha=0.3)
-    _legend_outside(ax)
-    fig.tight_layout()
+    fig = _hip_phase_plane(j, f"Hip phase portrait — {run}", plt)
     written.append(_save(fig, outdir / "hip_phase_portrait.png", plt))
     curve = _learning_curve(path, outdir, plt)
     if curve is not None:
         written.append(curve)
     return written
+
+
+def _hip_phase_plane(j: dict[str, np.ndarray], title: str, plt: Any, start: bool = False) -> Any:
+    """Both legs' hip joints in their phase plane; ``start``: the first sample marked (s*
+    when the walk starts on a gait's fixed point)."""
+    fig, ax = plt.subplots(figsize=(5.5, 5), dpi=120)
+    for leg, colour in ((0, "tab:blue"), (1, "tab:orange")):
+        ax.plot(j["hip"][:, leg], j["hip_rate"][:, leg], color=colour, lw=0.9, label=f"leg {leg}")
+    if start:
+        ax.plot(j["hip"][0], j["hip_rate"][0], "k*", ms=10, ls="none", label="s* (heel strike)")
+    ax.set(xlabel="hip joint angle φ (rad)", ylabel="hip joint velocity φ̇ (rad/s)", title=title)
+    ax.grid(alpha=0.3)
+    _legend_outside(ax)
+    fig.tight_layout()
+    return fig
 
 
 def _limit_cycle(path: Path, outdir: Path, plt: Any) -> Path:
@@ -256,19 +259,7 @@ def _limit_cycle(path: Path, outdir: Path, plt: Any) -> Path:
     sim = run_simulation(apply_overrides(exp, gait_overrides(gait)), 2)
     ex = sim.expanded
     j = physical_joints(ex.q, ex.qd, ex.stance_leg.astype(int))
-    fig, ax = plt.subplots(figsize=(5.5, 5), dpi=120)
-    for leg, colour in ((0, "tab:blue"), (1, "tab:orange")):
-        ax.plot(j["hip"][:, leg], j["hip_rate"][:, leg], color=colour, lw=1.0, label=f"leg {leg}")
-    # the walk starts at s*: its first sample is the fixed point, in both legs' hip joints
-    ax.plot(j["hip"][0], j["hip_rate"][0], "k*", ms=10, ls="none", label="s* (heel strike)")
-    ax.set(
-        xlabel="hip joint angle φ (rad)",
-        ylabel="hip joint velocity φ̇ (rad/s)",
-        title=f"Limit cycle, two steps from s* — {caption(path)}",
-    )
-    ax.grid(alpha=0.3)
-    _legend_outside(ax)
-    fig.tight_layout()
+    fig = _hip_phase_plane(j, f"Limit cycle, two steps from s* — {caption(path)}", plt, True)
     return _save(fig, outdir / "limit_cycle.png", plt)
 
 
