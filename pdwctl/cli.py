@@ -110,6 +110,11 @@ ExpArg = Annotated[
     ),
 ]
 OutOpt = Annotated[Path | None, typer.Option("-o", "--output", help="Result file to write.")]
+SeedWorkersOpt = Annotated[int, typer.Option(min=1, help="Processes for --seeds.")]
+PoolOpt = Annotated[int, typer.Option(min=1, help="Local processes (without --scheduler).")]
+SchedulerOpt = Annotated[
+    str | None, typer.Option(help="A Dask scheduler address, e.g. tcp://host:8786.")
+]
 JsonOpt = Annotated[
     bool,
     typer.Option(
@@ -396,7 +401,7 @@ def learn_gait(
     output: OutOpt = None,
     seed: Annotated[int | None, typer.Option(help="Seed (default: the experiment's).")] = None,
     seeds: Annotated[int, typer.Option(min=1, help="Independent seeds from --seed on.")] = 1,
-    workers: Annotated[int, typer.Option(min=1, help="Processes for --seeds.")] = 2,
+    workers: SeedWorkersOpt = 2,
     resume: Annotated[Path | None, typer.Option(help="Continue an interrupted run.")] = None,
     set_: SetOpt = None,
     as_json: JsonOpt = False,
@@ -500,7 +505,7 @@ def train_fal(
     output: OutOpt = None,
     seed: Annotated[int | None, typer.Option(help="Seed (default: the experiment's).")] = None,
     seeds: Annotated[int, typer.Option(min=1, help="Independent seeds from --seed on.")] = 1,
-    workers: Annotated[int, typer.Option(min=1, help="Processes for --seeds.")] = 2,
+    workers: SeedWorkersOpt = 2,
     set_: SetOpt = None,
 ) -> None:
     """Stage 2: fuzzy advantage learning corrects the target gait on uneven floor; writes /fal."""
@@ -887,10 +892,8 @@ def _echo_monitor(
 def sweep(
     sweep_file: Annotated[Path, typer.Argument(help="A sweep YAML file.")],
     outdir: Annotated[Path | None, typer.Option("-o", "--outdir", help="Result folder.")] = None,
-    workers: Annotated[int, typer.Option(min=1, help="Local processes.")] = 2,
-    scheduler: Annotated[
-        str | None, typer.Option(help="A Dask scheduler address, e.g. tcp://host:8786.")
-    ] = None,
+    workers: PoolOpt = 2,
+    scheduler: SchedulerOpt = None,
 ) -> None:
     """Run every combination of a sweep's axes; skip runs already complete (resume)."""
     from .sweep import load_sweep, make_executor, run_sweep, runs_of
@@ -947,8 +950,8 @@ def _echo_sweep(counts: dict[str, int], out: Path) -> None:
 def reproduce(
     quick: Annotated[bool, typer.Option("--quick", help="A reduced run of a few minutes.")] = False,
     outdir: Annotated[Path | None, typer.Option("-o", "--outdir", help="Where to put it.")] = None,
-    workers: Annotated[int, typer.Option(min=1, help="Local processes.")] = 2,
-    scheduler: Annotated[str | None, typer.Option(help="A Dask scheduler address.")] = None,
+    workers: PoolOpt = 2,
+    scheduler: SchedulerOpt = None,
 ) -> None:
     """The paper's pipeline (learn-gait, train-fal, evaluate) and REPORT.md beside its claims."""
     from .reproduce import reproduce as run_all
