@@ -38,7 +38,9 @@ def harness(tmp_path_factory) -> Path:
             "-fsanitize=address,undefined",
             "-fno-sanitize-recover=all",
             f"-I{FIRMWARE}",
+            f"-I{HARNESS.parent}",
             str(FIRMWARE / "pdw_store.c"),
+            str(HARNESS.parent / "sim_flash.c"),
             str(HARNESS),
             "-o",
             str(out),
@@ -117,3 +119,119 @@ def test_an_image_with_good_crcs_but_broken_records_never_boots(harness, images,
     assert said.stdout.strip() == "active none"
     good = subprocess.run([harness, "--boot", images[0]], capture_output=True, text=True)
     assert good.stdout.strip() == "active 0"
+
+
+@pytest.fixture(scope="module")
+def proto(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("fw") / "proto_harness"
+    sources = [FIRMWARE / "pdw_store.c", FIRMWARE / "pdw_proto.c"]
+    sources += [HARNESS.parent / "sim_flash.c", HARNESS.parent / "proto_harness.c"]
+    subprocess.run(
+        [
+            CC,
+            *STRICT,
+            "-O1",
+            "-g",
+            "-fsanitize=address,undefined",
+            "-fno-sanitize-recover=all",
+            f"-I{FIRMWARE}",
+            f"-I{HARNESS.parent}",
+            *map(str, sources),
+            "-o",
+            str(out),
+        ],
+        check=True,
+    )
+    return out
+
+
+def test_1e5_random_and_mutated_frames_leave_the_c_parser_consistent(proto):
+    """Under ASan and UBSan: no crash, no out-of-bounds access, the store's state and every
+    reply well formed after every byte."""
+    for seed in (1, 2):
+        run = subprocess.run([proto, "--fuzz", "100000", str(seed)], capture_output=True, text=True)
+        assert run.returncode == 0, run.stdout + run.stderr
+        assert run.stdout.startswith("ok 100000 frames")
+
+
+def _session(images: tuple[Path, Path], rng) -> bytes:
+    """A host's session, and worse: two uploads with read-back and commits, a repeated seq,
+    a bad CRC, garbage, a length over 128, bad lengths, an unknown command, a wrong
+    generation, a reset, and random frames."""
+    import struct
+
+    from pdwctl.deploy import frames as fr
+    from pdwctl.deploy.image import stamp
+
+    out = bytearray()
+    seq = [0]
+
+    def req(cmd: int, payload: bytes = b"", again: bool = False) -> None:
+        if not again:
+            seq[0] = (seq[0] + 1) & 0xFF
+        out.extend(fr.encode_frame(cmd, seq[0], payload))
+
+    req(fr.HELLO)
+    for gen, path in ((1, images[0]), (2, images[1])):
+        image = stamp(path.read_bytes(), gen)
+        crc = int.from_bytes(image[-4:], "little")
+        req(fr.BEGIN, struct.pack("<II", len(image), crc))
+        for at in range(0, len(image), 124):
+            req(fr.DATA, struct.pack("<I", at) + image[at : at + 124])
+            if at == 124:
+                req(fr.DATA, struct.pack("<I", at) + image[at : at + 124], again=True)
+        req(fr.END)
+        for at in range(0, len(image), 120):
+            req(fr.READ, struct.pack("<BIB", gen - 1, at, min(120, len(image) - at)))
+        req(fr.COMMIT, struct.pack("<BI", gen - 1, gen + 7))  # the wrong generation
+        req(fr.COMMIT, struct.pack("<BI", gen - 1, gen))
+        req(fr.HELLO)
+    bad = bytearray(fr.encode_frame(fr.HELLO, 99))
+    bad[-1] ^= 0xFF
+    out.extend(bad)
+    out.extend(b"\x00\xa5\x13\xa5\x5a\x01\x01\x00\xff" + bytes(rng.integers(0, 256, 40).tolist()))
+    req(fr.BEGIN, b"\x01\x02\x03")
+    req(fr.READ, struct.pack("<BIB", 0, 4090, 120))
+    req(0x42)
+    req(fr.TELEMETRY, struct.pack("<H", 0))
+    req(fr.ABORT)
+    req(fr.RESET)
+    req(fr.HELLO)
+    for _ in range(300):
+        cmd = int(rng.choice([1, 2, 3, 4, 5, 6, 7, 8, 0x10, 0x33]))
+        payload = bytes(rng.integers(0, 256, int(rng.integers(0, 20))).tolist())
+        frame = bytearray(fr.encode_frame(cmd, int(rng.integers(0, 256)), payload))
+        if rng.random() < 0.3:
+            frame[int(rng.integers(0, len(frame)))] ^= 1 << int(rng.integers(0, 8))
+        out.extend(frame)
+    req(fr.HELLO)
+    return bytes(out)
+
+
+def test_the_c_device_answers_a_session_as_the_python_emulator_does(proto, images, tmp_path):
+    """The same bytes in, the same replies out, byte for byte (HELLO's firmware id aside),
+    and the same flash afterwards."""
+    import numpy as np
+
+    from pdwctl.deploy import frames as fr
+    from pdwctl.deploy.device import Device, Flash
+
+    stream = _session(images, np.random.default_rng(5))
+    dump = tmp_path / "flash.bin"
+    run = subprocess.run([proto, "--stream", str(dump)], input=stream, capture_output=True)
+    assert run.returncode == 0, run.stderr
+    device = Device(Flash())
+    reader = fr.FrameReader()
+    python = b"".join(device.handle(f) for byte in stream for f in reader.feed(bytes([byte])))
+    c_frames, py_frames = fr.FrameReader().feed(run.stdout), fr.FrameReader().feed(python)
+    assert len(c_frames) == len(py_frames) > 300
+    slots = 1 + 4 + 2 * 9  # status, then HELLO's fields before the firmware id
+    for c, p in zip(c_frames, py_frames, strict=True):
+        assert (c.cmd, c.seq, c.crc_ok) == (p.cmd, p.seq, p.crc_ok)
+        if c.cmd == fr.HELLO | fr.REPLY:
+            assert c.payload[:slots] == p.payload[:slots]
+        else:
+            assert c.payload == p.payload, (hex(c.cmd), c.payload.hex(), p.payload.hex())
+    assert dump.read_bytes() == b"".join(bytes(m) for m in device.flash.mem)
+    statuses = {p.payload[0] for p in py_frames if p.payload}
+    assert {fr.OK, fr.BAD_CRC, fr.BAD_LEN, fr.BAD_IMAGE, fr.RANGE, fr.UNKNOWN} <= statuses

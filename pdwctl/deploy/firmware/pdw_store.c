@@ -9,6 +9,7 @@
 #define REC_PARTITION 2u
 #define REC_ACTIONS 3u
 #define REC_RULES 4u
+#define REC_CALIBRATION 5u
 #define DIMS_AT 20u
 
 uint16_t pdw_crc16(const uint8_t *data, uint32_t n, uint16_t crc)
@@ -71,54 +72,57 @@ static int slot_crc32(uint8_t slot, uint32_t n, uint32_t *crc)
 static int records_ok(uint8_t slot, uint32_t size, const uint8_t dims[8])
 {
     uint32_t at = PDW_HEADER_SIZE, end = size - 4u;
-    uint8_t seen = 0;
+    uint8_t seen[32] = {0};
     uint8_t head[4];
-    const uint32_t want[5] = {0u, 60u, 24u, 2u * ((uint32_t)dims[4] + dims[5] + dims[6]), 244u};
+    const uint32_t want[6] = {0u, 60u, 24u, 2u * ((uint32_t)dims[4] + dims[5] + dims[6]), 244u,
+                              80u};
     while (at < end) {
         uint32_t length;
+        uint8_t kind;
         if (at + 4u > end || pdw_hal_flash_read(slot, at, head, 4) != 0) {
             return 0;
         }
+        kind = head[0];
         length = le16(head + 2);
         if (head[1] != 0u || (length & 1u) || at + 4u + length > end) {
             return 0;
         }
-        if (head[0] >= REC_GAIT && head[0] <= REC_RULES) {
-            uint8_t bit = (uint8_t)(1u << head[0]);
-            if ((seen & bit) || length != want[head[0]]) {
-                return 0;
-            }
-            seen = (uint8_t)(seen | bit);
-            if (head[0] == REC_RULES) {
-                uint8_t rule[3];
-                uint32_t r;
-                for (r = 0; r < 81u; r++) {
-                    if (pdw_hal_flash_read(slot, at + 4u + 3u * r, rule, 3) != 0 ||
-                        rule[0] >= dims[4] || rule[1] >= dims[5] || rule[2] >= dims[6]) {
-                        return 0;
-                    }
+        if (seen[kind >> 3] & (1u << (kind & 7u))) {
+            return 0; /* a record type twice */
+        }
+        seen[kind >> 3] = (uint8_t)(seen[kind >> 3] | (1u << (kind & 7u)));
+        if (kind >= REC_GAIT && kind <= REC_CALIBRATION && length != want[kind]) {
+            return 0;
+        }
+        if (kind == REC_RULES) {
+            uint8_t rule[3];
+            uint32_t r;
+            for (r = 0; r < 81u; r++) {
+                if (pdw_hal_flash_read(slot, at + 4u + 3u * r, rule, 3) != 0 ||
+                    rule[0] >= dims[4] || rule[1] >= dims[5] || rule[2] >= dims[6]) {
+                    return 0;
                 }
             }
-            if (head[0] == REC_PARTITION) {
-                uint8_t c[6];
-                uint32_t i;
-                for (i = 0; i < 4u; i++) {
-                    if (pdw_hal_flash_read(slot, at + 4u + 6u * i, c, 6) != 0 ||
-                        !((int16_t)le16(c) < (int16_t)le16(c + 2) &&
-                          (int16_t)le16(c + 2) < (int16_t)le16(c + 4))) {
-                        return 0;
-                    }
+        }
+        if (kind == REC_PARTITION) {
+            uint8_t c[6];
+            uint32_t i;
+            for (i = 0; i < 4u; i++) {
+                if (pdw_hal_flash_read(slot, at + 4u + 6u * i, c, 6) != 0 ||
+                    !((int16_t)le16(c) < (int16_t)le16(c + 2) &&
+                      (int16_t)le16(c + 2) < (int16_t)le16(c + 4))) {
+                    return 0;
                 }
             }
         }
         at += 4u + length;
     }
-    return seen == 0x1Eu; /* records 1..4 */
+    return (seen[0] & 0x1Eu) == 0x1Eu; /* records 1..4 all present */
 }
 
 pdw_slot_info pdw_store_slot(uint8_t slot)
 {
-    pdw_slot_info info = {0u, 0u, 0u, 0u};
+    pdw_slot_info info = {0u, 0u, 0u, 0u, 0u, 0u};
     uint8_t h[PDW_HEADER_SIZE];
     uint8_t mark[4], trailer[4];
     uint32_t size, crc;
@@ -128,8 +132,14 @@ pdw_slot_info pdw_store_slot(uint8_t slot)
     }
     info.committed = (uint8_t)(le32(mark) == 0u);
     size = le32(h + 8);
-    if (h[0] != 'P' || h[1] != 'D' || h[2] != 'W' || h[3] != 'C' || h[4] != PDW_FORMAT_MAJOR ||
-        le16(h + 6) != PDW_HEADER_SIZE || size < PDW_HEADER_SIZE + 4u || size > PDW_MAX_IMAGE ||
+    if (h[0] != 'P' || h[1] != 'D' || h[2] != 'W' || h[3] != 'C') {
+        return info;
+    }
+    if (h[4] != PDW_FORMAT_MAJOR) {
+        info.version = 1u;
+        return info;
+    }
+    if (le16(h + 6) != PDW_HEADER_SIZE || size < PDW_HEADER_SIZE + 4u || size > PDW_MAX_IMAGE ||
         le16(h + 28) != pdw_crc16(h, 28, 0xFFFFu)) {
         return info;
     }
@@ -141,9 +151,13 @@ pdw_slot_info pdw_store_slot(uint8_t slot)
     if (pdw_hal_flash_read(slot, size - 4u, trailer, 4) != 0 || slot_crc32(slot, size - 4u, &crc)) {
         return info;
     }
-    info.crc = le32(trailer);
+    if (crc != le32(trailer) || !records_ok(slot, size, h + DIMS_AT)) {
+        return info;
+    }
+    info.crc = crc;
+    info.size = size;
     info.generation = le32(h + 12);
-    info.valid = (uint8_t)(crc == info.crc && records_ok(slot, size, h + DIMS_AT));
+    info.valid = 1u;
     return info;
 }
 
@@ -225,7 +239,11 @@ int pdw_store_commit(pdw_store *s, uint8_t slot, uint32_t generation)
         return PDW_BAD_STATE;
     }
     info = pdw_store_slot(slot);
-    if (!info.valid || info.generation != generation || info.crc != s->crc) {
+    if (info.version) {
+        return PDW_VERSION;
+    }
+    if (!info.valid || info.size != s->size || info.generation != generation ||
+        info.crc != s->crc) {
         return PDW_BAD_IMAGE;
     }
     if (pdw_hal_flash_program(slot, PDW_MARK_OFFSET, zero, 4) != 0) { /* the mark, last */

@@ -46,10 +46,12 @@ typedef struct {
 } pdw_store;
 
 typedef struct {
-    uint32_t generation;
-    uint32_t crc;       /* the image's CRC-32 trailer */
-    uint8_t committed;  /* the commit mark is written */
-    uint8_t valid;      /* the image checks out */
+    uint32_t generation; /* 0 unless valid */
+    uint32_t crc;        /* the image's CRC-32 trailer; 0 unless valid */
+    uint32_t size;       /* the header's image size; 0 unless valid */
+    uint8_t committed;   /* the commit mark is written */
+    uint8_t valid;       /* the image checks out */
+    uint8_t version;     /* 1: a PDWC header of another format major (the device refuses it) */
 } pdw_slot_info;
 
 uint16_t pdw_crc16(const uint8_t *data, uint32_t n, uint16_t crc); /* CCITT-FALSE, start 0xFFFF */
