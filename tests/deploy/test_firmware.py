@@ -65,10 +65,19 @@ def images(tmp_path_factory) -> tuple[Path, Path]:
     return out[0], out[1]
 
 
-def test_the_store_compiles_clean_as_c99_on_its_own(tmp_path):
-    for source in ("pdw_store.c", "pdw_fis.c"):
+def test_the_core_compiles_clean_as_c99_file_by_file(tmp_path):
+    for source in ("pdw_store.c", "pdw_proto.c", "pdw_telemetry.c", "pdw_fis.c"):
         subprocess.run(
-            [CC, *STRICT, "-Os", "-c", str(FIRMWARE / source), "-o", str(tmp_path / "x.o")],
+            [
+                CC,
+                *STRICT,
+                "-Os",
+                f"-I{FIRMWARE}",
+                "-c",
+                str(FIRMWARE / source),
+                "-o",
+                str(tmp_path / "x.o"),
+            ],
             check=True,
         )
 
@@ -235,3 +244,42 @@ def test_the_c_device_answers_a_session_as_the_python_emulator_does(proto, image
     assert dump.read_bytes() == b"".join(bytes(m) for m in device.flash.mem)
     statuses = {p.payload[0] for p in py_frames if p.payload}
     assert {fr.OK, fr.BAD_CRC, fr.BAD_LEN, fr.BAD_IMAGE, fr.RANGE, fr.UNKNOWN} <= statuses
+
+
+def test_c_telemetry_frames_are_the_emulators_byte_for_byte(tmp_path):
+    """The same sample (the integers the device streams) gives the same 0x90 frame in C as
+    in the Python emulator's packing (frames.encode_frame of telemetry's struct layout)."""
+    import struct
+
+    import numpy as np
+
+    from pdwctl.deploy import frames as fr
+
+    out = tmp_path / "telemetry_harness"
+    sources = [FIRMWARE / f for f in ("pdw_telemetry.c", "pdw_proto.c", "pdw_store.c")]
+    sources += [HARNESS.parent / "sim_flash.c", HARNESS.parent / "telemetry_harness.c"]
+    subprocess.run(
+        [
+            CC,
+            *STRICT,
+            "-fsanitize=address,undefined",
+            f"-I{FIRMWARE}",
+            f"-I{HARNESS.parent}",
+            *map(str, sources),
+            "-o",
+            str(out),
+        ],
+        check=True,
+    )
+    rng = np.random.default_rng(11)
+    rows, want = [], []
+    for k in range(500):
+        t = int(rng.integers(0, 2**32))
+        phase, leg, sw = int(rng.integers(1, 4)), int(rng.integers(0, 2)), int(rng.integers(0, 4))
+        phi = [int(x) for x in rng.integers(-32768, 32768, 3)]
+        acts = [int(x) for x in rng.integers(-32768, 32768, 6)]
+        rows.append(" ".join(map(str, [k & 0xFF, t, phase, leg, *phi, sw, *acts])))
+        payload = struct.pack("<IBB3hB6h", t, phase, leg, *phi, sw, *acts)
+        want.append(fr.encode_frame(fr.TELEMETRY | fr.REPLY, k & 0xFF, payload).hex())
+    run = subprocess.run([out], input="\n".join(rows), capture_output=True, text=True, check=True)
+    assert run.stdout.split() == want
