@@ -26,9 +26,9 @@ STRICT = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic"]
 pytestmark = pytest.mark.skipif(CC is None, reason="no C compiler on this machine")
 
 
-@pytest.fixture(scope="module")
-def harness(tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("fw") / "store_harness"
+def _build(out: Path, *sources: str) -> Path:
+    """A host program from firmware sources and harness files, strict and sanitized."""
+    paths = [FIRMWARE / f if (FIRMWARE / f).exists() else HARNESS.parent / f for f in sources]
     subprocess.run(
         [
             CC,
@@ -39,15 +39,19 @@ def harness(tmp_path_factory) -> Path:
             "-fno-sanitize-recover=all",
             f"-I{FIRMWARE}",
             f"-I{HARNESS.parent}",
-            str(FIRMWARE / "pdw_store.c"),
-            str(HARNESS.parent / "sim_flash.c"),
-            str(HARNESS),
+            *map(str, paths),
             "-o",
             str(out),
         ],
         check=True,
     )
     return out
+
+
+@pytest.fixture(scope="module")
+def harness(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("fw") / "store_harness"
+    return _build(out, "pdw_store.c", "sim_flash.c", "store_harness.c")
 
 
 @pytest.fixture(scope="module")
@@ -133,25 +137,7 @@ def test_an_image_with_good_crcs_but_broken_records_never_boots(harness, images,
 @pytest.fixture(scope="module")
 def proto(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("fw") / "proto_harness"
-    sources = [FIRMWARE / "pdw_store.c", FIRMWARE / "pdw_proto.c"]
-    sources += [HARNESS.parent / "sim_flash.c", HARNESS.parent / "proto_harness.c"]
-    subprocess.run(
-        [
-            CC,
-            *STRICT,
-            "-O1",
-            "-g",
-            "-fsanitize=address,undefined",
-            "-fno-sanitize-recover=all",
-            f"-I{FIRMWARE}",
-            f"-I{HARNESS.parent}",
-            *map(str, sources),
-            "-o",
-            str(out),
-        ],
-        check=True,
-    )
-    return out
+    return _build(out, "pdw_store.c", "pdw_proto.c", "sim_flash.c", "proto_harness.c")
 
 
 def test_1e5_random_and_mutated_frames_leave_the_c_parser_consistent(proto):
@@ -255,21 +241,9 @@ def test_c_telemetry_frames_are_the_emulators_byte_for_byte(tmp_path):
 
     from pdwctl.deploy import frames as fr
 
-    out = tmp_path / "telemetry_harness"
-    sources = [FIRMWARE / f for f in ("pdw_telemetry.c", "pdw_proto.c", "pdw_store.c")]
-    sources += [HARNESS.parent / "sim_flash.c", HARNESS.parent / "telemetry_harness.c"]
-    subprocess.run(
-        [
-            CC,
-            *STRICT,
-            "-fsanitize=address,undefined",
-            f"-I{FIRMWARE}",
-            f"-I{HARNESS.parent}",
-            *map(str, sources),
-            "-o",
-            str(out),
-        ],
-        check=True,
+    out = _build(
+        tmp_path / "telemetry_harness",
+        *("pdw_telemetry.c", "pdw_proto.c", "pdw_store.c", "sim_flash.c", "telemetry_harness.c"),
     )
     rng = np.random.default_rng(11)
     rows, want = [], []
