@@ -291,7 +291,9 @@ def check_space(path: str | Path, samples: int) -> None:
 def write_trajectory(f: h5py.File, ex: Any, walk: Any, outcome: dict[str, Any]) -> None:
     """``/trajectory`` and ``/events`` of a walk (``Expanded`` and ``Walk`` of the simulator)."""
     g = f.create_group("trajectory")
-    opts = {"compression": "gzip", "compression_opts": 4, "shuffle": True}
+    # gzip level 1: the compass's 220 steps write 0.8 % larger than at level 4 and the CLI
+    # walks 18 % faster per step (benchmarks/bench_simulate_cli.py); any HDF5 reader has gzip
+    opts = {"compression": "gzip", "compression_opts": 1, "shuffle": True}
     g.create_dataset("t", data=ex.t, **opts)
     g.create_dataset("q", data=ex.q, **opts)
     g.create_dataset("qd", data=ex.qd, **opts)
