@@ -86,6 +86,35 @@ def test_the_core_compiles_clean_as_c99_file_by_file(tmp_path):
         )
 
 
+def test_the_lf2407a_skeleton_builds_with_the_core_against_its_host_stub(tmp_path):
+    """hal_lf2407a.c has never met a TI compiler (nobody here has one): on the host it must
+    at least compile clean and link with the core, every board call a stub that fails."""
+    main = tmp_path / "main.c"
+    main.write_text(
+        "#include <stdint.h>\n"
+        "void lf2407a_start(void);\nvoid lf2407a_sci_received(uint8_t);\n"
+        "void lf2407a_millisecond(uint32_t);\n"
+        "int main(void) { lf2407a_start(); lf2407a_sci_received(0xA5u);"
+        " lf2407a_millisecond(20u); return 0; }\n"
+    )
+    sources = ["pdw_store.c", "pdw_proto.c", "pdw_telemetry.c", "pdw_fis.c", "hal_lf2407a.c"]
+    out = tmp_path / "skeleton"
+    subprocess.run(
+        [
+            CC,
+            *STRICT,
+            "-Os",
+            f"-I{FIRMWARE}",
+            *(str(FIRMWARE / f) for f in sources),
+            str(main),
+            "-o",
+            str(out),
+        ],
+        check=True,
+    )
+    assert subprocess.run([out]).returncode == 0
+
+
 def test_a_power_cut_at_every_byte_of_an_upload_and_commit_boots_old_or_new(harness, images):
     """After an erase and each byte programmed (the data, then the commit mark), the power
     goes and the device boots: the old image, or the whole new one, never a mix or nothing."""
