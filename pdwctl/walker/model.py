@@ -456,9 +456,14 @@ def rhs_into(
     """``rhs`` with a caller's scratch array: the integrator's inner call. With
     ``want_lambda`` the multipliers stay in wk[WK_LAMBDA:WK] for the guards at the same state."""
     dynamics_into(y, par, knee, wk, want_lambda)
-    qdd = wk[WK_QDD:WK_LAMBDA]
-    out[0:3] = y[3:6]  # (θ̇1, θ̇3, θ̇4)
-    out[3:6] = qdd[2:5]  # (θ̈1, θ̈3, θ̈4)
+    # element by element, no slices: each numba slice is a reference-counted view, and this is
+    # the integrator's innermost call
+    out[0] = y[3]
+    out[1] = y[4]
+    out[2] = y[5]
+    out[3] = wk[WK_QDD + 2]
+    out[4] = wk[WK_QDD + 3]
+    out[5] = wk[WK_QDD + 4]
     w5 = 0.5 * (y[3] + y[4])
     p1 = w5 - y[3]
     p3 = w5 - y[4]
