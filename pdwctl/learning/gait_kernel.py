@@ -3,9 +3,8 @@
 The same trial as ``gait.GaitLearner.trial_python`` (the readable path, kept as the oracle the
 tests compare with): the phases walked through ``hybrid.run_segment`` exactly as ``Stepper``
 drives them, Watkins's Q(λ) exactly as ``qlambda.QLambda`` updates it, and the generator
-drawn in the same order (numba's ``Generator`` shares NumPy's bit generator and algorithms, so
-``random()`` and ``integers(0, n)`` give NumPy's draws: ``choice`` over n items is
-``integers(0, n)``). The result is bit for bit the Python path's.
+drawn in the same order (qlambda's compiled ``act`` and ``update``, which ``QLambda`` itself
+calls). The result is bit for bit the Python path's.
 
 The one part that stays in Python is refining a fixed point with the root solver: when the
 last two sections agree within the tolerances under the same actions, ``run_trial`` returns
@@ -20,6 +19,8 @@ from numba import njit
 
 from ..walker import hybrid as hy
 from ..walker import model as m
+from .qlambda import act as _act
+from .qlambda import update as q_update
 
 # run_trial's outcomes
 FAILED = 0  # a phase failed: the terminal update is done
@@ -40,77 +41,6 @@ def _state(phase: int, y: np.ndarray, par: np.ndarray, width: float, bins: int) 
     k = m.com_kinetic_energy(y, par)
     b = min(int(k / width), bins - 1)
     return (phase - 1) * bins + b
-
-
-@njit(cache=True)
-def _greedy(q: np.ndarray, valid: np.ndarray, s: int) -> np.ndarray:
-    """QLambda.greedy: the valid actions of s that tie for the largest Q."""
-    n = q.shape[1]
-    best = -np.inf
-    for j in range(n):
-        if valid[s, j] and q[s, j] > best:
-            best = q[s, j]
-    out = np.empty(n, dtype=np.int64)
-    c = 0
-    for j in range(n):
-        if valid[s, j] and q[s, j] == best:
-            out[c] = j
-            c += 1
-    return out[:c]
-
-
-@njit(cache=True)
-def _act(q: np.ndarray, valid: np.ndarray, s: int, epsilon: float, rng: np.random.Generator) -> int:
-    """QLambda.act: ε-greedy, a uniform choice among the valid or the tied-greedy actions."""
-    if rng.random() < epsilon:
-        idx = np.flatnonzero(valid[s])
-        return int(idx[rng.integers(0, idx.size)])
-    best = _greedy(q, valid, s)
-    return int(best[rng.integers(0, best.size)])
-
-
-@njit(cache=True)
-def q_update(
-    q: np.ndarray,
-    e: np.ndarray,
-    valid: np.ndarray,
-    s: int,
-    a: int,
-    r: float,
-    s2: int,
-    a2: int,
-    rates: np.ndarray,
-    replacing: bool,
-) -> float:
-    """QLambda.update, with s2 < 0 for a terminal transition; ``rates`` = (β, γ, λ)."""
-    beta, gamma, lam = rates[0], rates[1], rates[2]
-    if s2 < 0:
-        delta = r - q[s, a]
-        keep = False
-    else:
-        best = _greedy(q, valid, s2)
-        a_star = int(best[0])
-        for b in best:
-            if b == a2:
-                a_star = a2
-        delta = r + gamma * q[s2, a_star] - q[s, a]
-        keep = a2 == a_star
-    if replacing:
-        e[s, a] = 1.0
-    else:
-        e[s, a] += 1.0
-    step = beta * delta
-    for i in range(q.shape[0]):
-        for j in range(q.shape[1]):
-            q[i, j] += step * e[i, j]
-    if keep:
-        decay = gamma * lam
-        for i in range(e.shape[0]):
-            for j in range(e.shape[1]):
-                e[i, j] *= decay
-    else:
-        e[...] = 0.0
-    return delta
 
 
 @njit(cache=True)

@@ -9,6 +9,7 @@ action). At a terminal transition δ = r − Q(s, a).
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 
 class TemporalDifference:
@@ -53,35 +54,93 @@ class QLambda(TemporalDifference):
 
     def greedy(self, s: int) -> np.ndarray:
         """The valid actions of s that tie for the largest Q."""
-        q = np.where(self.valid[s], self.q_[s], -np.inf)
-        return np.flatnonzero(q == q.max())
+        return greedy(self.q_, self.valid, s)
 
     def act(self, s: int) -> int:
         """ε-greedy: a random valid action with probability ε, else a greedy one (random ties)."""
-        if self.rng.random() < self.epsilon:
-            return int(self.rng.choice(np.flatnonzero(self.valid[s])))
-        return int(self.rng.choice(self.greedy(s)))
+        return act(self.q_, self.valid, s, self.epsilon, self.rng)
 
     def update(self, s: int, a: int, r: float, s2: int | None, a2: int | None) -> float:
         """One Watkins update for (s, a, r, s', a'); s2 None is a terminal transition.
 
         Returns δ.
         """
-        if s2 is None:
-            delta = r - self.q_[s, a]
-            keep = False
-        else:
-            best = self.greedy(s2)
-            a_star = a2 if a2 in best else int(best[0])
-            delta = r + self.gamma * self.q_[s2, a_star] - self.q_[s, a]
-            keep = a2 == a_star  # decided before the update, as Watkins's algorithm does
-        if self.replacing:
-            self.e_[s, a] = 1.0
-        else:
-            self.e_[s, a] += 1.0
-        self.q_ += self.beta * delta * self.e_
-        if keep:
-            self.e_ *= self.gamma * self.lam
-        else:
-            self.e_[...] = 0.0
-        return float(delta)
+        rates = np.array([self.beta, self.gamma, self.lam])
+        s2, a2 = (-1, -1) if s2 is None else (s2, a2 if a2 is not None else -1)
+        return float(update(self.q_, self.e_, self.valid, s, a, r, s2, a2, rates, self.replacing))
+
+
+# The compiled Q(λ): QLambda above and learn-gait's compiled trial (gait_kernel) both run it.
+@njit(cache=True)
+def greedy(q: np.ndarray, valid: np.ndarray, s: int) -> np.ndarray:
+    """The valid actions of s that tie for the largest Q."""
+    n = q.shape[1]
+    best = -np.inf
+    for j in range(n):
+        if valid[s, j] and q[s, j] > best:
+            best = q[s, j]
+    out = np.empty(n, dtype=np.int64)
+    c = 0
+    for j in range(n):
+        if valid[s, j] and q[s, j] == best:
+            out[c] = j
+            c += 1
+    return out[:c]
+
+
+@njit(cache=True)
+def act(q: np.ndarray, valid: np.ndarray, s: int, epsilon: float, rng: np.random.Generator) -> int:
+    """ε-greedy: a uniform choice among the valid actions with probability ε, else among the
+    tied-greedy ones. numba's ``Generator`` shares NumPy's bit generator and algorithms, so
+    ``random()`` and ``integers(0, n)`` draw as NumPy does (``choice`` over n items is
+    ``integers(0, n)``)."""
+    if rng.random() < epsilon:
+        idx = np.flatnonzero(valid[s])
+        return int(idx[rng.integers(0, idx.size)])
+    best = greedy(q, valid, s)
+    return int(best[rng.integers(0, best.size)])
+
+
+@njit(cache=True)
+def update(
+    q: np.ndarray,
+    e: np.ndarray,
+    valid: np.ndarray,
+    s: int,
+    a: int,
+    r: float,
+    s2: int,
+    a2: int,
+    rates: np.ndarray,
+    replacing: bool,
+) -> float:
+    """One Watkins update, s2 < 0 for a terminal transition; ``rates`` = (β, γ, λ).
+    Returns δ."""
+    beta, gamma, lam = rates[0], rates[1], rates[2]
+    if s2 < 0:
+        delta = r - q[s, a]
+        keep = False
+    else:
+        best = greedy(q, valid, s2)
+        a_star = int(best[0])
+        for b in best:
+            if b == a2:
+                a_star = a2
+        delta = r + gamma * q[s2, a_star] - q[s, a]
+        keep = a2 == a_star
+    if replacing:
+        e[s, a] = 1.0
+    else:
+        e[s, a] += 1.0
+    step = beta * delta
+    for i in range(q.shape[0]):
+        for j in range(q.shape[1]):
+            q[i, j] += step * e[i, j]
+    if keep:
+        decay = gamma * lam
+        for i in range(e.shape[0]):
+            for j in range(e.shape[1]):
+                e[i, j] *= decay
+    else:
+        e[...] = 0.0
+    return delta

@@ -15,13 +15,21 @@ from pathlib import Path
 import numba
 
 _HERE = Path(__file__).resolve().parent
-_SOURCES = ("model.py", "integrator.py", "hybrid.py", "vendor/dop853.py")
+# every compiled source another module's compiled code calls into: numba stamps a cached
+# function by its own file only, so a change in any of these must start a fresh cache
+_SOURCES = (
+    "walker/model.py",
+    "walker/integrator.py",
+    "walker/hybrid.py",
+    "walker/vendor/dop853.py",
+    "learning/qlambda.py",
+)
 
 
 def _cache_dir() -> Path:
     h = hashlib.sha256(numba.__version__.encode())
     for name in _SOURCES:
-        h.update((_HERE / name).read_bytes())
+        h.update((_HERE.parent / name).read_bytes())
     base = os.environ.get("PDWCTL_CACHE_DIR") or os.environ.get("XDG_CACHE_HOME")
     root = Path(base) if base else Path.home() / ".cache"
     if not os.environ.get("PDWCTL_CACHE_DIR"):
