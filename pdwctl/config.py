@@ -208,6 +208,12 @@ class SimulationConfig(Strict):
         1000.0, ge=0.0, le=100_000.0, description="Trajectory samples per second, Hz."
     )
     steps: int = Field(15, ge=1, le=100_000, description="Steps to simulate.")
+    compression: Literal["none", "gzip"] = Field(
+        "none",
+        description="Filter of the recorded trajectory's datasets: none (fastest; the 1 kHz "
+        "recording is about 160 kB a step) or gzip (level 1 with shuffle: about half the "
+        "size, and about 1 ms more a step).",
+    )
 
 
 class InitialConfig(Strict):

@@ -288,12 +288,22 @@ def check_space(path: str | Path, samples: int) -> None:
         )
 
 
-def write_trajectory(f: h5py.File, ex: Any, walk: Any, outcome: dict[str, Any]) -> None:
-    """``/trajectory`` and ``/events`` of a walk (``Expanded`` and ``Walk`` of the simulator)."""
+def write_trajectory(
+    f: h5py.File, ex: Any, walk: Any, outcome: dict[str, Any], compression: str = "none"
+) -> None:
+    """``/trajectory`` and ``/events`` of a walk (``Expanded`` and ``Walk`` of the simulator).
+
+    ``compression`` "none" writes each dataset contiguous, in one piece: for the compass's
+    1 kHz recording that is 0.09 ms a step, where gzip at level 1 (any HDF5 reader has it)
+    costs 1.2 ms a step, five times the walk itself, for a file 2.2 times smaller
+    (benchmarks/bench_simulate_cli.py); level 1 writes 0.8 % larger than level 4 and 18 %
+    faster. h5py's own chunking by column compressed faster than chunks of whole rows."""
     g = f.create_group("trajectory")
-    # gzip level 1: the compass's 220 steps write 0.8 % larger than at level 4 and the CLI
-    # walks 18 % faster per step (benchmarks/bench_simulate_cli.py); any HDF5 reader has gzip
-    opts = {"compression": "gzip", "compression_opts": 1, "shuffle": True}
+    opts: dict[str, Any] = (
+        {"compression": "gzip", "compression_opts": 1, "shuffle": True}
+        if compression == "gzip"
+        else {}
+    )
     g.create_dataset("t", data=ex.t, **opts)
     g.create_dataset("q", data=ex.q, **opts)
     g.create_dataset("qd", data=ex.qd, **opts)

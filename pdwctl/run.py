@@ -237,7 +237,7 @@ def write_simulation(
     from . import results
 
     with _result(out, "simulation", 0, exp, run_attrs) as f:
-        results.write_trajectory(f, sim.expanded, sim.walk, sim.outcome)
+        results.write_trajectory(f, sim.expanded, sim.walk, sim.outcome, exp.simulation.compression)
 
 
 def write_found_gait(out: Any, exp: Experiment, gait: Gait, run_attrs: RunAttrs = None) -> None:
@@ -261,9 +261,8 @@ def _write_walk(f: Any, exp: Experiment, walk: Walk) -> None:
     from . import results
 
     ex = expand(walk)
-    results.write_trajectory(
-        f, ex, walk, outcome(Engine(exp.to_walker(), exp.to_settings()), walk, ex)
-    )
+    done = outcome(Engine(exp.to_walker(), exp.to_settings()), walk, ex)
+    results.write_trajectory(f, ex, walk, done, exp.simulation.compression)
 
 
 def write_trained(

@@ -15,8 +15,8 @@ trial (a gait) or calls ``run_trial`` again to carry on.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
+from ..walker import compiled
 from ..walker import hybrid as hy
 from ..walker import model as m
 from .qlambda import act as _act
@@ -35,7 +35,7 @@ F_T, F_TSTEP, F_H, F_TOTAL = 0, 1, 2, 3
 I_PHASE, I_STEP, I_KNEE, I_S, I_A, I_NPOST, I_CODE = 0, 1, 2, 3, 4, 5, 6
 
 
-@njit(cache=True)
+@compiled
 def _state(phase: int, y: np.ndarray, par: np.ndarray, width: float, bins: int) -> int:
     """(phase, bin of K = ½ m |v_com|²) as one index (GaitLearner.state)."""
     k = m.com_kinetic_energy(y, par)
@@ -43,12 +43,12 @@ def _state(phase: int, y: np.ndarray, par: np.ndarray, width: float, bins: int) 
     return (phase - 1) * bins + b
 
 
-@njit(cache=True)
+@compiled
 def _section(y: np.ndarray) -> np.ndarray:
     return np.array([y[0], y[1], y[3], y[4]])
 
 
-@njit(cache=True)
+@compiled
 def run_trial(
     fs: np.ndarray,
     ints: np.ndarray,
@@ -157,7 +157,7 @@ def run_trial(
         s, a = s2, a2
 
 
-@njit(cache=True)
+@compiled
 def _same(used: np.ndarray) -> bool:
     for p in range(3):  # noqa: SIM110 (a plain loop compiles; all() over a generator may not)
         if used[0, p] != used[1, p]:
@@ -165,7 +165,7 @@ def _same(used: np.ndarray) -> bool:
     return True
 
 
-@njit(cache=True)
+@compiled
 def _close(post: np.ndarray, tols: np.ndarray) -> bool:
     """detect_gait's tolerance test on the last two sections; tols = (angle, rate)."""
     for i in range(4):  # noqa: SIM110 (as in _same)
@@ -174,7 +174,7 @@ def _close(post: np.ndarray, tols: np.ndarray) -> bool:
     return True
 
 
-@njit(cache=True)
+@compiled
 def first_action(
     ints: np.ndarray,
     y: np.ndarray,

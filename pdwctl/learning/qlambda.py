@@ -9,7 +9,8 @@ action). At a terminal transition δ = r − Q(s, a).
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from ..walker import compiled
 
 
 class TemporalDifference:
@@ -71,7 +72,7 @@ class QLambda(TemporalDifference):
 
 
 # The compiled Q(λ): QLambda above and learn-gait's compiled trial (gait_kernel) both run it.
-@njit(cache=True)
+@compiled
 def greedy(q: np.ndarray, valid: np.ndarray, s: int) -> np.ndarray:
     """The valid actions of s that tie for the largest Q."""
     n = q.shape[1]
@@ -88,7 +89,7 @@ def greedy(q: np.ndarray, valid: np.ndarray, s: int) -> np.ndarray:
     return out[:c]
 
 
-@njit(cache=True)
+@compiled
 def act(q: np.ndarray, valid: np.ndarray, s: int, epsilon: float, rng: np.random.Generator) -> int:
     """ε-greedy: a uniform choice among the valid actions with probability ε, else among the
     tied-greedy ones. numba's ``Generator`` shares NumPy's bit generator and algorithms, so
@@ -101,7 +102,7 @@ def act(q: np.ndarray, valid: np.ndarray, s: int, epsilon: float, rng: np.random
     return int(best[rng.integers(0, best.size)])
 
 
-@njit(cache=True)
+@compiled
 def update(
     q: np.ndarray,
     e: np.ndarray,

@@ -18,6 +18,7 @@ _HERE = Path(__file__).resolve().parent
 # every compiled source another module's compiled code calls into: numba stamps a cached
 # function by its own file only, so a change in any of these must start a fresh cache
 _SOURCES = (
+    "walker/__init__.py",  # ``compiled`` below: how all of them are compiled
     "walker/model.py",
     "walker/integrator.py",
     "walker/hybrid.py",
@@ -39,6 +40,13 @@ def _cache_dir() -> Path:
 
 if not os.environ.get("NUMBA_CACHE_DIR"):
     numba.config.CACHE_DIR = str(_cache_dir())
+
+# How every compiled function here is compiled: cached on disk (above), and with NumPy's
+# error model, so a division by zero gives inf or nan, as in NumPy, where Python's model
+# would raise. The integrator meets a non-finite error estimate by shrinking the step, and
+# fails the phase if that does not help; the checks Python's model puts on every division
+# cost 8 % of the step (benchmarks/bench_step.py, the paper's robot).
+compiled = numba.njit(cache=True, error_model="numpy")
 
 
 COMPILE_SECONDS = {"simulate": 30, "learn-gait": 50}  # cold cache, 2 cores (README, Speed)

@@ -8,8 +8,8 @@ readable path the tests compare the fast one against.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
+from . import compiled
 from . import model as m
 from .integrator import (
     G_ARC,
@@ -89,7 +89,7 @@ O_H0 = 5
 N_FOPT = 6
 
 
-@njit(cache=True)
+@compiled
 def _set_actions(par: np.ndarray, a: np.ndarray) -> None:
     """Apply one action [k1, k3, k4, φ̄1, φ̄3, φ̄4]."""
     par[m.P_K1] = a[0]
@@ -100,7 +100,7 @@ def _set_actions(par: np.ndarray, a: np.ndarray) -> None:
     par[m.P_PHI4] = a[5]
 
 
-@njit(cache=True)
+@compiled
 def set_phase_inputs(par: np.ndarray, phase: int, heights: np.ndarray, action: np.ndarray) -> None:
     """What is in force during a phase: the ground under its swing foot, knee and next
     foothold (from ``heights`` = h_{k−1}, h_k, h_{k+1}) and its action."""
@@ -110,7 +110,7 @@ def set_phase_inputs(par: np.ndarray, phase: int, heights: np.ndarray, action: n
     _set_actions(par, action)
 
 
-@njit(cache=True)
+@compiled
 def set_stance_contact(par: np.ndarray, cx: float, cy: float, theta1: float) -> None:
     """The stance foot's contact: its arc centre and θ1 when it touched down."""
     par[m.P_CX] = cx
@@ -118,7 +118,7 @@ def set_stance_contact(par: np.ndarray, cx: float, cy: float, theta1: float) -> 
     par[m.P_TH1P] = theta1
 
 
-@njit(cache=True)
+@compiled
 def _phase_start_check(
     y: np.ndarray, par: np.ndarray, knee: int, limits: np.ndarray, phase: int
 ) -> int:
@@ -152,7 +152,7 @@ for _g, _f in (
     _GUARD_FAILURE[_g] = _f
 
 
-@njit(cache=True)
+@compiled
 def _guard_failure(gi: int, phase: int, y: np.ndarray, par: np.ndarray) -> int:
     """The failure a guard means when it is not the phase's own end event; a scuff in phase 2
     with the swing foot already ahead is a bent-knee touchdown."""
@@ -161,7 +161,7 @@ def _guard_failure(gi: int, phase: int, y: np.ndarray, par: np.ndarray) -> int:
     return _GUARD_FAILURE[gi]
 
 
-@njit(cache=True)
+@compiled
 def _swing_ahead(y: np.ndarray, par: np.ndarray) -> bool:
     """Is the swing foot's lowest point ahead of the stance contact, along the ground?"""
     q, _ = m.full_state(y, par)
@@ -172,7 +172,7 @@ def _swing_ahead(y: np.ndarray, par: np.ndarray) -> bool:
     return (px - sx) * np.cos(gam) - (py - sy) * np.sin(gam) > 0.0
 
 
-@njit(cache=True)
+@compiled
 def _active(phase: int, knee: int, capped: bool, scuff_ignore: bool) -> np.ndarray:
     act = np.zeros(N_GUARDS, dtype=np.bool_)
     act[G_LIFT] = True
@@ -199,7 +199,7 @@ def _active(phase: int, knee: int, capped: bool, scuff_ignore: bool) -> np.ndarr
 # one calling convention: state, parameters, options, then the caller's output buffers
 # (rec_t, rec_y, rec_p, nrec; ev_t, ev_kind, ev_y, nev) as flat arrays numba can take. Their
 # parameter lists repeat by that convention; the logic in each is its own.
-@njit(cache=True)
+@compiled
 def _run_phase(
     y: np.ndarray,
     t: float,
@@ -258,7 +258,7 @@ def _run_phase(
         return _guard_failure(gi, phase, y, par), t, y, knee, nrec, h, gi
 
 
-@njit(cache=True)
+@compiled
 def run_segment(
     phase: int,
     y0: np.ndarray,
@@ -347,7 +347,7 @@ def run_segment(
     return code, t, y, knee, nrec, h, nev
 
 
-@njit(cache=True)
+@compiled
 def walk_step(
     y0: np.ndarray,
     t0: float,
@@ -406,7 +406,7 @@ def walk_step(
     return OK, t, y, 3, nrec, nev, h
 
 
-@njit(cache=True)
+@compiled
 def heel_strike(y: np.ndarray, par: np.ndarray) -> tuple[int, np.ndarray]:
     """Eq. 6 at heel strike, the contact checks, and the label swap.
 

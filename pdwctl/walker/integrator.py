@@ -10,8 +10,8 @@ step's 7th-order dense output by the Illinois method, to ``T_TOL`` in time.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
+from . import compiled
 from . import model as m
 from .vendor import dop853 as _c
 
@@ -49,13 +49,13 @@ ST_TIME = 1
 ST_FAIL = 2
 
 
-@njit(cache=True)
+@compiled
 def guards(y: np.ndarray, par: np.ndarray, knee: int, out: np.ndarray) -> None:
     """Every guard's value at state y (see the G_* table)."""
     guards_into(y, par, knee, out, np.empty(m.WK))
 
 
-@njit(cache=True)
+@compiled
 def guards_into(
     y: np.ndarray,
     par: np.ndarray,
@@ -86,7 +86,7 @@ def guards_into(
     out[G_ARC] = par[m.P_ALPHA] - abs(y[0] + gam)
 
 
-@njit(cache=True)
+@compiled
 def guard_value(i: int, y: np.ndarray, par: np.ndarray, knee: int, gbuf: np.ndarray) -> float:
     """One guard's value; the event guards M, F and C need no dynamics solve."""
     if i == G_MID:
@@ -107,7 +107,7 @@ def guard_value(i: int, y: np.ndarray, par: np.ndarray, knee: int, gbuf: np.ndar
     return gbuf[i]
 
 
-@njit(cache=True)
+@compiled
 def _stage_sum(
     k: np.ndarray, a_row: np.ndarray, s: int, y: np.ndarray, h: float, out: np.ndarray
 ) -> None:
@@ -121,7 +121,7 @@ def _stage_sum(
                 out[i] += c * k[j, i]
 
 
-@njit(cache=True)
+@compiled
 def _dense_coeffs(
     h: float,
     y_old: np.ndarray,
@@ -152,25 +152,31 @@ def _dense_coeffs(
     return fc
 
 
-@njit(cache=True)
+@compiled
 def _dense_eval(x: float, y_old: np.ndarray, fc: np.ndarray) -> np.ndarray:
     """The interpolant at fraction x of the step (scipy's Dop853DenseOutput)."""
+    out = np.empty((1, y_old.shape[0]))
+    _dense_row(x, y_old, fc, out, 0)
+    return out[0]
+
+
+@compiled
+def _dense_row(x: float, y_old: np.ndarray, fc: np.ndarray, out: np.ndarray, row: int) -> None:
+    """``_dense_eval`` written into ``out[row]``: the recorder's call, once per sample, with no
+    array made (Horner in x and 1 − x, the same arithmetic in the same order)."""
     n = y_old.shape[0]
-    out = np.zeros(n)
-    for idx in range(N_INTERP):
-        row = N_INTERP - 1 - idx
-        for i in range(n):
-            out[i] += fc[row, i]
-            if idx % 2 == 0:
-                out[i] *= x
-            else:
-                out[i] *= 1.0 - x
     for i in range(n):
-        out[i] += y_old[i]
-    return out
+        acc = 0.0
+        for idx in range(N_INTERP):
+            acc += fc[N_INTERP - 1 - idx, i]
+            if idx % 2 == 0:
+                acc *= x
+            else:
+                acc *= 1.0 - x
+        out[row, i] = acc + y_old[i]
 
 
-@njit(cache=True)
+@compiled
 def _locate(
     gi: int,
     t_old: float,
@@ -188,6 +194,7 @@ def _locate(
     fa, fb = g_lo, g_hi
     side = 0
     tol = T_TOL / h
+    yx = np.empty((1, y_old.shape[0]))  # the interpolant at x, one buffer for all iterations
     for _ in range(100):
         if fa == 0.0:
             b = a
@@ -195,7 +202,8 @@ def _locate(
         x = (a * fb - b * fa) / (fb - fa)
         if not (a < x < b):
             x = 0.5 * (a + b)
-        fx = guard_value(gi, _dense_eval(x, y_old, fc), par, knee, gbuf)
+        _dense_row(x, y_old, fc, yx, 0)
+        fx = guard_value(gi, yx[0], par, knee, gbuf)
         if fx < 0.0:
             b, fb = x, fx
             if side == -1:
@@ -212,7 +220,7 @@ def _locate(
     return t_old + b * h
 
 
-@njit(cache=True)
+@compiled
 def _record(
     t: float,
     y: np.ndarray,
@@ -230,7 +238,7 @@ def _record(
     return nrec
 
 
-@njit(cache=True)
+@compiled
 def integrate_phase(
     y0: np.ndarray,
     t0: float,
@@ -271,6 +279,8 @@ def integrate_phase(
             g_old[i] = 0.0
     t = t0
     y = y0.copy()
+    y_new = np.empty(n)  # the two state buffers swap on each accepted step
+    fc = np.zeros((N_INTERP, n))
     h_abs = min(max(h0, 1e-8), max_step)
     next_rec = (np.floor(t0 / rec_dt) + 1.0) * rec_dt if rec_dt > 0.0 else np.inf
     rejected = False
@@ -282,11 +292,11 @@ def integrate_phase(
         if h < 1e-14:
             return ST_TIME, t, y, -1, nrec, h_abs
         # --- one DOP853 step
-        k[0, :] = f
+        for i in range(n):
+            k[0, i] = f[i]
         for s in range(1, N_STAGES):
             _stage_sum(k, A[s], s, y, h, ys)
             m.rhs_into(ys, par, knee, k[s], wk)
-        y_new = np.empty(n)
         _stage_sum(k, B, N_STAGES, y, h, y_new)
         f_new = k[N_STAGES]
         m.rhs_into(y_new, par, knee, f_new, wk, True)  # λ too: the guards below reuse it
@@ -324,7 +334,6 @@ def integrate_phase(
         hit = -1
         t_hit = t_new
         have_dense = False
-        fc = np.zeros((N_INTERP, n))
         for i in range(N_GUARDS):
             if active[i] and g_old[i] >= 0.0 and g_new[i] < 0.0:
                 if not have_dense:
@@ -340,14 +349,18 @@ def integrate_phase(
                 fc = _dense_coeffs(h, y, y_new, k, par, knee, wk)
                 have_dense = True
             while next_rec <= t_end:
-                yr = _dense_eval((next_rec - t) / h, y, fc)
-                nrec = _record(next_rec, yr, phase, rec_t, rec_y, rec_p, nrec)
+                if nrec < rec_t.shape[0]:
+                    _dense_row((next_rec - t) / h, y, fc, rec_y, nrec)
+                    rec_t[nrec] = next_rec
+                    rec_p[nrec] = phase
+                    nrec += 1
                 next_rec += rec_dt
         if hit >= 0:
             return ST_EVENT, t_hit, _dense_eval((t_hit - t) / h, y, fc), hit, nrec, h_abs
         t = t_new
-        y = y_new
-        f[:] = f_new
+        y, y_new = y_new, y
+        for i in range(n):
+            f[i] = f_new[i]
         for i in range(N_GUARDS):
             g_old[i] = g_new[i]
         h_abs = min(h_abs * factor, max_step)

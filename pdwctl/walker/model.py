@@ -20,7 +20,8 @@ links whose angle is θ_j (see ``params.body_table``).
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from . import compiled
 
 # --- parameter vector layout ---------------------------------------------------------------
 P_MTOT = 0  # total mass, kg
@@ -66,7 +67,7 @@ N_Q = 6
 N_Y = 7
 
 
-@njit(cache=True)
+@compiled
 def full_state(y: np.ndarray, par: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Rebuild q and q̇ from the reduced state: rolling contact (eqs. 2–3) and bisector (eq. 4)."""
     th1, th3, th4 = y[0], y[1], y[2]
@@ -92,7 +93,7 @@ def full_state(y: np.ndarray, par: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return q, qd
 
 
-@njit(cache=True)
+@compiled
 def mass_matrix(q: np.ndarray, par: np.ndarray) -> np.ndarray:
     """M(q) of eq. 1 in the six coordinates."""
     m = np.zeros((N_Q, N_Q))
@@ -111,7 +112,7 @@ def mass_matrix(q: np.ndarray, par: np.ndarray) -> np.ndarray:
     return m
 
 
-@njit(cache=True)
+@compiled
 def joint_angles(q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """φ1 = θ5 − θ1 (stance hip), φ3 = θ5 − θ3 (swing hip), φ4 = θ4 − θ3 (swing knee)."""
     phi = np.empty(3)
@@ -125,7 +126,7 @@ def joint_angles(q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]
     return phi, phid
 
 
-@njit(cache=True)
+@compiled
 def actuator_torques(q: np.ndarray, qd: np.ndarray, par: np.ndarray) -> np.ndarray:
     """Eq. 7, τ_i = −k_i(φ_i − φ̄_i) − b_i φ̇_i, for the stance hip, swing hip and swing knee."""
     phi, phid = joint_angles(q, qd)
@@ -136,7 +137,7 @@ def actuator_torques(q: np.ndarray, qd: np.ndarray, par: np.ndarray) -> np.ndarr
     return tau
 
 
-@njit(cache=True)
+@compiled
 def generalized_forces(q: np.ndarray, qd: np.ndarray, par: np.ndarray) -> np.ndarray:
     """Q − C(q, q̇)q̇ − g(q): the right-hand side of eq. 1.
 
@@ -165,7 +166,7 @@ def generalized_forces(q: np.ndarray, qd: np.ndarray, par: np.ndarray) -> np.nda
     return f
 
 
-@njit(cache=True)
+@compiled
 def stance_rows(q: np.ndarray, par: np.ndarray, a: np.ndarray, row: int, leg: int) -> None:
     """Jacobian rows of a rolling foot-arc contact for the straight leg at angle q[leg].
 
@@ -180,7 +181,7 @@ def stance_rows(q: np.ndarray, par: np.ndarray, a: np.ndarray, row: int, leg: in
     a[row + 1, leg] = -r * np.sin(gam) + d * np.sin(th)
 
 
-@njit(cache=True)
+@compiled
 def _solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Gaussian elimination with partial pivoting (small dense systems, no allocation churn)."""
     n = b.shape[0]
@@ -217,7 +218,7 @@ def _solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return x
 
 
-@njit(cache=True)
+@compiled
 def _kkt_matrix(q: np.ndarray, par: np.ndarray, knee: int) -> np.ndarray:
     """[[M, Aᵀ], [A, 0]] with A = stance rolling (2 rows), bisector, and the knee row.
 
@@ -244,7 +245,7 @@ def _kkt_matrix(q: np.ndarray, par: np.ndarray, knee: int) -> np.ndarray:
     return k
 
 
-@njit(cache=True)
+@compiled
 def accelerations(
     q: np.ndarray, qd: np.ndarray, par: np.ndarray, knee: int
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -261,7 +262,7 @@ def accelerations(
     return sol[:N_Q], sol[N_Q:]
 
 
-@njit(cache=True)
+@compiled
 def _t_row(k: int, knee: int, out: np.ndarray, o: int) -> None:
     """Row k of T, the map from the independent rates v to (θ̇1, θ̇3, θ̇4, θ̇5), into out[o:o+3]."""
     out[o] = 0.0
@@ -287,7 +288,7 @@ WK_LAMBDA = 44
 WK = 48
 
 
-@njit(cache=True)
+@compiled
 def dynamics(y: np.ndarray, par: np.ndarray, knee: int) -> tuple[np.ndarray, np.ndarray]:
     """Eq. 5 for q̈ and λ by the null-space method (see ``dynamics_into``)."""
     wk = np.empty(WK)
@@ -295,7 +296,7 @@ def dynamics(y: np.ndarray, par: np.ndarray, knee: int) -> tuple[np.ndarray, np.
     return wk[WK_QDD:WK_LAMBDA].copy(), wk[WK_LAMBDA:WK].copy()
 
 
-@njit(cache=True)
+@compiled
 def dynamics_into(
     y: np.ndarray, par: np.ndarray, knee: int, wk: np.ndarray, want_lambda: bool
 ) -> None:
@@ -413,7 +414,7 @@ def dynamics_into(
         wk[WK_LAMBDA + 3] = 0.0
 
 
-@njit(cache=True)
+@compiled
 def _solve_spd(wk: np.ndarray, m: int, b: int, nv: int) -> tuple[float, float, float]:
     """Solve the SPD 2 × 2 or 3 × 3 system held row-major at wk[m:], right side at wk[b:]."""
     if nv == 2:
@@ -438,13 +439,13 @@ def _solve_spd(wk: np.ndarray, m: int, b: int, nv: int) -> tuple[float, float, f
     return x0, x1, x2
 
 
-@njit(cache=True)
+@compiled
 def rhs(y: np.ndarray, par: np.ndarray, knee: int, out: np.ndarray) -> None:
     """dy/dt for the reduced state (angles, rates, dissipated energy)."""
     rhs_into(y, par, knee, out, np.empty(WK))
 
 
-@njit(cache=True)
+@compiled
 def rhs_into(
     y: np.ndarray,
     par: np.ndarray,
@@ -471,7 +472,7 @@ def rhs_into(
     out[6] = par[P_B1] * p1 * p1 + par[P_B3] * p3 * p3 + par[P_B4] * p4 * p4
 
 
-@njit(cache=True)
+@compiled
 def ground_force(y: np.ndarray, par: np.ndarray, knee: int) -> tuple[float, float, float]:
     """(F_x, N) = (−λ1, −λ2), the ground's force on the stance foot, and λ4 (knee lock)."""
     wk = np.empty(WK)
@@ -479,19 +480,19 @@ def ground_force(y: np.ndarray, par: np.ndarray, knee: int) -> tuple[float, floa
     return contact_forces(wk)
 
 
-@njit(cache=True)
+@compiled
 def contact_forces(wk: np.ndarray) -> tuple[float, float, float]:
     """(F_x, N, λ4) from a scratch array ``dynamics_into`` filled with ``want_lambda``."""
     return -wk[WK_LAMBDA], -wk[WK_LAMBDA + 1], wk[WK_LAMBDA + 3]
 
 
-@njit(cache=True)
+@compiled
 def tangential_normal(fx: float, fy: float, gam: float) -> tuple[float, float]:
     """Components of a force along the ground's t = (cos γ, −sin γ) and n = (sin γ, cos γ)."""
     return fx * np.cos(gam) - fy * np.sin(gam), fx * np.sin(gam) + fy * np.cos(gam)
 
 
-@njit(cache=True)
+@compiled
 def heel_strike_impact(
     y: np.ndarray, par: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, float, float]:
@@ -523,7 +524,7 @@ def heel_strike_impact(
     return q, sol[:N_Q], pt, pn
 
 
-@njit(cache=True)
+@compiled
 def knee_strike_impact(y: np.ndarray, par: np.ndarray) -> tuple[np.ndarray, float, float]:
     """Eq. 6 at knee strike: the stance constraints stay, θ4 = θ3 is added.
 
@@ -543,13 +544,13 @@ def knee_strike_impact(y: np.ndarray, par: np.ndarray) -> tuple[np.ndarray, floa
     return out, pt, pn
 
 
-@njit(cache=True)
+@compiled
 def unit(th: float) -> tuple[float, float]:
     """u(θ) = (−sin θ, cos θ), the upward direction of a link at angle θ."""
     return -np.sin(th), np.cos(th)
 
 
-@njit(cache=True)
+@compiled
 def swing_arc_centre(q: np.ndarray, par: np.ndarray) -> tuple[float, float]:
     """Centre of the swing foot's arc, rigid to the shin: knee − (l_shin − r) u(θ4)."""
     ux, uy = unit(q[3])
@@ -560,7 +561,7 @@ def swing_arc_centre(q: np.ndarray, par: np.ndarray) -> tuple[float, float]:
     return kx - e * vx, ky - e * vy
 
 
-@njit(cache=True)
+@compiled
 def arc_lowest_point(
     cx: float, cy: float, leg: float, par: np.ndarray
 ) -> tuple[float, float, float]:
@@ -581,19 +582,19 @@ def arc_lowest_point(
     return px, py, px * np.sin(gam) + py * np.cos(gam)
 
 
-@njit(cache=True)
+@compiled
 def clearance(height_above_datum: float, h: float, par: np.ndarray) -> float:
     """Normal distance above the plane of a foothold of height h (y = h − x tan γ)."""
     return height_above_datum - h * np.cos(par[P_GAMMA])
 
 
-@njit(cache=True)
+@compiled
 def swing_clearance(q: np.ndarray, par: np.ndarray, h: float) -> float:
     """Height of the swing foot arc above the ground of height h."""
     return swing_clearance_at(q[0], q[1], q[3], q[4], par, h)
 
 
-@njit(cache=True)
+@compiled
 def hip_position(y: np.ndarray, par: np.ndarray) -> tuple[float, float]:
     """(x_h, y_h) from the rolling constraint (eqs. 2–3), without building q."""
     roll = par[P_R] * (y[0] - par[P_TH1P])
@@ -603,7 +604,7 @@ def hip_position(y: np.ndarray, par: np.ndarray) -> tuple[float, float]:
     )
 
 
-@njit(cache=True)
+@compiled
 def swing_clearance_at(
     hx: float, hy: float, th3: float, th4: float, par: np.ndarray, h: float
 ) -> float:
@@ -615,7 +616,7 @@ def swing_clearance_at(
     return clearance(hn, h, par)
 
 
-@njit(cache=True)
+@compiled
 def stance_contact(q: np.ndarray, par: np.ndarray) -> tuple[float, float]:
     """The stance foot's contact point, C − r n."""
     ux, uy = unit(q[2])
@@ -625,7 +626,7 @@ def stance_contact(q: np.ndarray, par: np.ndarray) -> tuple[float, float]:
     return cx - par[P_R] * np.sin(gam), cy - par[P_R] * np.cos(gam)
 
 
-@njit(cache=True)
+@compiled
 def spring_energy(q: np.ndarray, par: np.ndarray) -> float:
     """½ Σ k_i (φ_i − φ̄_i)² of the three active actuators (with the knee locked its spring's
     share is constant, φ4 = 0)."""
@@ -635,7 +636,7 @@ def spring_energy(q: np.ndarray, par: np.ndarray) -> float:
     return e
 
 
-@njit(cache=True)
+@compiled
 def energy(y: np.ndarray, par: np.ndarray) -> tuple[float, float, float]:
     """Kinetic, gravitational and spring energy of a reduced state."""
     q, qd = full_state(y, par)
@@ -646,7 +647,69 @@ def energy(y: np.ndarray, par: np.ndarray) -> tuple[float, float, float]:
     return kin, pot, spring_energy(q, par)
 
 
-@njit(cache=True)
+@compiled
+def sample_into(
+    y: np.ndarray,
+    par: np.ndarray,
+    knee: int,
+    wk: np.ndarray,
+    q: np.ndarray,
+    qd: np.ndarray,
+    force: np.ndarray,
+    energy: np.ndarray,
+    row: int,
+) -> None:
+    """Row ``row`` of the recorded outputs at one reduced state: q, q̇ (``full_state``), the
+    ground force (F_x, N) (``ground_force``) and the energies (kinetic, gravitational,
+    spring; ``energy``) with y[6], the dissipated energy. The recorder's per-sample call:
+    no array is made, and the energies reuse the cosines and sines ``dynamics_into`` leaves
+    in ``wk`` (so they may differ from ``energy`` in the last bits)."""
+    th1 = y[0]
+    r, d = par[P_R], par[P_D]
+    roll = r * (th1 - par[P_TH1P])
+    cg, sg = par[P_CG], par[P_SG]
+    dynamics_into(y, par, knee, wk, True)
+    c1, s1 = wk[0], wk[4]
+    w1 = y[3]
+    q[row, 0] = par[P_CX] - roll * cg - d * s1
+    q[row, 1] = par[P_CY] + roll * sg + d * c1
+    q[row, 2] = th1
+    q[row, 3] = y[1]
+    q[row, 4] = y[2]
+    q[row, 5] = 0.5 * (th1 + y[1])
+    qd[row, 0] = -(r * cg + d * c1) * w1
+    qd[row, 1] = (r * sg - d * s1) * w1
+    qd[row, 2] = w1
+    qd[row, 3] = y[4]
+    qd[row, 4] = y[5]
+    qd[row, 5] = wk[8 + 3]
+    force[row, 0] = -wk[WK_LAMBDA]
+    force[row, 1] = -wk[WK_LAMBDA + 1]
+    # ½ q̇ᵀ M q̇ and the potential, M of ``mass_matrix`` with cos(θi − θj) = ci cj + si sj
+    vx, vy = qd[row, 0], qd[row, 1]
+    mt, g = par[P_MTOT], par[P_G]
+    kin = mt * (vx * vx + vy * vy)
+    pot = g * mt * q[row, 1]
+    for j in range(4):
+        sj = par[P_S + j]
+        wj = wk[8 + j]
+        kin -= 2.0 * sj * (wk[0 + j] * vx + wk[4 + j] * vy) * wj
+        kin += par[P_I + j] * wj * wj
+        pot += g * sj * wk[0 + j]
+        for i in range(4):
+            pij = par[P_P + 4 * i + j]
+            if pij != 0.0:
+                kin += pij * (wk[0 + i] * wk[0 + j] + wk[4 + i] * wk[4 + j]) * wk[8 + i] * wj
+    energy[row, 0] = 0.5 * kin
+    energy[row, 1] = pot
+    p1 = q[row, 5] - th1 - par[P_PHI1]
+    p3 = q[row, 5] - y[1] - par[P_PHI3]
+    p4 = y[2] - y[1] - par[P_PHI4]
+    energy[row, 2] = 0.5 * (par[P_K1] * p1 * p1 + par[P_K3] * p3 * p3 + par[P_K4] * p4 * p4)
+    energy[row, 3] = y[6]
+
+
+@compiled
 def com_kinetic_energy(y: np.ndarray, par: np.ndarray) -> float:
     """K = ½ m_total |v_com|², the Q(λ) learner's state variable."""
     q, qd = full_state(y, par)

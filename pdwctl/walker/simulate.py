@@ -12,8 +12,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
+from . import compiled
 from . import hybrid as hy
 from . import model as m
 from .params import SimSettings, WalkerParams
@@ -177,24 +177,34 @@ class Stepper:
         self.fopt = engine.fopt.copy()
         if self.record:
             self.fopt[hy.O_RECDT] = 1.0 / engine.settings.record_rate
-        cap = int(engine.settings.step_time_limit * engine.settings.record_rate) + 16
-        self._rec = (
-            (np.zeros(cap), np.zeros((cap, m.N_Y)), np.zeros(cap, dtype=np.int64))
-            if self.record
-            else engine.no_record()
-        )
+        # one buffer for the whole walk, the compiled phase appending at ``nrec`` and the
+        # buffer doubled before a phase could fill it: no copy per phase, none at the end
+        self._phase_cap = int(engine.settings.step_time_limit * engine.settings.record_rate) + 16
+        self._rec = engine.no_record()
+        self.nrec = 0
+        if self.record:
+            self._grow(4 * self._phase_cap)
         self._ev = (np.zeros(1), np.zeros(1, dtype=np.int64), np.zeros((1, 2, m.N_Y)))
-        self.parts: list[tuple[np.ndarray, ...]] = []
+        self.spans: list[tuple[int, int]] = []  # (step, samples) of each phase run
         self.events: list[tuple[float, int, int, np.ndarray]] = []
         self.step_par = [self.par.copy()]
         self.step_actions = [np.zeros((3, 6))]
         self.step_stance = [stance_leg]
         self.post_heel = [section_of(self.y)]
 
+    def _grow(self, size: int) -> None:
+        t, y, p = self._rec
+        n = self.nrec
+        rec = (np.empty(size), np.empty((size, m.N_Y)), np.empty(size, dtype=np.int64))
+        rec[0][:n], rec[1][:n], rec[2][:n] = t[:n], y[:n], p[:n]
+        self._rec = rec
+
     def advance(self, action: np.ndarray) -> int:
         """Run the current phase with ``action`` [k1, k3, k4, φ̄1, φ̄3, φ̄4]."""
         eng = self.engine
         action = np.asarray(action, dtype=float)
+        if self.record and self._rec[0].size - self.nrec < self._phase_cap:
+            self._grow(2 * self._rec[0].size)
         self.step_actions[-1][self.phase - 1] = action
         t_max = self.t_step + eng.settings.step_time_limit
         code, t, y, knee, nrec, h, nev = hy.run_segment(
@@ -210,16 +220,14 @@ class Stepper:
             self.fopt,
             self.knee,
             *self._rec,
-            0,
+            self.nrec,
             self.h,
             *self._ev,
             0,
         )
         if self.record:
-            rt, ry, rp = self._rec
-            self.parts.append(
-                (rt[:nrec].copy(), ry[:nrec].copy(), rp[:nrec].copy(), np.full(nrec, self.step))
-            )
+            self.spans.append((self.step, nrec - self.nrec))
+            self.nrec = nrec
         if nev:
             self.events.append(
                 (self._ev[0][0], int(self._ev[1][0]), self.step, self._ev[2][0].copy())
@@ -246,9 +254,9 @@ class Stepper:
         the engine and floor are shared, everything an ``advance`` changes is copied."""
         other = copy.copy(self)
         other.y, other.par, other.fopt = self.y.copy(), self.par.copy(), self.fopt.copy()
-        other._rec = tuple(a.copy() for a in self._rec)
+        other._rec = tuple(a.copy() for a in self._rec)  # the samples so far: O(walk)
         other._ev = tuple(a.copy() for a in self._ev)
-        other.parts = list(self.parts)
+        other.spans = list(self.spans)
         other.events = list(self.events)
         other.step_par = [a.copy() for a in self.step_par]
         other.step_actions = [a.copy() for a in self.step_actions]
@@ -264,11 +272,10 @@ class Stepper:
         """What was walked so far, as a ``Walk``."""
         n = self.step + (0 if self.code == hy.OK else 1)
         n = max(1, min(n, len(self.step_par)))
-        if self.parts:
-            st, sy, sp, ss = (np.concatenate(x) for x in zip(*self.parts, strict=True))
-        else:
-            st, sy = np.zeros(0), np.zeros((0, m.N_Y))
-            sp, ss = np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+        k = self.nrec
+        st, sy, sp = self._rec[0][:k], self._rec[1][:k], self._rec[2][:k]
+        spans = np.array(self.spans or [(0, 0)], dtype=np.int64)
+        ss = np.repeat(spans[:, 0], spans[:, 1])
         ev = self.events
         return Walk(
             samples_t=st,
@@ -356,55 +363,71 @@ class Expanded:
     ev_qd: np.ndarray
 
 
-@njit(cache=True)
+@compiled
 def _expand_samples(
-    ys: np.ndarray, which: np.ndarray, phases: np.ndarray, pars: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """q, q̇, ground force (F_x, N) and energies of every sample, compiled: sample i in the
-    phase whose parameters are ``pars[which[i]]``."""
+    ys: np.ndarray,
+    which: np.ndarray,
+    phases: np.ndarray,
+    pars: np.ndarray,
+    seg_act: np.ndarray,
+    seg_foot: np.ndarray,
+    seg_leg: np.ndarray,
+) -> tuple[np.ndarray, ...]:
+    """Every sample's row of q, q̇, ground force (F_x, N), energies, actuator settings,
+    foothold and stance leg, compiled, in one pass: sample i lies in segment ``which[i]`` (one
+    phase of one step), whose parameters, settings, foothold and leg are the ``seg_*`` rows."""
     n = ys.shape[0]
-    q = np.zeros((n, 6))
-    qd = np.zeros((n, 6))
-    force = np.zeros((n, 2))
-    energy = np.zeros((n, 4))
+    q = np.empty((n, 6))
+    qd = np.empty((n, 6))
+    force = np.empty((n, 2))
+    energy = np.empty((n, 4))
+    act = np.empty((n, 6))
+    foot = np.empty((n, 2))
+    legs = np.empty(n, dtype=np.int64)
+    wk = np.empty(m.WK)
     for i in range(n):
-        y, par = ys[i], pars[which[i]]
-        qi, qdi = m.full_state(y, par)
-        q[i] = qi
-        qd[i] = qdi
+        y = ys[i]
+        k = which[i]
         locked = phases[i] == 3 or abs(y[2] - y[1]) < 1e-14
-        fx, fy, _ = m.ground_force(y, par, m.KNEE_LOCKED if locked else m.KNEE_FREE)
-        force[i, 0] = fx
-        force[i, 1] = fy
-        kin, pot, spr = m.energy(y, par)
-        energy[i, 0] = kin
-        energy[i, 1] = pot
-        energy[i, 2] = spr
-        energy[i, 3] = y[6]
-    return q, qd, force, energy
+        knee = m.KNEE_LOCKED if locked else m.KNEE_FREE
+        m.sample_into(y, pars[k], knee, wk, q, qd, force, energy, i)
+        for j in range(6):
+            act[i, j] = seg_act[k, j]
+        foot[i, 0] = seg_foot[k, 0]
+        foot[i, 1] = seg_foot[k, 1]
+        legs[i] = seg_leg[k]
+    return q, qd, force, energy, act, foot, legs
 
 
 def expand(walk: Walk) -> Expanded:
     """Full q, q̇, ground force, actuator settings and energies at every sample and event.
 
     The per-sample work runs compiled over all samples at once; Python only builds each
-    (step, phase)'s parameters, once."""
-    n = walk.samples_t.size
+    segment's (one phase of one step) parameters, once."""
     steps = walk.samples_step.astype(np.int64)
     phases = walk.samples_phase.astype(np.int64)
-    keys, which = np.unique(steps * 3 + phases - 1, return_inverse=True)
-    pars = np.array([phase_par(walk, int(key // 3), int(key % 3) + 1) for key in keys])
-    if n:
-        q, qd, force, energy = _expand_samples(
+    if steps.size:
+        # the samples run in time order, so each (step, phase) is one run of equal keys
+        keys = steps * 3 + phases - 1
+        first = np.r_[True, keys[1:] != keys[:-1]]
+        which = np.cumsum(first) - 1
+        seg_step, seg_phase = steps[first], phases[first]
+        pars = np.array(
+            [phase_par(walk, int(k), int(p)) for k, p in zip(seg_step, seg_phase, strict=True)]
+        )
+        seg_act = np.asarray(walk.step_actions, dtype=np.float64)[seg_step, seg_phase - 1]
+        heights = np.asarray(walk.heights, dtype=np.float64)
+        seg_foot = np.column_stack([[_contact_x(p) for p in pars], heights[seg_step + 1]])
+        seg_leg = np.asarray(walk.step_stance, dtype=np.int64)[seg_step]
+        q, qd, force, energy, act, foot, legs = _expand_samples(
             np.ascontiguousarray(walk.samples_y, dtype=np.float64),
-            which.astype(np.int64).ravel(),
+            which,
             phases,
             pars,
+            np.ascontiguousarray(seg_act),
+            np.ascontiguousarray(seg_foot),
+            seg_leg,
         )
-        act = np.asarray(walk.step_actions)[steps, phases - 1]
-        contact_x = np.array([_contact_x(p) for p in pars])
-        foot = np.column_stack([contact_x[which.ravel()], np.asarray(walk.heights)[steps + 1]])
-        legs = np.asarray(walk.step_stance, dtype=np.int64)[steps]
     else:
         q, qd, act = np.zeros((0, 6)), np.zeros((0, 6)), np.zeros((0, 6))
         force, foot, energy = np.zeros((0, 2)), np.zeros((0, 2)), np.zeros((0, 4))

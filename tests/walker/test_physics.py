@@ -259,7 +259,8 @@ def test_ground_force_is_recorded_and_physical(paper):
 
 def test_expand_compiled_over_all_samples_equals_the_model_sample_by_sample():
     """expand builds each (step, phase)'s parameters once and runs the samples compiled; an
-    oracle per sample through the model's own functions must agree bit for bit."""
+    oracle per sample through the model's own functions must agree bit for bit, and the
+    energies (which reuse the dynamics' cosines, cos(θi − θj) = ci cj + si sj) to rounding."""
     from conftest import experiment
 
     from pdwctl.run import run_simulation
@@ -278,7 +279,7 @@ def test_expand_compiled_over_all_samples_equals_the_model_sample_by_sample():
         np.testing.assert_array_equal(ex.q[i], q)
         np.testing.assert_array_equal(ex.qd[i], qd)
         np.testing.assert_array_equal(ex.ground_force[i], [fx, fy])
-        np.testing.assert_array_equal(ex.energy[i], [*m.energy(y, par), y[6]])
+        np.testing.assert_allclose(ex.energy[i], [*m.energy(y, par), y[6]], rtol=1e-13, atol=1e-13)
         np.testing.assert_array_equal(ex.actuators[i], walk.step_actions[k][p - 1])
         np.testing.assert_array_equal(ex.foothold[i], [_contact_x(par), walk.heights[k + 1]])
         assert ex.stance_leg[i] == walk.step_stance[k]
