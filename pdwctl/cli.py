@@ -806,13 +806,28 @@ def emulate(
     speed: Annotated[
         float, typer.Option(min=0.01, help="TELEMETRY's device time per wall-clock second.")
     ] = 1.0,
+    firmware: Annotated[
+        bool,
+        typer.Option(
+            "--firmware",
+            help="Run the C firmware (pdwctl/deploy/firmware, built once with the system C "
+            "compiler) as the device, behind the same faults, instead of the Python device.",
+        ),
+    ] = False,
 ) -> None:
     """The device side of docs/protocol.md on a pseudo-terminal, with fault injection."""
     from .deploy.device import Device, Faults, Flash
-    from .deploy.emulator import serve
+    from .deploy.emulator import serve, serve_firmware
 
     exp = config.load_experiment(experiment) if experiment else None
     faults = Faults(set(drop or ()), set(corrupt or ()), delay, cut_after, silent)
+    if firmware:
+        from .deploy.native import host_firmware
+
+        host_firmware()  # built (or found) before the link appears
+        typer.echo(f"emulating the controller at {link} with the C firmware", err=True)
+        serve_firmware(link, faults, flash_file, stop_after=duration, experiment=exp, speed=speed)
+        return
     typer.echo(f"emulating the controller at {link}", err=True)
     device = Device(Flash(path=flash_file))
     serve(link, faults, device, stop_after=duration, experiment=exp, speed=speed)

@@ -11,6 +11,7 @@ PdwctlError
 ├── ImageError           bytes that are not a valid controller image, or values it cannot hold
 ├── RunsFailedError      some runs of a sweep or a reproduction failed
 ├── WriteError           a result that could not be written (disk full); the old file kept
+├── FirmwareBuildError   the C firmware could not be built (no C compiler, or it failed)
 └── LinkError            the serial link (deploy, flash, monitor)
     ├── NoAnswerError
     ├── VerifyMismatchError
@@ -87,6 +88,12 @@ class WriteError(PdwctlError):
     exit_code = 8
 
 
+class FirmwareBuildError(PdwctlError):
+    """``emulate --firmware``: no C compiler, or the firmware did not compile."""
+
+    exit_code = 9
+
+
 class LinkError(PdwctlError):
     """A serial-link failure; each kind has its own exit code and says what to check."""
 
@@ -136,6 +143,8 @@ EXIT_CODES: dict[int, str] = {
     "the message say which)",
     WriteError.exit_code: "a result could not be written (disk full, I/O error); the old file "
     "is kept and no temporary file is left",
+    FirmwareBuildError.exit_code: "emulate --firmware: no C compiler on PATH (cc or gcc), or "
+    "the firmware did not compile (the compiler's first error is shown)",
     NoAnswerError.exit_code: "the device did not answer, or the line dropped",
     VerifyMismatchError.exit_code: "the device's CRC or read-back differs from the image",
     VersionRefusedError.exit_code: "the device refused the image's format version",

@@ -9,6 +9,7 @@ import signal
 import threading
 import time
 import tty
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -39,20 +40,12 @@ def serve(
     device = device or Device()
     experiment = experiment or load_experiment(bundled_experiment("paper-flat"))
     walks: dict[bytes, dict[str, Any]] = {}
-    main = threading.current_thread() is threading.main_thread()
-    previous = signal.signal(signal.SIGTERM, _exit_on_sigterm) if main else None
-    master, slave = os.openpty()
-    tty.setraw(slave)
-    name = os.ttyname(slave)
-    with contextlib.suppress(FileNotFoundError):
-        link.unlink()
-    link.symlink_to(name)
     reader = fr.FrameReader()
     received = 0
     requests = 0
     t0 = time.monotonic()
     stream: dict[str, Any] | None = None
-    try:
+    with _pty_at(link) as master:
         while (stop_after is None or time.monotonic() - t0 < stop_after) and not (
             stop is not None and stop.is_set()
         ):
@@ -81,6 +74,23 @@ def serve(
                 if faults.delay:
                     time.sleep(faults.delay)
                 os.write(master, reply)
+    return device
+
+
+@contextlib.contextmanager
+def _pty_at(link: Path) -> Iterator[int]:
+    """A raw pty whose slave is symlinked at ``link``; the link goes at the end, SIGTERM
+    included (in the main thread)."""
+    main = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, _exit_on_sigterm) if main else None
+    master, slave = os.openpty()
+    tty.setraw(slave)
+    name = os.ttyname(slave)
+    with contextlib.suppress(FileNotFoundError):
+        link.unlink()
+    link.symlink_to(name)
+    try:
+        yield master
     finally:
         if main:
             signal.signal(signal.SIGTERM, previous)
@@ -88,7 +98,95 @@ def serve(
             link.unlink()
         os.close(master)
         os.close(slave)
-    return device
+
+
+def serve_firmware(
+    link: Path,
+    faults: Faults,
+    flash: Path | None = None,
+    stop_after: float | None = None,
+    experiment: Any = None,
+    speed: float = 1.0,
+) -> None:
+    """``serve`` with the C firmware as the device: its host build (``native.host_firmware``)
+    runs behind a proxy on the line that applies the same faults, counting requests and
+    replies as ``serve`` does. For TELEMETRY the proxy simulates the robot walking the
+    device's active image (read from the shared flash file with the boot rule both devices
+    follow) and hands the walk to the firmware as its sensors (``telemetry.robot_table``);
+    the firmware evaluates the policy itself."""
+    import subprocess
+    import tempfile
+
+    from ..config import bundled_experiment, load_experiment
+    from . import telemetry
+    from .device import Flash
+    from .host import TELEMETRY_PAYLOAD
+    from .native import host_firmware
+
+    binary = host_firmware()
+    experiment = experiment or load_experiment(bundled_experiment("paper-flat"))
+    with tempfile.TemporaryDirectory(prefix="pdwctl-firmware-") as tmp:
+        flash_file = flash if flash is not None else Path(tmp) / "flash.bin"
+        cmd = [str(binary), "--flash", str(flash_file), "--robot", tmp, "--speed", repr(speed)]
+        proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, bufsize=0)
+        to_device, from_device = proc.stdin.fileno(), proc.stdout.fileno()  # type: ignore[union-attr]
+        walked: set[int] = set()
+
+        def walk_for_active_image() -> None:
+            """The recorded walk of the image the firmware boots, if not written yet."""
+            image = Device(Flash(path=flash_file)).active_image()
+            crc = int.from_bytes(image[-4:], "little") if image else None  # the trailer
+            if crc is None or crc in walked:
+                return
+            walked.add(crc)
+            table = telemetry.robot_table(telemetry.walk_samples(experiment, image), crc)
+            part = Path(tmp) / f".robot-{crc:08x}.part"
+            part.write_bytes(table)
+            part.replace(Path(tmp) / f"robot-{crc:08x}.bin")
+
+        requests, replies, received = fr.FrameReader(), fr.FrameReader(), 0
+        answered = 0
+        t0 = time.monotonic()
+        try:
+            with _pty_at(link) as master:
+                while stop_after is None or time.monotonic() - t0 < stop_after:
+                    ready, _, _ = select.select([master, from_device], [], [], 0.2)
+                    if master in ready:
+                        try:
+                            data = os.read(master, 4096)
+                        except OSError:  # no host attached yet
+                            time.sleep(0.05)
+                            data = b""
+                        if faults.cut_after is not None:
+                            data = data[: max(0, faults.cut_after - received)]
+                        received += len(data)
+                        if data:
+                            os.write(to_device, data)
+                        for frame in requests.feed(data):
+                            if frame.cmd == fr.TELEMETRY and frame.payload not in (b"", b"\0\0"):
+                                threading.Thread(target=walk_for_active_image, daemon=True).start()
+                    if from_device in ready:
+                        data = os.read(from_device, 4096)
+                        if not data:
+                            raise RuntimeError(f"the C firmware stopped (exit {proc.wait()})")
+                        for frame in replies.feed(data):
+                            out = fr.encode_frame(frame.cmd, frame.seq, frame.payload)
+                            streamed = (
+                                frame.cmd == fr.TELEMETRY | fr.REPLY
+                                and len(frame.payload) == TELEMETRY_PAYLOAD
+                            )
+                            if not streamed:
+                                answered += 1
+                                if faults.silent or answered in faults.drop:
+                                    continue
+                                if answered in faults.corrupt:
+                                    out = out[:-1] + bytes([out[-1] ^ 0xFF])
+                                if faults.delay:
+                                    time.sleep(faults.delay)
+                            os.write(master, out)
+        finally:
+            proc.terminate()
+            proc.wait()
 
 
 def _exit_on_sigterm(signum: int, frame: Any) -> None:

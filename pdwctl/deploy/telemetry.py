@@ -3,6 +3,11 @@
 Payload (docs/protocol.md): time ms u32, phase u8, stance leg u8, φ1 φ3 φ4 (Q10), foot switches
 u8 (bit 0 leg 0, bit 1 leg 1), then k and φ̄ applied to the 3 actuators as 6 × Q10 in the
 action vector's order [k1, k3, k4, φ̄1, φ̄3, φ̄4].
+
+The device reads its joints in Q16 and reports them in Q10, rounded as its policy rounds
+(add half, shift). ``robot_table`` writes the same walk as the C device's host port reads
+its sensors (firmware/hal_host.c), a row per millisecond of stream time, so that the C
+firmware and this emulator stream the same frames.
 """
 
 from __future__ import annotations
@@ -14,9 +19,9 @@ import numpy as np
 
 from ..config import Experiment
 from ..walker import hybrid as hy
-from ..walker.simulate import Engine, expand, simulate
+from ..walker.simulate import Engine, expand, section_of, simulate
 from ..walker.terrain import Terrain
-from .fixed import ONE, FixedPointController, _sensor, float_policy
+from .fixed import ONE, FixedPointController, _rshift_round, _sat16, _sensor, float_policy
 from .image import controller_of, decode
 
 
@@ -31,7 +36,17 @@ def walk_samples(
     experiment's floor by default): in the device's integers, or (``"float"``) the same tables
     in double precision — the simulation a telemetry record is drawn beside."""
     ctrl = controller_of(decode(image))
-    policy = FixedPointController(ctrl).policy() if arithmetic == "device" else float_policy(ctrl)
+    events: list[tuple[int, list[int]]] = []  # (phase, section state in Q16) of each event
+    if arithmetic == "device":
+        fixed = FixedPointController(ctrl)
+
+        def policy(step: int, phase: int, y: np.ndarray, par: np.ndarray) -> np.ndarray:
+            measured = fixed.read(section_of(y))
+            events.append((phase, measured))
+            return fixed.action_raw(phase, measured) / ONE
+
+    else:
+        policy = float_policy(ctrl)
     engine = Engine(exp.to_walker(), exp.to_settings())
     start = np.asarray(ctrl.gait_state[0], dtype=float)
     floor = terrain if terrain is not None else exp.terrain.to_terrain()
@@ -40,6 +55,9 @@ def walk_samples(
     q = ex.q
     phi = np.c_[q[:, 5] - q[:, 2], q[:, 5] - q[:, 3], q[:, 4] - q[:, 3]]
     switches = np.where(ex.stance_leg == 0, 1, 2).astype(np.uint8)
+    # each phase run is one event's (the policy is asked once per phase, at its start)
+    keys = walk.samples_step.astype(np.int64) * 3 + walk.samples_phase
+    event = np.cumsum(np.r_[True, keys[1:] != keys[:-1]]) - 1 if keys.size else keys
     return {
         "t": ex.t,
         "phase": ex.phase,
@@ -48,7 +66,15 @@ def walk_samples(
         "switches": switches,
         "actuators": ex.actuators,
         "heel_strikes": walk.ev_t[walk.ev_kind == hy.EV_C],
+        "event": event,
+        "event_phase": np.array([e[0] for e in events], dtype=np.int64),
+        "event_section": np.array([e[1] for e in events], dtype=np.int64).reshape(-1, 4),
     }
+
+
+def _joints_q10(phi: np.ndarray) -> list[int]:
+    """The joints as the device reports them: read in Q16, then Q10 rounded (add half, shift)."""
+    return [_sat16(_rshift_round(_sensor(float(v), 16, 32), 6)) for v in phi]
 
 
 def _index(samples: dict[str, np.ndarray], t: np.ndarray | float) -> np.ndarray:
@@ -65,7 +91,7 @@ def at(samples: dict[str, np.ndarray], t: np.ndarray) -> dict[str, np.ndarray]:
 def payload(samples: dict[str, np.ndarray], t: float) -> bytes:
     """The telemetry payload at time t (the last sample at or before it)."""
     i = int(_index(samples, t))
-    vals = [_sensor(float(v)) for v in samples["phi"][i]]
+    vals = _joints_q10(samples["phi"][i])
     acts = [_sensor(float(v)) for v in samples["actuators"][i]]
     return struct.pack(
         "<IBB3hB6h",
@@ -88,3 +114,33 @@ def parse(data: bytes) -> dict[str, object]:
         "switches": v[6],
         "actuators": np.array(v[7:13]) / ONE,
     }
+
+
+ROBOT_MAGIC = b"PDWR"
+ROBOT_VERSION = 1
+ROBOT_ROW = struct.Struct("<BBBBI3i4i")  # hal_host.c's row: 36 bytes
+
+
+def robot_table(samples: dict[str, np.ndarray], image_crc: int) -> bytes:
+    """The walk as the C device's host port reads its sensors (firmware/hal_host.c): a
+    16-byte header (``PDWR``, version 1, the image's CRC-32, the row count), then one row
+    per millisecond of stream time m, the sample in force at m / 1000 s as ``payload``
+    takes it: phase, stance leg, switches, the phase its event started, the event's index,
+    the joints in Q16 and the event's section state in Q16 (the policy's input)."""
+    n = int(np.floor(samples["t"][-1] * 1000.0)) + 2  # the last row holds for ever after
+    idx = _index(samples, np.arange(n) / 1000.0)
+    rows = [struct.pack("<4sIII", ROBOT_MAGIC, ROBOT_VERSION, image_crc, n)]
+    for i in idx:
+        k = int(samples["event"][i])
+        rows.append(
+            ROBOT_ROW.pack(
+                int(samples["phase"][i]),
+                int(samples["stance_leg"][i]),
+                int(samples["switches"][i]),
+                int(samples["event_phase"][k]),
+                k,
+                *(_sensor(float(v), 16, 32) for v in samples["phi"][i]),
+                *(int(v) for v in samples["event_section"][k]),
+            )
+        )
+    return b"".join(rows)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import shutil
 import struct
 import subprocess
 import sys
@@ -45,30 +46,51 @@ def images(tmp_path_factory):
     return out
 
 
-def emulator(tmp_path: Path, *args: str) -> tuple[subprocess.Popen, Path]:
-    link = tmp_path / "tty"
-    proc = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "pdwctl",
-            "emulate",
-            "--link",
-            str(link),
-            "--flash",
-            str(tmp_path / "flash.bin"),
-            *args,
-        ],
-        cwd=ROOT,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
-    # the link appears once the emulator has loaded the simulator: a cold start can take a
-    # while on a loaded machine, so wait for the link (or the process's end), not for a time
-    while not link.exists() and proc.poll() is None:
-        time.sleep(0.05)
-    assert link.exists(), proc.stderr.read()
-    return proc, link
+CC = shutil.which("cc") or shutil.which("gcc")
+
+
+@pytest.fixture(
+    params=[
+        "python",
+        pytest.param(
+            "c", marks=pytest.mark.skipif(CC is None, reason="no C compiler: no C device to run")
+        ),
+    ]
+)
+def emulator(request):
+    """`pdwctl emulate` as a subprocess, for each device: the Python emulator and the C
+    firmware (``--firmware``, its host build behind the same fault proxy). Called as
+    ``emulator(tmp_path, *options)``; returns the process and its link."""
+
+    def start(tmp_path: Path, *args: str) -> tuple[subprocess.Popen, Path]:
+        link = tmp_path / "tty"
+        firmware = ["--firmware"] if request.param == "c" else []
+        proc = subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "pdwctl",
+                "emulate",
+                "--link",
+                str(link),
+                "--flash",
+                str(tmp_path / "flash.bin"),
+                *firmware,
+                *args,
+            ],
+            cwd=ROOT,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        # the link appears once the emulator has loaded the simulator: a cold start can take
+        # a while on a loaded machine, so wait for the link (or the process's end), not a time
+        while not link.exists() and proc.poll() is None:
+            time.sleep(0.05)
+        assert link.exists(), proc.stderr.read()
+        return proc, link
+
+    start.device = request.param
+    return start
 
 
 def hello(link: Path) -> dict:
@@ -79,7 +101,7 @@ def hello(link: Path) -> dict:
         port.close()
 
 
-def test_deploy_reads_back_identical_and_becomes_active(tmp_path, images):
+def test_deploy_reads_back_identical_and_becomes_active(tmp_path, images, emulator):
     proc, link = emulator(tmp_path)
     try:
         result = CliRunner().invoke(app, ["deploy", str(images[0][0]), "--port", str(link)])
@@ -92,7 +114,7 @@ def test_deploy_reads_back_identical_and_becomes_active(tmp_path, images):
         proc.kill()
 
 
-def test_a_corrupted_reply_costs_exactly_one_retry(tmp_path, images):
+def test_a_corrupted_reply_costs_exactly_one_retry(tmp_path, images, emulator):
     proc, link = emulator(tmp_path, "--corrupt", "3")
     try:
         img = tmp_path / "a.pdwc"
@@ -104,7 +126,7 @@ def test_a_corrupted_reply_costs_exactly_one_retry(tmp_path, images):
         proc.kill()
 
 
-def test_a_silent_device_fails_after_waiting_out_every_timeout(tmp_path, images):
+def test_a_silent_device_fails_after_waiting_out_every_timeout(tmp_path, images, emulator):
     proc, link = emulator(tmp_path, "--silent")
     try:
         img = tmp_path / "a.pdwc"
@@ -142,7 +164,7 @@ def flash_cli(image: Path, link: Path, *extra: str):
 
 
 @pytest.mark.slow
-def test_an_upload_cut_anywhere_leaves_the_previous_image(tmp_path, images):
+def test_an_upload_cut_anywhere_leaves_the_previous_image(tmp_path, images, emulator):
     """Emulator subprocesses sharing one flash file: flash A, then cut B's upload at every
     frame boundary and inside every frame; after each cut the device boots A."""
     (_, a), (_, b) = images
@@ -177,7 +199,7 @@ def test_an_upload_cut_anywhere_leaves_the_previous_image(tmp_path, images):
         proc.kill()
 
 
-def test_a_lost_reply_is_resent_with_the_same_seq_and_executed_once(tmp_path, images):
+def test_a_lost_reply_is_resent_with_the_same_seq_and_executed_once(tmp_path, images, emulator):
     """The reply to the first DATA is dropped: the host resends the same seq and the device
     answers from its cache; executing DATA twice would break the in-order offsets."""
     proc, link = emulator(tmp_path, "--drop", "3")
@@ -206,6 +228,27 @@ def test_the_device_refuses_an_unknown_format_major(tmp_path, images):
     assert result.exit_code == ImageError.exit_code and "format 2" in result.stderr
 
 
+def test_either_device_refuses_an_unknown_format_major_over_the_line(tmp_path, images, emulator):
+    """An image of format major 2 with valid CRCs, sent past the host's own check: the device
+    refuses it at COMMIT (VERSION), and keeps running what it ran (nothing)."""
+    image = bytearray(images[0][1])
+    image[4] = 2
+    struct.pack_into("<H", image, 28, crc16_ccitt_false(bytes(image[:28])))
+    struct.pack_into("<I", image, len(image) - 4, crc32(bytes(image[:-4])))
+    proc, link = emulator(tmp_path)
+    try:
+        port = open_port(str(link), 115200, 1.0)
+        try:
+            with pytest.raises(VersionRefusedError):
+                Host(port).flash(bytes(image), check=False)
+        finally:
+            port.close()
+        info = hello(link)
+        assert info["active"] == 0xFF and info["slots"][0]["committed"] == 0
+    finally:
+        proc.kill()
+
+
 def test_a_repeated_seq_is_answered_from_cache_not_executed_again(tmp_path, images):
     dev = Device()
     begin = fr.encode_frame(fr.BEGIN, 7, struct.pack("<II", len(images[0][1]), 0))
@@ -223,12 +266,12 @@ def test_a_repeated_seq_is_answered_from_cache_not_executed_again(tmp_path, imag
     assert HEADER_SIZE == 32
 
 
-def test_monitor_records_the_q10_policy_walking(tmp_path, walking_policy):
+def test_monitor_records_the_q10_policy_walking(tmp_path, walking_policy, emulator):
     """Through the CLI and a pty: deploy a FAL policy, record TELEMETRY with the image the
     device runs, and the stream is the walk of that image's integer policy (to telemetry's
     own Q10 rounding); `plot` draws it beside the float simulation."""
     from pdwctl.config import load_experiment
-    from pdwctl.deploy.telemetry import at, walk_samples
+    from pdwctl.deploy.telemetry import at, parse, payload, walk_samples
 
     proc, link = emulator(tmp_path, "--speed", "10")
     try:
@@ -253,16 +296,26 @@ def test_monitor_records_the_q10_policy_walking(tmp_path, walking_policy):
         assert f.attrs["kind"] == "telemetry" and "robot:" in f.attrs["config_yaml"]
         g = f["telemetry"]
         t, phi, phase = g["t"][()], g["phi"][()], g["phase"][()]
+        actuators = g["actuators"][()]
         image = bytes(g["image"][()])
     assert decode(image).generation == 1  # the image the device runs, read back
     assert t.size == 600 and t[-1] == pytest.approx(5.99)  # the duration asked for, every frame
     np.testing.assert_allclose(np.diff(t), 0.01, atol=1e-9)
-    sim = walk_samples(load_experiment(EXPERIMENTS / "paper-flat.yaml"), image, 12)
+    exp = load_experiment(EXPERIMENTS / "paper-flat.yaml")
+    sim = walk_samples(exp, image, 12)
     ten = t < sim["heel_strikes"][9]
     assert t[0] == 0.0 and ten.sum() > 400  # 10 steps of a ~0.59 s gait at 10 ms
     ref = at(sim, t[ten])
     np.testing.assert_array_equal(phase[ten], ref["phase"])
-    np.testing.assert_allclose(phi[ten], ref["phi"], atol=0.5 / 1024 + 1e-12)
+    # the joints are read in Q16 and reported in Q10: within half a Q10 step and a Q16 one
+    np.testing.assert_allclose(phi[ten], ref["phi"], atol=0.5 / 1024 + 0.5 / 65536 + 1e-12)
+    # bit for bit the Python emulator's stream of this image and floor, from either device:
+    # from the C firmware, its own policy (pdw_fis) and packing (pdw_telemetry)
+    stream = [parse(payload(walk_samples(exp, image), float(x))) for x in t]
+    np.testing.assert_array_equal(phase, [r["phase"] for r in stream])
+    np.testing.assert_array_equal(phi, np.array([r["phi"] for r in stream]))
+    np.testing.assert_array_equal(actuators, np.array([r["actuators"] for r in stream]))
+    assert len({tuple(r["actuators"]) for r in stream}) > 6  # the policy acts, event by event
     figs = tmp_path / "figs"
     assert CliRunner().invoke(app, ["plot", str(out), "-o", str(figs)]).exit_code == 0
     assert (figs / "telemetry.png").stat().st_size > 10_000
@@ -329,7 +382,7 @@ def test_plot_of_a_record_without_frames_is_an_error(tmp_path):
     assert not (tmp_path / "figs" / "telemetry.png").exists()
 
 
-def test_a_killed_emulators_link_gets_a_hint_not_a_doubled_errno(tmp_path, images):
+def test_a_killed_emulators_link_gets_a_hint_not_a_doubled_errno(tmp_path, images, emulator):
     import signal as sig
 
     proc, link = emulator(tmp_path)
@@ -346,7 +399,7 @@ def test_a_killed_emulators_link_gets_a_hint_not_a_doubled_errno(tmp_path, image
     assert "pdwctl emulate --link" in message and message.count("Errno") == 0
 
 
-def test_a_terminated_emulator_removes_its_link(tmp_path):
+def test_a_terminated_emulator_removes_its_link(tmp_path, emulator):
     proc, link = emulator(tmp_path)
     proc.terminate()
     assert proc.wait(timeout=60) == 0

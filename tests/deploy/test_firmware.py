@@ -22,6 +22,7 @@ FIRMWARE = ROOT / "pdwctl" / "deploy" / "firmware"
 HARNESS = ROOT / "tests" / "deploy" / "firmware" / "store_harness.c"
 CC = shutil.which("cc") or shutil.which("gcc")
 STRICT = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic"]
+CORE = ("pdw_device.c", "pdw_store.c", "pdw_proto.c", "pdw_telemetry.c", "pdw_fis.c")
 
 pytestmark = pytest.mark.skipif(CC is None, reason="no C compiler on this machine")
 
@@ -70,7 +71,7 @@ def images(tmp_path_factory) -> tuple[Path, Path]:
 
 
 def test_the_core_compiles_clean_as_c99_file_by_file(tmp_path):
-    for source in ("pdw_store.c", "pdw_proto.c", "pdw_telemetry.c", "pdw_fis.c"):
+    for source in (*CORE, "hal_host.c"):
         subprocess.run(
             [
                 CC,
@@ -92,12 +93,12 @@ def test_the_lf2407a_skeleton_builds_with_the_core_against_its_host_stub(tmp_pat
     main = tmp_path / "main.c"
     main.write_text(
         "#include <stdint.h>\n"
-        "void lf2407a_start(void);\nvoid lf2407a_sci_received(uint8_t);\n"
-        "void lf2407a_millisecond(uint32_t);\n"
-        "int main(void) { lf2407a_start(); lf2407a_sci_received(0xA5u);"
-        " lf2407a_millisecond(20u); return 0; }\n"
+        "void lf2407a_start(uint32_t);\nvoid lf2407a_sci_received(uint8_t);\n"
+        "void lf2407a_millisecond(void);\n"
+        "int main(void) { lf2407a_sci_received(0xA5u); lf2407a_millisecond();"
+        " lf2407a_start(3u); return 0; }\n"
     )
-    sources = ["pdw_store.c", "pdw_proto.c", "pdw_telemetry.c", "pdw_fis.c", "hal_lf2407a.c"]
+    sources = [*CORE, "hal_lf2407a.c"]
     out = tmp_path / "skeleton"
     subprocess.run(
         [
@@ -286,3 +287,41 @@ def test_c_telemetry_frames_are_the_emulators_byte_for_byte(tmp_path):
         want.append(fr.encode_frame(fr.TELEMETRY | fr.REPLY, k & 0xFF, payload).hex())
     run = subprocess.run([out], input="\n".join(rows), capture_output=True, text=True, check=True)
     assert run.stdout.split() == want
+
+
+def test_the_host_port_alone_serves_a_pty_and_keeps_its_flash(tmp_path, images):
+    """hal_host.c without pdwctl's proxy: `pdw_host --pty LINK` opens a pty of its own; a host
+    flashes an image through it, and a second run boots it from the flash file."""
+    import time
+
+    from pdwctl.deploy.host import Host, open_port
+    from pdwctl.deploy.native import host_firmware
+
+    binary, link, flash = host_firmware(), tmp_path / "tty", tmp_path / "flash.bin"
+    for run in range(2):
+        proc = subprocess.Popen([str(binary), "--flash", str(flash), "--pty", str(link)])
+        try:
+            while not link.exists() and proc.poll() is None:
+                time.sleep(0.02)
+            port = open_port(str(link), 115200, 1.0)
+            try:
+                host = Host(port)
+                if run == 0:
+                    assert host.flash(images[0].read_bytes())["active"] == 0
+                info = host.hello()
+                assert info["firmware"] == "pdwctl-c 0.1" and info["active"] == 0
+                assert info["slots"][0]["generation"] == 1
+            finally:
+                port.close()
+        finally:
+            proc.terminate()
+            assert proc.wait(timeout=30) == 0
+        assert not link.is_symlink()  # it removes its link on SIGTERM
+
+
+def test_emulate_firmware_without_a_compiler_says_so(tmp_path, monkeypatch):
+    monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))
+    result = CliRunner().invoke(app, ["emulate", "--link", str(tmp_path / "tty"), "--firmware"])
+    assert result.exit_code == 9, result.output
+    assert "no C compiler on PATH" in result.stderr and "Traceback" not in result.output
+    assert not (tmp_path / "tty").exists()

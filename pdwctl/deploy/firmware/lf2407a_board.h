@@ -6,7 +6,7 @@
 
 #include <stdint.h>
 
-#include "pdw_telemetry.h"
+#include "pdw_hal.h"
 
 /* The flash sector that holds image slot 0 or 1. */
 static inline uint16_t board_slot_sector(uint8_t slot)
@@ -46,19 +46,25 @@ static inline void board_sci_send(const uint8_t *data, uint16_t n)
     (void)n; /* FILL IN: queue for the SCI transmitter */
 }
 
-static inline void board_read_sample(uint32_t now_ms, pdw_telemetry_sample *s)
+static inline void board_read_sensors(pdw_hal_sensors *s)
 {
     uint8_t i;
-    s->time_ms = now_ms; /* FILL IN: the rest from QEP, the switches and the servo outputs */
-    s->phase = 1u;
+    s->phase = 1u; /* FILL IN: from the ADC or QEP, the switches and the event latches */
     s->stance_leg = 0u;
     s->switches = 0u;
+    s->event = 0u;
+    s->event_phase = 1u;
     for (i = 0; i < 3u; i++) {
-        s->phi[i] = 0;
+        s->joints_q16[i] = 0;
     }
-    for (i = 0; i < 6u; i++) {
-        s->actuators[i] = 0;
+    for (i = 0; i < 4u; i++) {
+        s->section_q16[i] = 0;
     }
+}
+
+static inline void board_servo(const int16_t action_q10[6])
+{
+    (void)action_q10; /* FILL IN: the PWM compare registers */
 }
 
 #endif

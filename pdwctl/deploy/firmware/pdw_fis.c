@@ -80,3 +80,13 @@ void pdw_action(const pdw_tables *t, int phase, const int32_t theta_q16[4], int1
     a[1] = saturate16(k3 < 0 ? 0 : k3);
     a[5] = saturate16((int32_t)a[5] + u[2]);
 }
+
+void pdw_policy_tables(const pdw_policy *p, pdw_tables *t)
+{
+    t->gait = p->gait;
+    t->partition = p->partition;
+    t->phi_hip = p->phi_hip;
+    t->k_hip = p->k_hip;
+    t->phi_knee = p->phi_knee;
+    t->rules = p->rules;
+}

@@ -32,6 +32,20 @@ typedef struct {
     const uint8_t (*rules)[3];      /* [81][3]: greedy local action index per output */
 } pdw_tables;
 
+/* The tables in RAM, as pdw_store_policy reads them from an image's records (about 360
+ * bytes: the 2407A keeps them in SARAM). */
+typedef struct pdw_policy_s {
+    int16_t gait[3][10];
+    int16_t partition[4][3];
+    int16_t phi_hip[7];
+    int16_t k_hip[7];
+    int16_t phi_knee[3];
+    uint8_t rules[81][3];
+} pdw_policy;
+
+/* The pdw_tables view of a pdw_policy. */
+void pdw_policy_tables(const pdw_policy *p, pdw_tables *t);
+
 /* U (phi_hip, k_hip, phi_knee offsets, Q10) for the state measured at the event that starts
  * phase 1, 2 or 3. */
 void pdw_offsets(const pdw_tables *t, int phase, const int32_t theta_q16[4], int16_t u[3]);

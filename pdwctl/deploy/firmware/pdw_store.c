@@ -2,6 +2,8 @@
  * no buffer of an image's size, so it fits the 2407A's RAM. */
 #include "pdw_store.h"
 
+#include "pdw_fis.h"
+
 #define CHUNK 32u
 
 /* Image record types and the dimensions' offset in the header (docs/protocol.md). */
@@ -250,5 +252,67 @@ int pdw_store_commit(pdw_store *s, uint8_t slot, uint32_t generation)
         return PDW_FLASH_ERR;
     }
     pdw_store_boot(s);
+    return PDW_OK;
+}
+
+/* n Q10 values of a record's payload at offset at into out. */
+static int read_q10(uint8_t slot, uint32_t at, int16_t *out, uint16_t n)
+{
+    uint8_t b[2];
+    uint16_t i;
+    for (i = 0; i < n; i++) {
+        if (pdw_hal_flash_read(slot, at + 2u * i, b, 2) != 0) {
+            return -1;
+        }
+        out[i] = (int16_t)le16(b);
+    }
+    return 0;
+}
+
+int pdw_store_policy(uint8_t slot, struct pdw_policy_s *p)
+{
+    pdw_slot_info info = pdw_store_slot(slot);
+    uint8_t dims[8], head[4];
+    uint32_t at = PDW_HEADER_SIZE, end;
+    if (!info.valid) {
+        return PDW_BAD_IMAGE;
+    }
+    if (pdw_hal_flash_read(slot, DIMS_AT, dims, 8) != 0) {
+        return PDW_FLASH_ERR;
+    }
+    if (dims[4] != 7u || dims[5] != 7u || dims[6] != 3u) {
+        return PDW_BAD_IMAGE; /* action sets of other sizes than Table III's */
+    }
+    end = info.size - 4u;
+    while (at < end) { /* records_ok has checked every header and length */
+        uint16_t length;
+        int bad = 0;
+        if (pdw_hal_flash_read(slot, at, head, 4) != 0) {
+            return PDW_FLASH_ERR;
+        }
+        length = le16(head + 2);
+        switch (head[0]) {
+        case REC_GAIT:
+            bad = read_q10(slot, at + 4u, &p->gait[0][0], 30);
+            break;
+        case REC_PARTITION:
+            bad = read_q10(slot, at + 4u, &p->partition[0][0], 12);
+            break;
+        case REC_ACTIONS:
+            bad = read_q10(slot, at + 4u, p->phi_hip, 7) ||
+                  read_q10(slot, at + 18u, p->k_hip, 7) ||
+                  read_q10(slot, at + 32u, p->phi_knee, 3);
+            break;
+        case REC_RULES:
+            bad = pdw_hal_flash_read(slot, at + 4u, &p->rules[0][0], 243);
+            break;
+        default: /* CALIBRATION is the port's, and unknown records are skipped */
+            break;
+        }
+        if (bad) {
+            return PDW_FLASH_ERR;
+        }
+        at += 4u + length;
+    }
     return PDW_OK;
 }

@@ -69,4 +69,9 @@ int pdw_store_end(pdw_store *s, uint32_t *crc);
 int pdw_store_commit(pdw_store *s, uint8_t slot, uint32_t generation);
 void pdw_store_abort(pdw_store *s);
 
+/* The policy tables of a valid slot's image, read from flash into RAM. PDW_OK, or
+ * PDW_BAD_IMAGE (no valid image, or action sets of other sizes than 7, 7, 3). */
+struct pdw_policy_s;
+int pdw_store_policy(uint8_t slot, struct pdw_policy_s *p);
+
 #endif
