@@ -321,14 +321,19 @@ def test_monitor_records_the_q10_policy_walking(tmp_path, walking_policy, emulat
     assert (figs / "telemetry.png").stat().st_size > 10_000
 
 
-def test_reading_an_erased_slot_is_an_error_not_a_long_read(tmp_path, images):
-    bench = Bench(tmp_path, Faults(), Flash())
-    host = bench.host()
-    host.flash(images[0][1])
-    assert decode(host.read_slot(0)).generation == 1
-    assert host.active_image() == host.read_slot(0)
-    with pytest.raises(DeviceRefusedError, match="slot 1 holds no image"):
-        host.read_slot(1)  # never written: erased flash, 0xFF
+def test_reading_an_erased_slot_is_an_error_not_a_long_read(tmp_path, images, emulator):
+    proc, link = emulator(tmp_path)
+    port = open_port(str(link), 115200, 1.0)
+    try:
+        host = Host(port)
+        host.flash(images[0][1])
+        assert decode(host.read_slot(0)).generation == 1
+        assert host.active_image() == host.read_slot(0)
+        with pytest.raises(DeviceRefusedError, match="slot 1 holds no image"):
+            host.read_slot(1)  # never written: erased flash, 0xFF
+    finally:
+        port.close()
+        proc.kill()
 
 
 def test_telemetry_without_an_image_is_drawn_alone(tmp_path):
