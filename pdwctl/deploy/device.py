@@ -9,6 +9,7 @@ at any byte leaves the previous policy active.
 from __future__ import annotations
 
 import struct
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -63,6 +64,23 @@ class Faults:
     delay: float = 0.0
     cut_after: int | None = None
     silent: bool = False
+
+    def carried(self, data: bytes, received: int) -> bytes:
+        """What of ``data`` reaches the device when ``received`` bytes came before it."""
+        if self.cut_after is None:
+            return data
+        return data[: max(0, self.cut_after - received)]
+
+    def reply(self, k: int, reply: bytes) -> bytes | None:
+        """The reply to request k as the line delivers it (after the delay): None when it is
+        lost, its last byte flipped when corrupted."""
+        if self.silent or k in self.drop:
+            return None
+        if k in self.corrupt:
+            reply = reply[:-1] + bytes([reply[-1] ^ 0xFF])
+        if self.delay:
+            time.sleep(self.delay)
+        return reply
 
 
 class Device:

@@ -58,22 +58,13 @@ def serve(
             except OSError:  # no host attached yet
                 time.sleep(0.05)
                 continue
-            if faults.cut_after is not None:
-                room = faults.cut_after - received
-                if room <= 0:
-                    continue  # the line is cut: nothing more arrives
-                data = data[:room]
+            data = faults.carried(data, received)  # nothing past a cut arrives
             received += len(data)
             for frame in reader.feed(data):
                 requests += 1
-                reply = device.handle(frame)
-                if faults.silent or requests in faults.drop:
-                    continue
-                if requests in faults.corrupt:
-                    reply = reply[:-1] + bytes([reply[-1] ^ 0xFF])
-                if faults.delay:
-                    time.sleep(faults.delay)
-                os.write(master, reply)
+                reply = faults.reply(requests, device.handle(frame))
+                if reply is not None:
+                    os.write(master, reply)
     return device
 
 
@@ -157,8 +148,7 @@ def serve_firmware(
                         except OSError:  # no host attached yet
                             time.sleep(0.05)
                             data = b""
-                        if faults.cut_after is not None:
-                            data = data[: max(0, faults.cut_after - received)]
+                        data = faults.carried(data, received)
                         received += len(data)
                         if data:
                             os.write(to_device, data)
@@ -170,20 +160,16 @@ def serve_firmware(
                         if not data:
                             raise RuntimeError(f"the C firmware stopped (exit {proc.wait()})")
                         for frame in replies.feed(data):
-                            out = fr.encode_frame(frame.cmd, frame.seq, frame.payload)
+                            out: bytes | None = fr.encode_frame(frame.cmd, frame.seq, frame.payload)
                             streamed = (
                                 frame.cmd == fr.TELEMETRY | fr.REPLY
                                 and len(frame.payload) == TELEMETRY_PAYLOAD
                             )
-                            if not streamed:
+                            if not streamed:  # a reply: the k-th answers the k-th request
                                 answered += 1
-                                if faults.silent or answered in faults.drop:
-                                    continue
-                                if answered in faults.corrupt:
-                                    out = out[:-1] + bytes([out[-1] ^ 0xFF])
-                                if faults.delay:
-                                    time.sleep(faults.delay)
-                            os.write(master, out)
+                                out = faults.reply(answered, out)
+                            if out is not None:
+                                os.write(master, out)
         finally:
             proc.terminate()
             proc.wait()
