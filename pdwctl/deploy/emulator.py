@@ -160,16 +160,18 @@ def serve_firmware(
                         if not data:
                             raise RuntimeError(f"the C firmware stopped (exit {proc.wait()})")
                         for frame in replies.feed(data):
-                            out: bytes | None = fr.encode_frame(frame.cmd, frame.seq, frame.payload)
+                            out = fr.encode_frame(frame.cmd, frame.seq, frame.payload)
                             streamed = (
                                 frame.cmd == fr.TELEMETRY | fr.REPLY
                                 and len(frame.payload) == TELEMETRY_PAYLOAD
                             )
                             if not streamed:  # a reply: the k-th answers the k-th request
                                 answered += 1
-                                out = faults.reply(answered, out)
-                            if out is not None:
-                                os.write(master, out)
+                                faulted = faults.reply(answered, out)
+                                if faulted is None:
+                                    continue
+                                out = faulted
+                            os.write(master, out)
         finally:
             proc.terminate()
             proc.wait()
