@@ -6,6 +6,7 @@ import contextlib
 import os
 import select
 import signal
+import sys
 import threading
 import time
 import tty
@@ -130,7 +131,11 @@ def serve_firmware(
             if crc is None or crc in walked:
                 return
             walked.add(crc)
-            table = telemetry.robot_table(telemetry.walk_samples(experiment, image), crc)
+            try:
+                table = telemetry.robot_table(telemetry.walk_samples(experiment, image), crc)
+            except Exception as exc:  # the firmware keeps waiting; say why once, not a trace
+                print(f"emulate: no TELEMETRY walk for image {crc:08x}: {exc}", file=sys.stderr)
+                return
             part = Path(tmp) / f".robot-{crc:08x}.part"
             part.write_bytes(table)
             part.replace(Path(tmp) / f"robot-{crc:08x}.bin")
