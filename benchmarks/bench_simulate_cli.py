@@ -2,7 +2,7 @@
 1 kHz recording, per step (N = 220 minus N = 20, so start-up and compilation cancel), beside
 a hand-written compiled Dormand–Prince step of the closed-form compass at 1e-9, same run.
 
-Run: python benchmarks/bench_simulate_cli.py [--runs 3]
+Run: python benchmarks/bench_simulate_cli.py [--runs 9]
 The issue's bar: the CLI's per-step cost within 10× of the hand-written step.
 """
 
@@ -24,7 +24,7 @@ sys.path.insert(0, str(ROOT / "tests"))
 import closed_form_compass as cf  # noqa: E402
 
 
-def cli_seconds(pdwctl: str, steps: int, out: Path, runs: int) -> float:
+def cli_seconds(pdwctl: str, steps: int, out: Path, runs: int) -> list[float]:
     cmd = [pdwctl, "simulate", "compass-gait", "--steps", str(steps), "-o", str(out)]
     subprocess.run(cmd, capture_output=True, check=True)  # compile / load the cache
     times = []
@@ -32,7 +32,7 @@ def cli_seconds(pdwctl: str, steps: int, out: Path, runs: int) -> float:
         t0 = time.perf_counter()
         subprocess.run(cmd, capture_output=True, check=True)
         times.append(time.perf_counter() - t0)
-    return min(times)
+    return times
 
 
 def hand_written_us(repeat: int = 500) -> float:
@@ -50,17 +50,22 @@ def hand_written_us(repeat: int = 500) -> float:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--runs", type=int, default=3)
+    ap.add_argument("--runs", type=int, default=9)
     args = ap.parse_args()
     pdwctl = shutil.which("pdwctl") or sys.exit("pdwctl is not on PATH: install it first")
     with tempfile.TemporaryDirectory() as tmp:
-        short = cli_seconds(pdwctl, 20, Path(tmp) / "a.h5", args.runs)
-        long = cli_seconds(pdwctl, 220, Path(tmp) / "b.h5", args.runs)
+        shorts = cli_seconds(pdwctl, 20, Path(tmp) / "a.h5", args.runs)
+        longs = cli_seconds(pdwctl, 220, Path(tmp) / "b.h5", args.runs)
     hand = hand_written_us()
-    per_step = (long - short) / 200 * 1e6
-    print(f"pdwctl simulate compass-gait: 20 steps {short:.2f} s, 220 steps {long:.2f} s")
-    print(f"per step through the CLI: {per_step:.0f} µs; hand-written compiled step: {hand:.1f} µs")
-    print(f"ratio {per_step / hand:.1f} (bar: 10)")
+    # the write goes through the page cache to disk, so runs spread: best and median both
+    for name, pick in (("best", min), ("median", np.median)):
+        short, long = float(pick(shorts)), float(pick(longs))
+        per_step = (long - short) / 200 * 1e6
+        print(
+            f"{name} of {args.runs}: 20 steps {short:.2f} s, 220 steps {long:.2f} s; per step "
+            f"through the CLI {per_step:.0f} µs, hand-written compiled step {hand:.1f} µs, "
+            f"ratio {per_step / hand:.1f} (bar: 10)"
+        )
 
 
 if __name__ == "__main__":
