@@ -821,10 +821,7 @@ def emulate(
 
     exp = config.load_experiment(experiment) if experiment else None
     faults = Faults(set(drop or ()), set(corrupt or ()), delay, cut_after, silent)
-    if firmware:
-        from .deploy.native import host_firmware
-
-        host_firmware()  # built (or found) before the link appears
+    if firmware:  # built (or found in the cache) before the link appears
         typer.echo(f"emulating the controller at {link} with the C firmware", err=True)
         serve_firmware(link, faults, flash_file, stop_after=duration, experiment=exp, speed=speed)
         return

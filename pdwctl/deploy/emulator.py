@@ -110,13 +110,14 @@ def serve_firmware(
     import tempfile
 
     from ..config import bundled_experiment, load_experiment
-    from . import telemetry
     from .device import Flash
     from .host import TELEMETRY_PAYLOAD
     from .native import host_firmware
 
     binary = host_firmware()
     experiment = experiment or load_experiment(bundled_experiment("paper-flat"))
+    # the simulator loads in the walk's thread, at the first TELEMETRY: the firmware is up
+    # at once, and the stream starts when the walk is there (by the device's clock)
     with tempfile.TemporaryDirectory(prefix="pdwctl-firmware-") as tmp:
         flash_file = flash if flash is not None else Path(tmp) / "flash.bin"
         cmd = [str(binary), "--flash", str(flash_file), "--robot", tmp, "--speed", repr(speed)]
@@ -126,6 +127,8 @@ def serve_firmware(
 
         def walk_for_active_image() -> None:
             """The recorded walk of the image the firmware boots, if not written yet."""
+            from . import telemetry
+
             image = Device(Flash(path=flash_file)).active_image()
             crc = int.from_bytes(image[-4:], "little") if image else None  # the trailer
             if crc is None or crc in walked:

@@ -64,6 +64,9 @@ def emulator(request):
 
     def start(tmp_path: Path, *args: str) -> tuple[subprocess.Popen, Path]:
         link = tmp_path / "tty"
+        # a killed emulator leaves its link, pointing at a pty number that another test's
+        # emulator may have been given since: waiting on that link would find the wrong device
+        link.unlink(missing_ok=True)
         firmware = ["--firmware"] if request.param == "c" else []
         proc = subprocess.Popen(
             [
