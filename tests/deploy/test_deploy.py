@@ -396,7 +396,11 @@ def test_a_killed_emulators_link_gets_a_hint_not_a_doubled_errno(tmp_path, image
     proc, link = emulator(tmp_path)
     proc.send_signal(sig.SIGKILL)  # no clean-up possible: the link is left dangling
     proc.wait()
-    assert link.is_symlink() and not link.exists()
+    assert link.is_symlink()
+    if link.exists():  # its pty number was given to another test's emulator meanwhile
+        link.unlink()
+        link.symlink_to("/dev/pts/999999")  # the same dangling link, to a number not in use
+    assert not link.exists()
     result = flash_cli(tmp_path / "none.pdwc", link)  # any port use; deploy too
     img = tmp_path / "a.pdwc"
     img.write_bytes(images[0][1])
