@@ -102,6 +102,10 @@ int pdw_hal_uart_getc(void)
         if (have == 0 && !pty_link) {
             stop = 1; /* the proxy closed the line */
         }
+        if (have < 0 && errno == EIO) { /* a pty with no host on it yet: wait, do not spin */
+            struct timespec idle = {0, 20000000L};
+            nanosleep(&idle, NULL);
+        }
         if (have <= 0) {
             have = 0;
             return -1;
