@@ -130,26 +130,28 @@ def _dense_coeffs(
     par: np.ndarray,
     knee: int,
     wk: np.ndarray,
-) -> np.ndarray:
-    """The 7 polynomial coefficient rows of DOP853's dense output (3 extra stages)."""
+    ys: np.ndarray,
+    fc: np.ndarray,
+) -> None:
+    """The 7 polynomial coefficient rows of DOP853's dense output (3 extra stages) into
+    ``fc``; ``ys`` is scratch for the stages."""
     n = y_old.shape[0]
-    ys = np.empty(n)
     for s in range(N_STAGES + 1, N_EXT):
         _stage_sum(k, A[s], s, y_old, h, ys)
         m.rhs_into(ys, par, knee, k[s], wk)
-    fc = np.zeros((N_INTERP, n))
     for i in range(n):
         dy = y_new[i] - y_old[i]
         fc[0, i] = dy
         fc[1, i] = h * k[0, i] - dy
         fc[2, i] = 2.0 * dy - h * (k[N_STAGES, i] + k[0, i])
     for r in range(4):
+        for i in range(n):
+            fc[3 + r, i] = 0.0
         for j in range(N_EXT):
             c = D[r, j] * h
             if c != 0.0:
                 for i in range(n):
                     fc[3 + r, i] += c * k[j, i]
-    return fc
 
 
 @compiled
@@ -280,7 +282,7 @@ def integrate_phase(
     t = t0
     y = y0.copy()
     y_new = np.empty(n)  # the two state buffers swap on each accepted step
-    fc = np.zeros((N_INTERP, n))
+    fc = np.zeros((N_INTERP, n))  # the dense output's coefficients, filled when needed
     h_abs = min(max(h0, 1e-8), max_step)
     next_rec = (np.floor(t0 / rec_dt) + 1.0) * rec_dt if rec_dt > 0.0 else np.inf
     rejected = False
@@ -337,7 +339,7 @@ def integrate_phase(
         for i in range(N_GUARDS):
             if active[i] and g_old[i] >= 0.0 and g_new[i] < 0.0:
                 if not have_dense:
-                    fc = _dense_coeffs(h, y, y_new, k, par, knee, wk)
+                    _dense_coeffs(h, y, y_new, k, par, knee, wk, ys, fc)
                     have_dense = True
                 ti = _locate(i, t, h, y, fc, g_old[i], g_new[i], par, knee, gbuf)
                 if ti < t_hit or hit < 0:
@@ -346,7 +348,7 @@ def integrate_phase(
         t_end = t_hit if hit >= 0 else t_new
         if rec_dt > 0.0 and next_rec <= t_end:
             if not have_dense:
-                fc = _dense_coeffs(h, y, y_new, k, par, knee, wk)
+                _dense_coeffs(h, y, y_new, k, par, knee, wk, ys, fc)
                 have_dense = True
             while next_rec <= t_end:
                 if nrec < rec_t.shape[0]:
