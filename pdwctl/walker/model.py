@@ -70,27 +70,41 @@ N_Y = 7
 @compiled
 def full_state(y: np.ndarray, par: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Rebuild q and q̇ from the reduced state: rolling contact (eqs. 2–3) and bisector (eq. 4)."""
+    q = np.empty((1, N_Q))
+    qd = np.empty((1, N_Q))
+    full_state_row(y, par, np.cos(y[0]), np.sin(y[0]), q, qd, 0)
+    return q[0], qd[0]
+
+
+@compiled
+def full_state_row(
+    y: np.ndarray,
+    par: np.ndarray,
+    c1: float,
+    s1: float,
+    q: np.ndarray,
+    qd: np.ndarray,
+    row: int,
+) -> None:
+    """``full_state`` into row ``row`` of q and qd, given c1, s1 = cos θ1, sin θ1."""
     th1, th3, th4 = y[0], y[1], y[2]
     w1, w3, w4 = y[3], y[4], y[5]
-    r, d, gam = par[P_R], par[P_D], par[P_GAMMA]
+    r, d = par[P_R], par[P_D]
     roll = r * (th1 - par[P_TH1P])
-    cg, sg = np.cos(gam), np.sin(gam)
-    q = np.empty(N_Q)
-    qd = np.empty(N_Q)
+    cg, sg = par[P_CG], par[P_SG]  # cos γ, sin γ
     # arc centre C = C⁺ − r(θ1 − θ1⁺) t with t = (cos γ, −sin γ); hip H = C + d u(θ1)
-    q[0] = par[P_CX] - roll * cg - d * np.sin(th1)
-    q[1] = par[P_CY] + roll * sg + d * np.cos(th1)
-    q[2] = th1
-    q[3] = th3
-    q[4] = th4
-    q[5] = 0.5 * (th1 + th3)
-    qd[0] = -(r * cg + d * np.cos(th1)) * w1
-    qd[1] = (r * sg - d * np.sin(th1)) * w1
-    qd[2] = w1
-    qd[3] = w3
-    qd[4] = w4
-    qd[5] = 0.5 * (w1 + w3)
-    return q, qd
+    q[row, 0] = par[P_CX] - roll * cg - d * s1
+    q[row, 1] = par[P_CY] + roll * sg + d * c1
+    q[row, 2] = th1
+    q[row, 3] = th3
+    q[row, 4] = th4
+    q[row, 5] = 0.5 * (th1 + th3)
+    qd[row, 0] = -(r * cg + d * c1) * w1
+    qd[row, 1] = (r * sg - d * s1) * w1
+    qd[row, 2] = w1
+    qd[row, 3] = w3
+    qd[row, 4] = w4
+    qd[row, 5] = 0.5 * (w1 + w3)
 
 
 @compiled
@@ -664,25 +678,8 @@ def sample_into(
     spring; ``energy``) with y[6], the dissipated energy. The recorder's per-sample call:
     no array is made, and the energies reuse the cosines and sines ``dynamics_into`` leaves
     in ``wk`` (so they may differ from ``energy`` in the last bits)."""
-    th1 = y[0]
-    r, d = par[P_R], par[P_D]
-    roll = r * (th1 - par[P_TH1P])
-    cg, sg = par[P_CG], par[P_SG]
     dynamics_into(y, par, knee, wk, True)
-    c1, s1 = wk[0], wk[4]
-    w1 = y[3]
-    q[row, 0] = par[P_CX] - roll * cg - d * s1
-    q[row, 1] = par[P_CY] + roll * sg + d * c1
-    q[row, 2] = th1
-    q[row, 3] = y[1]
-    q[row, 4] = y[2]
-    q[row, 5] = 0.5 * (th1 + y[1])
-    qd[row, 0] = -(r * cg + d * c1) * w1
-    qd[row, 1] = (r * sg - d * s1) * w1
-    qd[row, 2] = w1
-    qd[row, 3] = y[4]
-    qd[row, 4] = y[5]
-    qd[row, 5] = wk[8 + 3]
+    full_state_row(y, par, wk[0], wk[4], q, qd, row)
     force[row, 0] = -wk[WK_LAMBDA]
     force[row, 1] = -wk[WK_LAMBDA + 1]
     # ½ q̇ᵀ M q̇ and the potential, M of ``mass_matrix`` with cos(θi − θj) = ci cj + si sj
@@ -702,10 +699,7 @@ def sample_into(
                 kin += pij * (wk[0 + i] * wk[0 + j] + wk[4 + i] * wk[4 + j]) * wk[8 + i] * wj
     energy[row, 0] = 0.5 * kin
     energy[row, 1] = pot
-    p1 = q[row, 5] - th1 - par[P_PHI1]
-    p3 = q[row, 5] - y[1] - par[P_PHI3]
-    p4 = y[2] - y[1] - par[P_PHI4]
-    energy[row, 2] = 0.5 * (par[P_K1] * p1 * p1 + par[P_K3] * p3 * p3 + par[P_K4] * p4 * p4)
+    energy[row, 2] = spring_energy(q[row], par)
     energy[row, 3] = y[6]
 
 
