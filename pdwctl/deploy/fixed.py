@@ -132,12 +132,18 @@ class FixedPointController:
         ``phase``."""
         return self.action_raw(phase, self.read(theta))
 
-    def policy(self) -> Callable[[int, int, np.ndarray, np.ndarray], np.ndarray]:
-        """The controller as a simulator policy: the device's arithmetic, actions in floats."""
+    def policy(
+        self, readings: list[tuple[int, list[int]]] | None = None
+    ) -> Callable[[int, int, np.ndarray, np.ndarray], np.ndarray]:
+        """The controller as a simulator policy: the device's arithmetic, actions in floats;
+        each (phase, sensor readings) it is asked with is appended to ``readings``."""
         from ..walker.simulate import section_of
 
         def act(step: int, phase: int, y: np.ndarray, par: np.ndarray) -> np.ndarray:
-            return self.action_q(phase, section_of(y)) / ONE
+            measured = self.read(section_of(y))
+            if readings is not None:
+                readings.append((phase, measured))
+            return self.action_raw(phase, measured) / ONE
 
         return act
 

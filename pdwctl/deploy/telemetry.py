@@ -19,7 +19,7 @@ import numpy as np
 
 from ..config import Experiment
 from ..walker import hybrid as hy
-from ..walker.simulate import Engine, expand, section_of, simulate
+from ..walker.simulate import Engine, expand, segments, simulate
 from ..walker.terrain import Terrain
 from .fixed import ONE, FixedPointController, _rshift_round, _sat16, _sensor, float_policy
 from .image import controller_of, decode
@@ -38,13 +38,7 @@ def walk_samples(
     ctrl = controller_of(decode(image))
     events: list[tuple[int, list[int]]] = []  # (phase, section state in Q16) of each event
     if arithmetic == "device":
-        fixed = FixedPointController(ctrl)
-
-        def policy(step: int, phase: int, y: np.ndarray, par: np.ndarray) -> np.ndarray:
-            measured = fixed.read(section_of(y))
-            events.append((phase, measured))
-            return fixed.action_raw(phase, measured) / ONE
-
+        policy = FixedPointController(ctrl).policy(events)
     else:
         policy = float_policy(ctrl)
     engine = Engine(exp.to_walker(), exp.to_settings())
@@ -55,9 +49,6 @@ def walk_samples(
     q = ex.q
     phi = np.c_[q[:, 5] - q[:, 2], q[:, 5] - q[:, 3], q[:, 4] - q[:, 3]]
     switches = np.where(ex.stance_leg == 0, 1, 2).astype(np.uint8)
-    # each phase run is one event's (the policy is asked once per phase, at its start)
-    keys = walk.samples_step.astype(np.int64) * 3 + walk.samples_phase
-    event = np.cumsum(np.r_[True, keys[1:] != keys[:-1]]) - 1 if keys.size else keys
     return {
         "t": ex.t,
         "phase": ex.phase,
@@ -66,7 +57,7 @@ def walk_samples(
         "switches": switches,
         "actuators": ex.actuators,
         "heel_strikes": walk.ev_t[walk.ev_kind == hy.EV_C],
-        "event": event,
+        "event": segments(walk),  # the policy is asked once a segment, at its start
         "event_phase": np.array([e[0] for e in events], dtype=np.int64),
         "event_section": np.array([e[1] for e in events], dtype=np.int64).reshape(-1, 4),
     }

@@ -399,6 +399,15 @@ def _expand_samples(
     return q, qd, force, energy, act, foot, legs
 
 
+def segments(walk: Walk) -> np.ndarray:
+    """The segment (one phase of one step, one policy decision) of each sample, 0, 1, …:
+    the samples run in time order, so each segment is one run of equal (step, phase)."""
+    keys = walk.samples_step.astype(np.int64) * 3 + walk.samples_phase.astype(np.int64)
+    if not keys.size:
+        return keys
+    return np.cumsum(np.r_[True, keys[1:] != keys[:-1]]) - 1
+
+
 def expand(walk: Walk) -> Expanded:
     """Full q, q̇, ground force, actuator settings and energies at every sample and event.
 
@@ -407,10 +416,8 @@ def expand(walk: Walk) -> Expanded:
     steps = walk.samples_step.astype(np.int64)
     phases = walk.samples_phase.astype(np.int64)
     if steps.size:
-        # the samples run in time order, so each (step, phase) is one run of equal keys
-        keys = steps * 3 + phases - 1
-        first = np.r_[True, keys[1:] != keys[:-1]]
-        which = np.cumsum(first) - 1
+        which = segments(walk)
+        first = np.r_[True, which[1:] != which[:-1]]
         seg_step, seg_phase = steps[first], phases[first]
         pars = np.array(
             [phase_par(walk, int(k), int(p)) for k, p in zip(seg_step, seg_phase, strict=True)]
