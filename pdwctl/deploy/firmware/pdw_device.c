@@ -13,13 +13,6 @@ void pdw_device_init(pdw_device *d)
     d->acted = 0u;
 }
 
-/* Q16 to Q10, rounded as the policy rounds (add half, shift), saturated to 16 bits. */
-static int16_t q10_of_q16(int32_t x)
-{
-    int32_t r = (x + 32) >> 6;
-    return (int16_t)(r > 32767 ? 32767 : (r < -32768 ? -32768 : r));
-}
-
 /* Start a stream: the active image's tables, then the sensors; 0 once streaming. */
 static int start_stream(pdw_device *d)
 {
@@ -31,7 +24,7 @@ static int start_stream(pdw_device *d)
         }
         d->streaming = 1u;
     }
-    if (pdw_hal_sensors_start(pdw_store_slot(slot).crc) != 0) {
+    if (pdw_hal_sensors_start(d->proto.store.active_crc) != 0) {
         return -1; /* asked again at the next poll */
     }
     d->streaming = 2u;
@@ -60,7 +53,7 @@ static void send_frame(pdw_device *d, uint32_t t_ms)
     out.phase = s.phase;
     out.stance_leg = s.stance_leg;
     for (i = 0; i < 3u; i++) {
-        out.phi[i] = q10_of_q16(s.joints_q16[i]);
+        out.phi[i] = pdw_q10_of_q16(s.joints_q16[i]);
     }
     out.switches = s.switches;
     for (i = 0; i < 6u; i++) {

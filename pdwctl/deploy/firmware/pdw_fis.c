@@ -81,6 +81,11 @@ void pdw_action(const pdw_tables *t, int phase, const int32_t theta_q16[4], int1
     a[5] = saturate16((int32_t)a[5] + u[2]);
 }
 
+int16_t pdw_q10_of_q16(int32_t x)
+{
+    return saturate16(rshift_round(x, SHIFT));
+}
+
 void pdw_policy_tables(const pdw_policy *p, pdw_tables *t)
 {
     t->gait = p->gait;

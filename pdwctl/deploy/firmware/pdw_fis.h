@@ -43,6 +43,10 @@ typedef struct pdw_policy_s {
     uint8_t rules[81][3];
 } pdw_policy;
 
+/* A Q16 reading in Q10, rounded as the policy rounds (add half, shift), saturated to 16 bits:
+ * how TELEMETRY reports the joints. */
+int16_t pdw_q10_of_q16(int32_t x);
+
 /* The pdw_tables view of a pdw_policy. */
 void pdw_policy_tables(const pdw_policy *p, pdw_tables *t);
 

@@ -12,7 +12,7 @@
  * parses as pdwctl's emulator does (pdwctl/deploy/frames.py), so the two answer the same bytes
  * with the same bytes (tests/deploy/test_firmware.py feeds both).
  * C99, integers only, no allocation: all state is in the pdw_proto the caller owns (about
- * 316 bytes on x86-64).
+ * 324 bytes on x86-64).
  */
 #ifndef PDW_PROTO_H
 #define PDW_PROTO_H

@@ -168,10 +168,12 @@ void pdw_store_boot(pdw_store *s)
     uint8_t slot;
     uint32_t best = 0;
     s->active = PDW_NO_SLOT;
+    s->active_crc = 0u;
     for (slot = 0; slot < 2u; slot++) {
         pdw_slot_info info = pdw_store_slot(slot);
         if (info.committed && info.valid && (s->active == PDW_NO_SLOT || info.generation > best)) {
             s->active = slot;
+            s->active_crc = info.crc;
             best = info.generation;
         }
     }

@@ -37,6 +37,7 @@ enum {
 
 typedef struct {
     uint8_t active;     /* the slot the device runs, or PDW_NO_SLOT */
+    uint32_t active_crc; /* its image's CRC-32 (0 with no active slot), found at boot */
     uint8_t uploading;  /* 1 between BEGIN and COMMIT or ABORT */
     uint8_t ended;      /* END seen with every byte written */
     uint8_t slot;       /* the slot being written */
