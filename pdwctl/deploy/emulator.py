@@ -16,6 +16,7 @@ from typing import Any
 
 from . import frames as fr
 from .device import Device, Faults
+from .host import TELEMETRY_PAYLOAD
 
 
 def serve(
@@ -110,79 +111,90 @@ def serve_firmware(
     import tempfile
 
     from ..config import bundled_experiment, load_experiment
-    from .device import Flash
-    from .host import TELEMETRY_PAYLOAD
     from .native import host_firmware
 
     binary = host_firmware()
     experiment = experiment or load_experiment(bundled_experiment("paper-flat"))
-    # the simulator loads in the walk's thread, at the first TELEMETRY: the firmware is up
-    # at once, and the stream starts when the walk is there (by the device's clock)
     with tempfile.TemporaryDirectory(prefix="pdwctl-firmware-") as tmp:
         flash_file = flash if flash is not None else Path(tmp) / "flash.bin"
         cmd = [str(binary), "--flash", str(flash_file), "--robot", tmp, "--speed", repr(speed)]
         proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, bufsize=0)
         to_device, from_device = proc.stdin.fileno(), proc.stdout.fileno()  # type: ignore[union-attr]
         walked: set[int] = set()
-
-        def walk_for_active_image() -> None:
-            """The recorded walk of the image the firmware boots, if not written yet."""
-            from . import telemetry
-
-            image = Device(Flash(path=flash_file)).active_image()
-            crc = int.from_bytes(image[-4:], "little") if image else None  # the trailer
-            if crc is None or crc in walked:
-                return
-            walked.add(crc)
-            try:
-                table = telemetry.robot_table(telemetry.walk_samples(experiment, image), crc)
-            except Exception as exc:  # the firmware keeps waiting; say why once, not a trace
-                print(f"emulate: no TELEMETRY walk for image {crc:08x}: {exc}", file=sys.stderr)
-                return
-            part = Path(tmp) / f".robot-{crc:08x}.part"
-            part.write_bytes(table)
-            part.replace(Path(tmp) / f"robot-{crc:08x}.bin")
-
-        requests, replies, received = fr.FrameReader(), fr.FrameReader(), 0
-        answered = 0
+        requests, replies, received, answered = fr.FrameReader(), fr.FrameReader(), 0, 0
         t0 = time.monotonic()
         try:
             with _pty_at(link) as master:
                 while stop_after is None or time.monotonic() - t0 < stop_after:
                     ready, _, _ = select.select([master, from_device], [], [], 0.2)
                     if master in ready:
-                        try:
-                            data = os.read(master, 4096)
-                        except OSError:  # no host attached yet
-                            time.sleep(0.05)
-                            data = b""
-                        data = faults.carried(data, received)
+                        data = faults.carried(_read_host(master), received)
                         received += len(data)
-                        if data:
-                            os.write(to_device, data)
-                        for frame in requests.feed(data):
-                            if frame.cmd == fr.TELEMETRY and frame.payload not in (b"", b"\0\0"):
-                                threading.Thread(target=walk_for_active_image, daemon=True).start()
+                        os.write(to_device, data)
+                        if any(_starts_telemetry(f) for f in requests.feed(data)):
+                            args = (flash_file, Path(tmp), experiment, walked)
+                            threading.Thread(target=_record_walk, args=args, daemon=True).start()
                     if from_device in ready:
                         data = os.read(from_device, 4096)
                         if not data:
                             raise RuntimeError(f"the C firmware stopped (exit {proc.wait()})")
-                        for frame in replies.feed(data):
-                            out = fr.encode_frame(frame.cmd, frame.seq, frame.payload)
-                            streamed = (
-                                frame.cmd == fr.TELEMETRY | fr.REPLY
-                                and len(frame.payload) == TELEMETRY_PAYLOAD
-                            )
-                            if not streamed:  # a reply: the k-th answers the k-th request
-                                answered += 1
-                                faulted = faults.reply(answered, out)
-                                if faulted is None:
-                                    continue
-                                out = faulted
-                            os.write(master, out)
+                        answered = _to_host(replies.feed(data), faults, answered, master)
         finally:
             proc.terminate()
             proc.wait()
+
+
+def _read_host(master: int) -> bytes:
+    try:
+        return os.read(master, 4096)
+    except OSError:  # no host attached yet
+        time.sleep(0.05)
+        return b""
+
+
+def _starts_telemetry(frame: fr.Frame) -> bool:
+    return frame.cmd == fr.TELEMETRY and frame.payload not in (b"", b"\0\0")
+
+
+def _to_host(frames: list[fr.Frame], faults: Faults, answered: int, master: int) -> int:
+    """The firmware's frames onto the host's line: each reply through the faults (the k-th
+    reply answers the k-th request, as ``serve`` counts), the TELEMETRY stream as it is.
+    Returns the replies counted so far."""
+    for frame in frames:
+        out = fr.encode_frame(frame.cmd, frame.seq, frame.payload)
+        streamed = frame.cmd == fr.TELEMETRY | fr.REPLY and len(frame.payload) == TELEMETRY_PAYLOAD
+        if not streamed:
+            answered += 1
+            faulted = faults.reply(answered, out)
+            if faulted is None:
+                continue
+            out = faulted
+        os.write(master, out)
+    return answered
+
+
+def _record_walk(flash: Path, folder: Path, experiment: Any, walked: set[int]) -> None:
+    """The walk of the image the firmware boots (read from its flash file with the boot rule
+    both devices follow), as its sensors read it (``telemetry.robot_table``), into
+    ``folder/robot-<crc>.bin`` unless written already. The simulator loads here, in this
+    thread, at the first TELEMETRY: the firmware is up at once, and its stream starts when
+    the walk is there (by the device's clock)."""
+    from . import telemetry
+    from .device import Flash
+
+    image = Device(Flash(path=flash)).active_image()
+    crc = int.from_bytes(image[-4:], "little") if image else None  # the trailer
+    if crc is None or crc in walked:
+        return
+    walked.add(crc)
+    try:
+        table = telemetry.robot_table(telemetry.walk_samples(experiment, image), crc)
+    except Exception as exc:  # the firmware keeps waiting; say why once, not a trace
+        print(f"emulate: no TELEMETRY walk for image {crc:08x}: {exc}", file=sys.stderr)
+        return
+    part = folder / f".robot-{crc:08x}.part"
+    part.write_bytes(table)
+    part.replace(folder / f"robot-{crc:08x}.bin")
 
 
 def _exit_on_sigterm(signum: int, frame: Any) -> None:
