@@ -9,6 +9,7 @@ exp(−(E − E_last)) − 1 with E the norm of θe over the partition widths (e
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -49,8 +50,13 @@ class TargetGait:
 
 def eq16_reward(e_now: float, e_last: float, cap: float) -> float:
     """Eq. 16 for an event that did not fail: exp(−(E − E_last)) − 1, capped at ``cap``
-    (taken literally it is unbounded when a large error shrinks)."""
-    return float(min(np.exp(-(e_now - e_last)) - 1.0, cap))
+    (taken literally it is unbounded when a large error shrinks).
+
+    The exponential is the C library's (``math.exp``), as compiled code computes it: NumPy's
+    own ``np.exp`` differs from it in the last bit for about 1 argument in 20 on CPUs with
+    AVX-512, so with it the same seed learned different numbers on different CPUs, and the
+    compiled trial (``fal_kernel``) could not equal this one."""
+    return min(math.exp(-(e_now - e_last)) - 1.0, cap)
 
 
 def apply_offsets(base: np.ndarray, u: np.ndarray) -> np.ndarray:
