@@ -212,7 +212,8 @@ def _compile_notice() -> None:
     if cache_is_cold():
         log.info(
             "compiling the physics for this machine (first run only: about "
-            f"{COMPILE_SECONDS['simulate']} s, learn-gait about {COMPILE_SECONDS['learn-gait']} s)"
+            f"{COMPILE_SECONDS['simulate']} s, learn-gait about {COMPILE_SECONDS['learn-gait']} s, "
+            f"train-fal about {COMPILE_SECONDS['train-fal']} s)"
         )
 
 

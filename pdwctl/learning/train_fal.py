@@ -20,6 +20,7 @@ from ..config import Experiment
 from ..walker import hybrid as hy
 from ..walker.simulate import Engine, Stepper, section_of
 from ..walker.terrain import Terrain
+from . import fal_kernel
 from .fal import FAL, init_advantages
 from .fuzzy import N_RULES, rule_centre, truth_values
 from .train import OnTrial, run_trials
@@ -102,6 +103,26 @@ class FALWalker:
         self.blocks = rule_blocks(cfg)
         rates = cfg.model_dump(include={"beta", "gamma", "lam", "big_gamma", "epsilon"})
         self.fal = FAL(cfg.output_values(), n_rules=N_RULES * self.blocks, rng=self.rng, **rates)
+        learners = self.fal.learners
+        eng = self.engine
+        # run_trial's arguments after the floor's (y, par, heights): the learners' arrays are
+        # passed as they are, so the compiled trial learns into them
+        self._kernel_tables = (
+            tuple(lr.w_ for lr in learners),
+            tuple(lr.trace_ for lr in learners),
+            tuple(lr.chosen_ for lr in learners),
+            tuple(lr.values for lr in learners),
+        )
+        self._kernel_rates = np.array(
+            [cfg.beta, cfg.gamma, cfg.lam, cfg.big_gamma, cfg.epsilon, cfg.reward_cap]
+        )
+        self._kernel_walker = (eng.limits, eng.iopt, eng.fopt.copy())
+        self._kernel_options = (
+            fal_kernel.BASES[cfg.rule_bases],
+            cfg.steps_per_trial,
+            cfg.decisions == "per_step",
+            bool(eng.walker.knee_locked),
+        )
 
     def alpha(self, step: int, phase: int, err: np.ndarray) -> np.ndarray:
         """The rules' truth values for a state error at the event starting ``phase``."""
@@ -170,7 +191,40 @@ class FALWalker:
         ]
 
     def validate(self, floors: list[Terrain]) -> float:
-        """The greedy policy's mean steps over ``floors`` (each capped at steps_per_trial)."""
+        """The greedy policy's mean steps over ``floors`` (each capped at steps_per_trial),
+        each walk one compiled call (``validate_python`` is the oracle)."""
+        best = tuple(lr.values[np.argmax(lr.w_, axis=1)] for lr in self.fal.learners)
+        steps = [self._run(t.footholds(self.cfg.steps_per_trial), best, False)[1] for t in floors]
+        return float(np.mean(steps))
+
+    def _run(self, heights: np.ndarray, best: tuple, learn: bool) -> tuple[float, int]:
+        """One compiled trial (``learn``) or greedy walk over ``heights``."""
+        y, par = self.engine.start(self.target.fixed_point, heights[1])
+        ws, traces, chosens, values = self._kernel_tables
+        return fal_kernel.run_trial(
+            y,
+            par,
+            heights,
+            *self._kernel_walker,
+            self.target.state,
+            self.target.actions,
+            self.centres,
+            self.widths,
+            ws,
+            traces,
+            chosens,
+            values,
+            best,
+            self._kernel_rates,
+            self.rng,
+            *self._kernel_options,
+            learn,
+        )
+
+    # Deliberate oracles: validation and the trial phase by phase in Python, as they were
+    # before they were compiled; tests hold ``validate`` and ``trial`` to them bit for bit.
+    def validate_python(self, floors: list[Terrain]) -> float:
+        """``validate`` through ``simulate`` and ``greedy_controller``."""
         from ..walker.simulate import simulate
 
         values = [lr.values for lr in self.fal.learners]
@@ -184,7 +238,16 @@ class FALWalker:
         return float(np.mean([min(walk.steps, cap) for walk in walks]))
 
     def trial(self, terrain: Terrain) -> tuple[float, int]:
-        """One learning walk over ``terrain``; returns (return, steps)."""
+        """One learning walk over ``terrain``; returns (return, steps). The phases and FAL's
+        updates run in compiled code (``fal_kernel.run_trial``), one call per trial."""
+        for lr in self.fal.learners:
+            lr.trace_[...] = 0.0
+        best = self._kernel_tables[3]  # unused while learning; any arrays of the right type
+        ret, steps = self._run(terrain.footholds(self.cfg.steps_per_trial), best, True)
+        return float(ret), int(steps)
+
+    def trial_python(self, terrain: Terrain) -> tuple[float, int]:
+        """``trial`` driven from Python, one ``Stepper.advance`` and one FAL call per event."""
         cap = self.cfg.steps_per_trial
         st = Stepper(self.engine, self.target.fixed_point, terrain.footholds(cap))
         self.fal.reset()

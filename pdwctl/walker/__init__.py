@@ -49,7 +49,8 @@ if not os.environ.get("NUMBA_CACHE_DIR"):
 compiled = numba.njit(cache=True, error_model="numpy")
 
 
-COMPILE_SECONDS = {"simulate": 30, "learn-gait": 50}  # cold cache, 2 cores (README, Speed)
+# a cold cache's first run, 2 cores (README, Speed)
+COMPILE_SECONDS = {"simulate": 30, "learn-gait": 50, "train-fal": 40}
 
 
 def cache_is_cold() -> bool:

@@ -298,3 +298,60 @@ def test_keep_best_holds_the_best_validated_advantages_never_worse_than_the_star
     last = train_fal(apply_overrides(exp, {"fal.keep": "last"}), target, 11)
     assert last.validation == [] and last.kept_at is None
     assert last.steps == run.steps  # validation walks draw nothing from the learner's stream
+
+
+@pytest.mark.parametrize(
+    ("overrides", "seed"),
+    [
+        ({"fal.trials": 40, "fal.validate_every": 8, "fal.validation_floors": 5}, 4),
+        ({"fal.trials": 40, "fal.low": -0.01, "fal.high": 0.01, "fal.validation_floors": 4}, 9),
+        (
+            {
+                "fal.trials": 30,
+                "fal.rule_bases": "per_phase_and_step",
+                "fal.decisions": "per_step",
+                "fal.steps_per_trial": 8,
+                "fal.low": -0.01,
+                "fal.high": 0.01,
+                "fal.validation_floors": 3,
+            },
+            5,
+        ),
+        (
+            {
+                "fal.trials": 40,
+                "fal.floors": "fixed",
+                "fal.fixed_floor_seed": 7,
+                "fal.rule_bases": "per_phase",
+                "fal.keep": "last",
+                "fal.epsilon": 0.4,
+                "fal.reward_cap": 0.2,
+            },
+            6,
+        ),
+    ],
+    ids=["paper", "1cm", "per-step-bases", "fixed-floor"],
+)
+def test_the_compiled_trial_is_the_python_trial_bit_for_bit(
+    gait_file, overrides, seed, monkeypatch
+):
+    """train_fal through the compiled trial and validation, and through trial_python and
+    validate_python, their oracles: the same returns, steps, validations and advantages."""
+    from conftest import experiment
+
+    from pdwctl import results
+    from pdwctl.config import apply_overrides
+    from pdwctl.learning.train_fal import FALWalker, target_from, train_fal
+
+    target = target_from(results.read_gait(gait_file))
+    exp = apply_overrides(experiment("paper-uneven"), overrides)
+    compiled = train_fal(exp, target, seed)
+    with monkeypatch.context() as mp:
+        mp.setattr(FALWalker, "trial", FALWalker.trial_python)
+        mp.setattr(FALWalker, "validate", FALWalker.validate_python)
+        python = train_fal(exp, target, seed)
+    assert compiled.returns == python.returns and compiled.steps == python.steps
+    assert sum(compiled.steps) > compiled.trials  # the trials walked, not only fell
+    assert compiled.validation == python.validation and compiled.kept_at == python.kept_at
+    for a, b in zip(compiled.w, python.w, strict=True):
+        np.testing.assert_array_equal(a, b)

@@ -1,0 +1,317 @@
+"""train-fal's trial in compiled code: one Python call per trial, not one per phase.
+
+The same trial as ``train_fal.FALWalker.trial_python`` (the readable path, kept as the oracle
+the tests compare with): the phases walked through ``hybrid.run_segment`` exactly as
+``Stepper`` drives them, the truth values as ``fuzzy.truth_values`` multiplies them, FAL's
+choice, traces and update (eqs. 11–14) as ``fal.FAL`` computes them, and the generator drawn
+in the same order (numba's ``Generator`` shares NumPy's algorithms: ``random()``, and
+``integers(0, n)``, which is also what ``choice`` over n items draws). The dot products are
+``np.dot`` over the same whole vectors, the BLAS ``ddot`` NumPy's ``@`` calls, so they sum in
+the same order. The result is bit for bit the Python path's.
+
+``run_trial`` with ``learn`` False walks the greedy policy instead (``greedy_controller``: each
+rule's best local action, lowest index on ties), which is how ``fal.keep`` 'best' validates.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..walker import compiled
+from ..walker import hybrid as hy
+from ..walker import model as m
+from .fuzzy import N_RULES
+
+# fal.rule_bases as run_trial's ``bases``
+SHARED, PER_PHASE, PER_PHASE_AND_STEP = 0, 1, 2
+BASES = {"shared": SHARED, "per_phase": PER_PHASE, "per_phase_and_step": PER_PHASE_AND_STEP}
+
+# one array per output (φ̄3, k3, φ̄4 offsets): advantages, traces, choices, local actions
+Tables = tuple[np.ndarray, np.ndarray, np.ndarray]
+
+# rates: (β, γ, λ, Γ, ε, reward cap)
+R_BETA, R_GAMMA, R_LAM, R_BIG_GAMMA, R_EPSILON, R_CAP = 0, 1, 2, 3, 4, 5
+
+
+@compiled
+def _memberships(x: float, c: np.ndarray, mu: np.ndarray) -> None:
+    """fuzzy.memberships into mu (3,)."""
+    v = min(max(x, c[0]), c[2])
+    if v <= c[1]:
+        t = (v - c[0]) / (c[1] - c[0])
+        mu[0], mu[1], mu[2] = 1.0 - t, t, 0.0
+    else:
+        t = (v - c[1]) / (c[2] - c[1])
+        mu[0], mu[1], mu[2] = 0.0, 1.0 - t, t
+
+
+@compiled
+def _truth_values(err: np.ndarray, centres: np.ndarray, block: int, alpha: np.ndarray) -> None:
+    """block_truth_values into alpha: the 81 truth values at ``block``, 0 elsewhere; each the
+    product of the four degrees in truth_values's order (((μ0 μ1) μ2) μ3)."""
+    alpha[:] = 0.0
+    mu = np.empty((4, 3))
+    for i in range(4):
+        _memberships(err[i], centres[i], mu[i])
+    base = block * N_RULES
+    for a in range(3):
+        for b in range(3):
+            ab = mu[0, a] * mu[1, b]
+            for c in range(3):
+                abc = ab * mu[2, c]
+                for d in range(3):
+                    alpha[base + ((a * 3 + b) * 3 + c) * 3 + d] = abc * mu[3, d]
+
+
+@compiled
+def _block(bases: int, step: int, phase: int, steps_per_trial: int) -> int:
+    """train_fal.block_of."""
+    if bases == SHARED:
+        return 0
+    if bases == PER_PHASE:
+        return phase - 1
+    return 3 * min(step, steps_per_trial - 1) + phase - 1
+
+
+@compiled
+def _error(target_state: np.ndarray, phase: int, y: np.ndarray, err: np.ndarray) -> float:
+    """FALWalker.error into err; returns FALWalker.norm of it over ``widths`` (err[4:8])."""
+    s = target_state[phase - 1]
+    err[0] = s[0] - y[0]
+    err[1] = s[1] - y[1]
+    err[2] = s[2] - y[3]
+    err[3] = s[3] - y[4]
+    x = err[:4] / err[4:8]
+    return math.sqrt(np.dot(x, x))  # np.linalg.norm of a vector: sqrt(x · x)
+
+
+@compiled
+def _choose(
+    w: np.ndarray,
+    values: np.ndarray,
+    chosen: np.ndarray,
+    alpha: np.ndarray,
+    epsilon: float,
+    rng: np.random.Generator,
+) -> float:
+    """OutputLearner.choose: a local action in every active rule, ε-greedy with random ties;
+    returns U (eq. 11)."""
+    n = values.size
+    ties = np.empty(n, dtype=np.int64)
+    for i in range(alpha.size):
+        if alpha[i] == 0.0:
+            continue
+        if rng.random() < epsilon:
+            chosen[i] = rng.integers(0, n)
+            continue
+        best = w[i, 0]
+        for j in range(1, n):
+            best = max(best, w[i, j])
+        c = 0
+        for j in range(n):
+            if w[i, j] == best:
+                ties[c] = j
+                c += 1
+        chosen[i] = ties[0] if c == 1 else ties[rng.integers(0, c)]
+    return np.dot(alpha, values[chosen])
+
+
+@compiled
+def _v_star(w: np.ndarray, alpha: np.ndarray) -> float:
+    """OutputLearner.v_star: Σ α_i max_j w_ij."""
+    rows = np.empty(w.shape[0])
+    for i in range(w.shape[0]):
+        best = w[i, 0]
+        for j in range(1, w.shape[1]):
+            best = max(best, w[i, j])
+        rows[i] = best
+    return np.dot(alpha, rows)
+
+
+@compiled
+def _v(w: np.ndarray, chosen: np.ndarray, alpha: np.ndarray) -> float:
+    """OutputLearner.v: Σ α_i w_i(p_i) (eq. 12)."""
+    picked = np.empty(w.shape[0])
+    for i in range(w.shape[0]):
+        picked[i] = w[i, chosen[i]]
+    return np.dot(alpha, picked)
+
+
+@compiled
+def _act(
+    ws: Tables,
+    traces: Tables,
+    chosens: Tables,
+    values: Tables,
+    alpha: np.ndarray,
+    rates: np.ndarray,
+    rng: np.random.Generator,
+    u: np.ndarray,
+) -> None:
+    """FAL.act: every output's choice into u, then the traces decayed by γλ and marked."""
+    for k in range(3):
+        u[k] = _choose(ws[k], values[k], chosens[k], alpha, rates[R_EPSILON], rng)
+    decay = rates[R_GAMMA] * rates[R_LAM]
+    for k in range(3):
+        tr, ch = traces[k], chosens[k]
+        tr *= decay
+        for i in range(alpha.size):
+            tr[i, ch[i]] += alpha[i]
+
+
+@compiled
+def _update(
+    ws: Tables,
+    traces: Tables,
+    chosens: Tables,
+    alpha: np.ndarray,
+    alpha_next: np.ndarray,
+    terminal: bool,
+    r: float,
+    rates: np.ndarray,
+) -> None:
+    """FAL.update: eq. 13's TD error of every output, applied along its traces (eq. 14);
+    ``terminal``: V*(s') = 0."""
+    g, gamma = rates[R_BIG_GAMMA], rates[R_GAMMA]
+    for k in range(3):
+        w = ws[k]
+        v_next = 0.0 if terminal else _v_star(w, alpha_next)
+        e = g * (r + gamma * v_next) - (g - 1.0) * _v_star(w, alpha) - _v(w, chosens[k], alpha)
+        w += rates[R_BETA] * e * traces[k]
+
+
+@compiled
+def _reward(e_now: float, e_last: float, cap: float) -> float:
+    """train_fal.eq16_reward."""
+    return min(math.exp(-(e_now - e_last)) - 1.0, cap)
+
+
+@compiled
+def _offsets(base: np.ndarray, u: np.ndarray, a: np.ndarray) -> None:
+    """train_fal.apply_offsets into a."""
+    a[:] = base
+    a[4] += u[0]
+    k = a[1] + u[1]
+    a[1] = k if k > 0.0 else 0.0  # max(0.0, k) as Python's max gives it (0.0 on a tie)
+    a[5] += u[2]
+
+
+@compiled
+def _greedy_u(best: Tables, alpha: np.ndarray, block: int, u: np.ndarray) -> None:
+    """greedy_controller's U = Σ α p* over the acting block's rows."""
+    lo, hi = block * N_RULES, (block + 1) * N_RULES
+    for k in range(3):
+        u[k] = np.dot(alpha[lo:hi], best[k][lo:hi])
+
+
+@compiled
+def run_trial(
+    y: np.ndarray,
+    par: np.ndarray,
+    heights: np.ndarray,
+    limits: np.ndarray,
+    iopt: np.ndarray,
+    fopt: np.ndarray,
+    target_state: np.ndarray,
+    target_actions: np.ndarray,
+    centres: np.ndarray,
+    widths: np.ndarray,
+    ws: Tables,
+    traces: Tables,
+    chosens: Tables,
+    values: Tables,
+    best: Tables,  # greedy: each rule's best local action's value
+    rates: np.ndarray,
+    rng: np.random.Generator,
+    bases: int,
+    steps_per_trial: int,
+    per_step: bool,
+    knee_locked: bool,
+    learn: bool,
+) -> tuple[float, int]:
+    """A trial from the post-heel-strike state (y, par) over ``heights`` until a phase fails
+    or ``steps_per_trial`` steps; returns (return, steps). ``learn`` False: the greedy
+    policy, nothing learned, no draws (the return is then 0)."""
+    rec_t = np.zeros(0)
+    rec_y = np.zeros((0, m.N_Y))
+    rec_p = np.zeros(0, dtype=np.int64)
+    ev_t = np.zeros(1)
+    ev_kind = np.zeros(1, dtype=np.int64)
+    ev_y = np.zeros((1, 2, m.N_Y))
+    n_alpha = ws[0].shape[0]
+    alpha = np.zeros(n_alpha)
+    alpha_next = np.zeros(n_alpha)
+    err = np.empty(8)
+    err[4:8] = widths
+    u = np.zeros(3)
+    action = np.empty(6)
+    t, t_step, h = 0.0, 0.0, fopt[hy.O_H0]
+    tlimit = fopt[hy.O_TLIMIT]
+    knee = m.KNEE_LOCKED
+    phase, step = 1, 0
+    total = 0.0
+    e_now, e_last = 0.0, 0.0
+    have_last = False
+    while True:
+        decide = phase == 1 or not per_step
+        if decide:
+            e_now = _error(target_state, phase, y, err)
+            block = _block(bases, step, phase, steps_per_trial)
+            if learn:
+                _truth_values(err, centres, block, alpha_next)
+                if have_last:
+                    r = _reward(e_now, e_last, rates[R_CAP])
+                    _update(ws, traces, chosens, alpha, alpha_next, False, r, rates)
+                    total += r
+                alpha, alpha_next = alpha_next, alpha
+                _act(ws, traces, chosens, values, alpha, rates, rng, u)
+            else:
+                _truth_values(err, centres, block, alpha)
+                _greedy_u(best, alpha, block, u)
+        _offsets(target_actions[phase - 1], u, action)
+        code, t, y2, knee, _, h, _ = hy.run_segment(
+            phase,
+            y,
+            t,
+            t_step + tlimit,
+            par,
+            action,
+            heights[step : step + 3],
+            limits,
+            iopt,
+            fopt,
+            knee,
+            rec_t,
+            rec_y,
+            rec_p,
+            0,
+            h,
+            ev_t,
+            ev_kind,
+            ev_y,
+            0,
+        )
+        y = y2
+        if code != hy.OK:
+            if learn:
+                _update(ws, traces, chosens, alpha, alpha_next, True, -1.0, rates)
+            return total - 1.0 if learn else 0.0, step
+        if phase == 3:
+            step += 1
+            t_step = t
+            phase = 1
+        else:
+            phase = 3 if (phase == 1 and knee_locked) else phase + 1
+        if step >= steps_per_trial:
+            if not learn:
+                return 0.0, step
+            e_end = _error(target_state, phase, y, err)
+            r = _reward(e_end, e_now, rates[R_CAP])
+            _truth_values(err, centres, _block(bases, step, phase, steps_per_trial), alpha_next)
+            _update(ws, traces, chosens, alpha, alpha_next, False, r, rates)
+            return total + r, step
+        if decide:
+            e_last = e_now
+            have_last = True
