@@ -662,45 +662,51 @@ def energy(y: np.ndarray, par: np.ndarray) -> tuple[float, float, float]:
 
 
 @compiled
-def sample_into(
-    y: np.ndarray,
-    par: np.ndarray,
-    knee: int,
-    wk: np.ndarray,
+def samples_into(
+    ys: np.ndarray,
+    phases: np.ndarray,
+    which: np.ndarray,
+    pars: np.ndarray,
     q: np.ndarray,
     qd: np.ndarray,
     force: np.ndarray,
     energy: np.ndarray,
-    row: int,
 ) -> None:
-    """Row ``row`` of the recorded outputs at one reduced state: q, q̇ (``full_state``), the
-    ground force (F_x, N) (``ground_force``) and the energies (kinetic, gravitational,
-    spring; ``energy``) with y[6], the dissipated energy. The recorder's per-sample call:
-    no array is made, and the energies reuse the cosines and sines ``dynamics_into`` leaves
-    in ``wk`` (so they may differ from ``energy`` in the last bits)."""
-    dynamics_into(y, par, knee, wk, True)
-    full_state_row(y, par, wk[0], wk[4], q, qd, row)
-    force[row, 0] = -wk[WK_LAMBDA]
-    force[row, 1] = -wk[WK_LAMBDA + 1]
-    # ½ q̇ᵀ M q̇ and the potential, M of ``mass_matrix`` with cos(θi − θj) = ci cj + si sj
-    vx, vy = qd[row, 0], qd[row, 1]
-    mt, g = par[P_MTOT], par[P_G]
-    kin = mt * (vx * vx + vy * vy)
-    pot = g * mt * q[row, 1]
-    for j in range(4):
-        sj = par[P_S + j]
-        wj = wk[8 + j]
-        kin -= 2.0 * sj * (wk[0 + j] * vx + wk[4 + j] * vy) * wj
-        kin += par[P_I + j] * wj * wj
-        pot += g * sj * wk[0 + j]
-        for i in range(4):
-            pij = par[P_P + 4 * i + j]
-            if pij != 0.0:
-                kin += pij * (wk[0 + i] * wk[0 + j] + wk[4 + i] * wk[4 + j]) * wk[8 + i] * wj
-    energy[row, 0] = 0.5 * kin
-    energy[row, 1] = pot
-    energy[row, 2] = spring_energy(q[row], par)
-    energy[row, 3] = y[6]
+    """The recorded outputs of every sample i, reduced state ys[i] of phase phases[i] under
+    the parameters pars[which[i]]: q, q̇ (``full_state``), the ground force (F_x, N)
+    (``ground_force``) and the energies (kinetic, gravitational, spring; ``energy``) with
+    y[6], the dissipated energy. No array is made, and the energies reuse the cosines and
+    sines ``dynamics_into`` leaves in ``wk`` (so they may differ from ``energy`` in the last
+    bits). One loop over all samples, not a call per sample: a compiled call with five array
+    arguments cost as much as the dynamics (numba counts references to each)."""
+    wk = np.empty(WK)
+    for row in range(ys.shape[0]):
+        y = ys[row]
+        par = pars[which[row]]
+        locked = phases[row] == 3 or abs(y[2] - y[1]) < 1e-14
+        dynamics_into(y, par, KNEE_LOCKED if locked else KNEE_FREE, wk, True)
+        full_state_row(y, par, wk[0], wk[4], q, qd, row)
+        force[row, 0] = -wk[WK_LAMBDA]
+        force[row, 1] = -wk[WK_LAMBDA + 1]
+        # ½ q̇ᵀ M q̇ and the potential, M of ``mass_matrix`` with cos(θi − θj) = ci cj + si sj
+        vx, vy = qd[row, 0], qd[row, 1]
+        mt, g = par[P_MTOT], par[P_G]
+        kin = mt * (vx * vx + vy * vy)
+        pot = g * mt * q[row, 1]
+        for j in range(4):
+            sj = par[P_S + j]
+            wj = wk[8 + j]
+            kin -= 2.0 * sj * (wk[0 + j] * vx + wk[4 + j] * vy) * wj
+            kin += par[P_I + j] * wj * wj
+            pot += g * sj * wk[0 + j]
+            for i in range(4):
+                pij = par[P_P + 4 * i + j]
+                if pij != 0.0:
+                    kin += pij * (wk[0 + i] * wk[0 + j] + wk[4 + i] * wk[4 + j]) * wk[8 + i] * wj
+        energy[row, 0] = 0.5 * kin
+        energy[row, 1] = pot
+        energy[row, 2] = spring_energy(q[row], par)
+        energy[row, 3] = y[6]
 
 
 @compiled

@@ -374,8 +374,9 @@ def _expand_samples(
     seg_leg: np.ndarray,
 ) -> tuple[np.ndarray, ...]:
     """Every sample's row of q, q̇, ground force (F_x, N), energies, actuator settings,
-    foothold and stance leg, compiled, in one pass: sample i lies in segment ``which[i]`` (one
-    phase of one step), whose parameters, settings, foothold and leg are the ``seg_*`` rows."""
+    foothold and stance leg, compiled (``model.samples_into``, then the segments' settings):
+    sample i lies in segment ``which[i]`` (one phase of one step), whose parameters,
+    settings, foothold and leg are the ``seg_*`` rows."""
     n = ys.shape[0]
     q = np.empty((n, 6))
     qd = np.empty((n, 6))
@@ -384,13 +385,9 @@ def _expand_samples(
     act = np.empty((n, 6))
     foot = np.empty((n, 2))
     legs = np.empty(n, dtype=np.int64)
-    wk = np.empty(m.WK)
+    m.samples_into(ys, phases, which, pars, q, qd, force, energy)
     for i in range(n):
-        y = ys[i]
         k = which[i]
-        locked = phases[i] == 3 or abs(y[2] - y[1]) < 1e-14
-        knee = m.KNEE_LOCKED if locked else m.KNEE_FREE
-        m.sample_into(y, pars[k], knee, wk, q, qd, force, energy, i)
         for j in range(6):
             act[i, j] = seg_act[k, j]
         foot[i, 0] = seg_foot[k, 0]
@@ -402,7 +399,8 @@ def _expand_samples(
 def segments(walk: Walk) -> np.ndarray:
     """The segment (one phase of one step, one policy decision) of each sample, 0, 1, …:
     the samples run in time order, so each segment is one run of equal (step, phase)."""
-    keys = walk.samples_step.astype(np.int64) * 3 + walk.samples_phase.astype(np.int64)
+    keys = np.asarray(walk.samples_step, dtype=np.int64) * 3
+    keys += np.asarray(walk.samples_phase, dtype=np.int64)
     if not keys.size:
         return keys
     return np.cumsum(np.r_[True, keys[1:] != keys[:-1]]) - 1
@@ -413,8 +411,8 @@ def expand(walk: Walk) -> Expanded:
 
     The per-sample work runs compiled over all samples at once; Python only builds each
     segment's (one phase of one step) parameters, once."""
-    steps = walk.samples_step.astype(np.int64)
-    phases = walk.samples_phase.astype(np.int64)
+    steps = np.asarray(walk.samples_step, dtype=np.int64)  # no copy: they are int64 already
+    phases = np.asarray(walk.samples_phase, dtype=np.int64)
     if steps.size:
         which = segments(walk)
         first = np.r_[True, which[1:] != which[:-1]]
