@@ -4,9 +4,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import settings
 
 from pdwctl.config import Experiment, apply_overrides, load_experiment
 from pdwctl.walker.simulate import Engine
+
+# No wall-clock deadline on property tests: hypothesis fails an example slower than 200 ms
+# by default, which a first call into compiled code or a loaded CI machine can be.
+settings.register_profile("pdwctl", deadline=None)
+settings.load_profile("pdwctl")
 
 ROOT = Path(__file__).resolve().parent.parent
 EXPERIMENTS = ROOT / "experiments"

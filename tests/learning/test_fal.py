@@ -23,6 +23,16 @@ def test_truth_values_sum_to_one_everywhere(x):
     assert np.count_nonzero(alpha) <= 16  # two triangles per input at most
 
 
+@given(st.lists(st.floats(-1.0, 1.0) | st.sampled_from([0.0, 0.08, -0.24]), min_size=4, max_size=4))
+def test_the_compiled_truth_values_are_the_python_ones_bit_for_bit(x):
+    """fal_kernel's truth values (the greedy policy's and the compiled trial's) are
+    fuzzy.truth_values's, centres and clamped shoulders included."""
+    from pdwctl.learning import fal_kernel
+
+    x = np.array(x)
+    np.testing.assert_array_equal(fal_kernel.truth_values(x, CENTRES), truth_values(x, CENTRES))
+
+
 @given(st.floats(0.08, 10.0), st.floats(-10.0, -0.08))
 def test_shoulders_saturate_outside_the_outer_centres(hi, lo):
     np.testing.assert_array_equal(memberships(hi, CENTRES[0]), [0, 0, 1])
