@@ -49,9 +49,8 @@ def baseline_controller(
     def policy(step: int, phase: int, y: np.ndarray, par: np.ndarray) -> np.ndarray:
         err = target.state[phase - 1] - section_of(y)
         u = -(rate_gain * err[2] + angle_gain * err[0])
-        return apply_offsets(
-            target.actions[phase - 1], np.array([float(np.clip(u, -limit, limit)), 0.0, 0.0])
-        )
+        u = -limit if u < -limit else limit if u > limit else float(u)  # np.clip's, on a scalar
+        return apply_offsets(target.actions[phase - 1], np.array([u, 0.0, 0.0]))
 
     return policy
 

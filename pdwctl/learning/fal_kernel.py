@@ -66,6 +66,14 @@ def _truth_values(err: np.ndarray, centres: np.ndarray, block: int, alpha: np.nd
 
 
 @compiled
+def truth_values(err: np.ndarray, centres: np.ndarray) -> np.ndarray:
+    """``fuzzy.truth_values`` compiled: the 81 truth values of the state error err (4,)."""
+    alpha = np.empty(N_RULES)
+    _truth_values(err, centres, 0, alpha)
+    return alpha
+
+
+@compiled
 def _block(bases: int, step: int, phase: int, steps_per_trial: int) -> int:
     """train_fal.block_of."""
     if bases == SHARED:

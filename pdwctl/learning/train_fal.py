@@ -319,11 +319,12 @@ def greedy_controller(
     best = [v[np.argmax(wk, axis=1)] for wk, v in zip(w, values, strict=True)]
     per_step = cfg is not None and cfg.decisions == "per_step"
     held = {"u": np.zeros(3)}
+    c = np.ascontiguousarray(centres, dtype=np.float64)
 
     def policy(step: int, phase: int, y: np.ndarray, par: np.ndarray) -> np.ndarray:
         if phase == 1 or not per_step:
             block = 0 if cfg is None else block_of(cfg, step, phase)
-            alpha = truth_values(target.state[phase - 1] - section_of(y), centres)
+            alpha = fal_kernel.truth_values(target.state[phase - 1] - section_of(y), c)
             rows = slice(block * N_RULES, (block + 1) * N_RULES)
             held["u"] = np.array([alpha @ b[rows] for b in best])
         return apply_offsets(target.actions[phase - 1], held["u"])

@@ -437,19 +437,7 @@ def expand(walk: Walk) -> Expanded:
         q, qd, act = np.zeros((0, 6)), np.zeros((0, 6)), np.zeros((0, 6))
         force, foot, energy = np.zeros((0, 2)), np.zeros((0, 2)), np.zeros((0, 4))
         legs = np.zeros(0, dtype=np.int64)
-    e = walk.ev_t.size
-    ev_q = np.zeros((e, 2, 6))
-    ev_qd = np.zeros((e, 2, 6))
-    for j in range(e):
-        k, kind = int(walk.ev_step[j]), int(walk.ev_kind[j])
-        par = walk.step_par[k]
-        ev_q[j, 0], ev_qd[j, 0] = m.full_state(walk.ev_y[j, 0], par)
-        if kind == hy.EV_C:
-            # after heel strike, in the new stance leg's labels and contact
-            after = walk.step_par[k + 1] if k + 1 < len(walk.step_par) else _post_heel_par(walk, j)
-        else:
-            after = par
-        ev_q[j, 1], ev_qd[j, 1] = m.full_state(walk.ev_y[j, 1], after)
+    ev_q, ev_qd = event_states(walk)
     return Expanded(
         t=walk.samples_t,
         q=q,
@@ -463,6 +451,49 @@ def expand(walk: Walk) -> Expanded:
         ev_q=ev_q,
         ev_qd=ev_qd,
     )
+
+
+def event_states(walk: Walk) -> tuple[np.ndarray, np.ndarray]:
+    """Full q and q̇ (E, 2, 6) just before and just after every event; after a heel strike in
+    the new stance leg's labels and contact."""
+    e = walk.ev_t.size
+    ev_q = np.zeros((e, 2, 6))
+    ev_qd = np.zeros((e, 2, 6))
+    if not e:
+        return ev_q, ev_qd
+    kinds = np.asarray(walk.ev_kind, dtype=np.int64)
+    steps = np.asarray(walk.ev_step, dtype=np.int64)
+    pars = np.ascontiguousarray(walk.step_par, dtype=np.float64)
+    _event_states(
+        np.ascontiguousarray(walk.ev_y, dtype=np.float64), kinds, steps, pars, ev_q, ev_qd
+    )
+    # a heel strike whose next step was never begun: its contact from the event itself
+    for j in np.flatnonzero((kinds == hy.EV_C) & (steps + 1 >= len(pars))):
+        ev_q[j, 1], ev_qd[j, 1] = m.full_state(walk.ev_y[j, 1], _post_heel_par(walk, int(j)))
+    return ev_q, ev_qd
+
+
+@compiled
+def _event_states(
+    ev_y: np.ndarray,
+    ev_kind: np.ndarray,
+    ev_step: np.ndarray,
+    step_par: np.ndarray,
+    ev_q: np.ndarray,
+    ev_qd: np.ndarray,
+) -> None:
+    """``event_states`` but for a heel strike past the last step begun (left as zeros)."""
+    for j in range(ev_kind.size):
+        k = ev_step[j]
+        for side in range(2):
+            y = ev_y[j, side]
+            if side == 0 or ev_kind[j] != hy.EV_C:
+                par = step_par[k]
+            elif k + 1 < step_par.shape[0]:
+                par = step_par[k + 1]
+            else:
+                continue
+            m.full_state_row(y, par, np.cos(y[0]), np.sin(y[0]), ev_q[j], ev_qd[j], side)
 
 
 def _contact_x(par: np.ndarray) -> float:
@@ -486,13 +517,25 @@ def actuator_energies(q: np.ndarray, action: np.ndarray, stance_leg: int) -> np.
 
     The stance knee is locked and its actuator counts as relaxed (docs/model.md).
     """
-    k1, k3, k4, p1, p3, p4 = action
-    phi1, phi3, phi4 = q[5] - q[2], q[5] - q[3], q[4] - q[3]
     e = np.zeros(4)
-    e[stance_leg] = 0.5 * k1 * (phi1 - p1) ** 2
-    e[1 - stance_leg] = 0.5 * k3 * (phi3 - p3) ** 2
-    e[2 + 1 - stance_leg] = 0.5 * k4 * (phi4 - p4) ** 2
+    _actuator_energies_into(
+        np.asarray(q, dtype=np.float64), np.asarray(action, dtype=np.float64), int(stance_leg), e
+    )
     return e
+
+
+@compiled
+def _actuator_energies_into(q: np.ndarray, action: np.ndarray, leg: int, e: np.ndarray) -> None:
+    """``actuator_energies`` into e (4,), zero where no spring acts. Each square is a product
+    (d * d): a power (d ** 2 on a NumPy scalar is the C library's pow) differs from it in the
+    last bit for about 1 argument in 1,000, and compiled code folds it into the product."""
+    d1 = q[5] - q[2] - action[3]
+    d3 = q[5] - q[3] - action[4]
+    d4 = q[4] - q[3] - action[5]
+    e[:] = 0.0
+    e[leg] = 0.5 * action[0] * (d1 * d1)
+    e[1 - leg] = 0.5 * action[1] * (d3 * d3)
+    e[3 - leg] = 0.5 * action[2] * (d4 * d4)
 
 
 def servo_work(walk: Walk, ex: Expanded, periodic: bool = False) -> tuple[float, float]:
@@ -503,27 +546,59 @@ def servo_work(walk: Walk, ex: Expanded, periodic: bool = False) -> tuple[float,
     setting at t = 0 is not counted, nor the last heel strike of a walk that ends there,
     unless ``periodic`` (a gait: the next step starts with the first step's phase-1 action).
     """
+    if not walk.ev_t.size:
+        return 0.0, 0.0
+    pos, net = _servo_work(
+        np.asarray(walk.ev_kind, dtype=np.int64),
+        np.asarray(walk.ev_step, dtype=np.int64),
+        np.asarray(walk.step_stance, dtype=np.int64),
+        np.ascontiguousarray(walk.step_actions, dtype=np.float64).reshape(-1, 3, 6),
+        np.ascontiguousarray(ex.ev_q, dtype=np.float64),
+        bool(walk.knee_locked),
+        periodic,
+    )
+    return float(pos), float(net)
+
+
+@compiled
+def _servo_work(
+    ev_kind: np.ndarray,
+    ev_step: np.ndarray,
+    step_stance: np.ndarray,
+    step_actions: np.ndarray,
+    ev_q: np.ndarray,
+    knee_locked: bool,
+    periodic: bool,
+) -> tuple[float, float]:
+    """``servo_work`` over the events' arrays: (positive, net) work."""
     pos = net = 0.0
-    n_steps = len(walk.step_actions)
-    for j in range(walk.ev_t.size):
-        k, kind = int(walk.ev_step[j]), int(walk.ev_kind[j])
-        leg = int(walk.step_stance[k])
-        acts = walk.step_actions[k]
+    n_steps = step_actions.shape[0]
+    before = np.zeros(4)
+    after = np.zeros(4)
+    for j in range(ev_kind.size):
+        k, kind = ev_step[j], ev_kind[j]
+        leg = step_stance[k]
         if kind == hy.EV_C:
             if k + 1 < n_steps:
-                nxt = walk.step_actions[k + 1][0]
+                nxt = step_actions[k + 1, 0]
             elif periodic:
-                nxt = walk.step_actions[0][0]
+                nxt = step_actions[0, 0]
             else:
                 continue
-            before = actuator_energies(ex.ev_q[j, 0], acts[2], leg)
-            after = actuator_energies(ex.ev_q[j, 1], nxt, 1 - leg)
+            _actuator_energies_into(ev_q[j, 0], step_actions[k, 2], leg, before)
+            _actuator_energies_into(ev_q[j, 1], nxt, 1 - leg, after)
         else:
             old = 0 if kind == hy.EV_M else 1
-            new = 2 if (kind == hy.EV_F or walk.knee_locked) else 1
-            before = actuator_energies(ex.ev_q[j, 0], acts[old], leg)
-            after = actuator_energies(ex.ev_q[j, 1], acts[new], leg)
-        jump = after - before
-        pos += float(np.clip(jump, 0.0, None).sum())
-        net += float(jump.sum())
+            new = 2 if (kind == hy.EV_F or knee_locked) else 1
+            _actuator_energies_into(ev_q[j, 0], step_actions[k, old], leg, before)
+            _actuator_energies_into(ev_q[j, 1], step_actions[k, new], leg, after)
+        # np.clip(jump, 0, None).sum() and jump.sum(): in order, NaN kept, −0.0 kept
+        up = total = 0.0
+        for i in range(4):
+            d = after[i] - before[i]
+            c = 0.0 if d < 0.0 else d
+            up = up + c if i else c
+            total = total + d if i else d
+        pos += up
+        net += total
     return pos, net

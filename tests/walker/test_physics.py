@@ -285,6 +285,68 @@ def test_expand_compiled_over_all_samples_equals_the_model_sample_by_sample():
         assert ex.stance_leg[i] == walk.step_stance[k]
 
 
+@pytest.mark.parametrize(("name", "steps"), [("paper-flat", 6), ("paper-uneven", 20)])
+def test_the_compiled_events_and_servo_work_equal_a_python_walk_through_them(name, steps):
+    """event_states and servo_work run compiled; a plain loop over the events through the
+    model's full_state and the actuators' ½ k (φ − φ̄)² must agree bit for bit, on a walk
+    that reaches its step cap (flat) and on one that falls (the paper's uneven floor)."""
+    from conftest import experiment
+
+    from pdwctl.walker import hybrid as hy
+    from pdwctl.walker import model as m
+    from pdwctl.walker.simulate import _post_heel_par, event_states, servo_work
+
+    walk = simulate(*_walker_args(experiment(name)), steps, record=False)
+    assert walk.ev_t.size > 3 and (name == "paper-flat") == (walk.failure == "")
+    ev_q, ev_qd = event_states(walk)
+    for j in range(walk.ev_t.size):
+        k, kind = int(walk.ev_step[j]), int(walk.ev_kind[j])
+        after = walk.step_par[k]
+        if kind == hy.EV_C:
+            nxt = k + 1 < len(walk.step_par)
+            after = walk.step_par[k + 1] if nxt else _post_heel_par(walk, j)
+        for side, par in ((0, walk.step_par[k]), (1, after)):
+            q, qd = m.full_state(walk.ev_y[j, side], par)
+            np.testing.assert_array_equal(ev_q[j, side], q)
+            np.testing.assert_array_equal(ev_qd[j, side], qd)
+
+    def energies(q, a, leg):
+        e = np.zeros(4)
+        for i, (phi, k, bar) in enumerate(
+            ((q[5] - q[2], a[0], a[3]), (q[5] - q[3], a[1], a[4]), (q[4] - q[3], a[2], a[5]))
+        ):
+            d = phi - bar
+            e[(leg, 1 - leg, 3 - leg)[i]] = 0.5 * k * (d * d)
+        return e
+
+    for periodic in (False, True):
+        pos = net = 0.0
+        n = len(walk.step_actions)
+        for j in range(walk.ev_t.size):
+            k, kind = int(walk.ev_step[j]), int(walk.ev_kind[j])
+            leg, acts = int(walk.step_stance[k]), walk.step_actions[k]
+            if kind == hy.EV_C:
+                if k + 1 >= n and not periodic:
+                    continue
+                nxt = walk.step_actions[k + 1 if k + 1 < n else 0][0]
+                jump = energies(ev_q[j, 1], nxt, 1 - leg) - energies(ev_q[j, 0], acts[2], leg)
+            else:
+                old, new = (0, 1) if kind == hy.EV_M else (1, 2)
+                new = 2 if walk.knee_locked else new
+                jump = energies(ev_q[j, 1], acts[new], leg) - energies(ev_q[j, 0], acts[old], leg)
+            pos += float(np.clip(jump, 0.0, None).sum())
+            net += float(jump.sum())
+        assert servo_work(walk, expand(walk), periodic) == (pos, net)
+        assert pos > 0.0
+
+
+def _walker_args(exp):
+    from pdwctl.walker.simulate import Engine
+
+    eng = Engine(exp.to_walker(), exp.to_settings())
+    return eng, exp.actions.array(), exp.initial.section(), exp.terrain.to_terrain()
+
+
 def test_the_vendored_dop853_tableau_is_scipys():
     """The integrator's tableau is vendored (no private scipy import); it must stay scipy's."""
     from scipy.integrate._ivp import dop853_coefficients as theirs
