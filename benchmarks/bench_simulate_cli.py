@@ -2,8 +2,9 @@
 1 kHz recording, per step (N = 220 minus N = 20, so start-up and compilation cancel), beside
 a hand-written compiled Dormand–Prince step of the closed-form compass at 1e-9, same run.
 
-Run: python benchmarks/bench_simulate_cli.py [--runs 9]
-The issue's bar: the CLI's per-step cost within 10× of the hand-written step.
+Run: python benchmarks/bench_simulate_cli.py [--runs 25]
+The issue's bar: the CLI's per-step cost within 10× of the hand-written step. Measured
+twice: each run writing a new file, and each run replacing the same file.
 """
 
 from __future__ import annotations
@@ -24,15 +25,28 @@ sys.path.insert(0, str(ROOT / "tests"))
 import closed_form_compass as cf  # noqa: E402
 
 
-def cli_seconds(pdwctl: str, steps: int, out: Path, runs: int) -> list[float]:
-    cmd = [pdwctl, "simulate", "compass-gait", "--steps", str(steps), "-o", str(out)]
-    subprocess.run(cmd, capture_output=True, check=True)  # compile / load the cache
-    times = []
-    for _ in range(runs):
+def cli_pairs(pdwctl: str, folder: Path, runs: int, new_file: bool) -> list[tuple[float, float]]:
+    """(20 steps, 220 steps) wall times, the two runs of each pair back to back: this VM's
+    speed drifts over seconds (page faults, writeback, neighbours), and a pair shares its
+    moment. ``new_file``: each run writes a file of its own (a first run); else every run
+    replaces the same file (a rerun: ext4 then writes the new file's data out at the
+    rename, its auto_da_alloc, about 30 ms for the 220 steps' 38 MB)."""
+
+    def run(steps: int, out: Path) -> float:
+        cmd = [pdwctl, "simulate", "compass-gait", "--steps", str(steps), "-o", str(out)]
         t0 = time.perf_counter()
         subprocess.run(cmd, capture_output=True, check=True)
-        times.append(time.perf_counter() - t0)
-    return times
+        return time.perf_counter() - t0
+
+    run(20, folder / "warm.h5")  # compile / load the cache
+    pairs = []
+    for i in range(runs):
+        outs = [folder / (f"walk-{i}-{n}.h5" if new_file else "walk.h5") for n in (20, 220)]
+        pairs.append((run(20, outs[0]), run(220, outs[1])))
+        if new_file:
+            for out in outs:
+                out.unlink()
+    return pairs
 
 
 def hand_written_us(repeat: int = 500) -> float:
@@ -50,21 +64,22 @@ def hand_written_us(repeat: int = 500) -> float:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--runs", type=int, default=9)
+    ap.add_argument("--runs", type=int, default=25)
     args = ap.parse_args()
     pdwctl = shutil.which("pdwctl") or sys.exit("pdwctl is not on PATH: install it first")
-    with tempfile.TemporaryDirectory() as tmp:
-        shorts = cli_seconds(pdwctl, 20, Path(tmp) / "a.h5", args.runs)
-        longs = cli_seconds(pdwctl, 220, Path(tmp) / "b.h5", args.runs)
     hand = hand_written_us()
-    # the write goes through the page cache to disk, so runs spread: best and median both
-    for name, pick in (("best", min), ("median", np.median)):
-        short, long = float(pick(shorts)), float(pick(longs))
-        per_step = (long - short) / 200 * 1e6
+    for new_file in (True, False):
+        with tempfile.TemporaryDirectory() as tmp:
+            pairs = cli_pairs(pdwctl, Path(tmp), args.runs, new_file)
+        per_step = np.array([(long - short) / 200 * 1e6 for short, long in pairs])
+        q1, med, q3 = np.percentile(per_step, [25, 50, 75])
+        short = float(np.median([p[0] for p in pairs]))
+        long = float(np.median([p[1] for p in pairs]))
         print(
-            f"{name} of {args.runs}: 20 steps {short:.2f} s, 220 steps {long:.2f} s; per step "
-            f"through the CLI {per_step:.0f} µs, hand-written compiled step {hand:.1f} µs, "
-            f"ratio {per_step / hand:.1f} (bar: 10)"
+            f"{'new files' if new_file else 'replacing a file'}, {args.runs} pairs: 20 steps "
+            f"{short:.2f} s, 220 steps {long:.2f} s (medians); per step through the CLI "
+            f"{med:.0f} µs (quartiles {q1:.0f}–{q3:.0f}), hand-written compiled step "
+            f"{hand:.1f} µs: ratio {med / hand:.1f} ({q1 / hand:.1f}–{q3 / hand:.1f}; bar 10)"
         )
 
 

@@ -352,7 +352,7 @@ def simulate(
     message = "stopping after this step; Ctrl-C again to stop at once"
     with graceful_interrupt(message) as stop, _step_progress(n, "walking") as on_step:
         sim = run_simulation(exp, n, on_step, lambda: stop.requested)
-    results.check_space(out, sim.expanded.t.size)
+    results.check_space(out, sim.walk.samples_t.size)
     write_simulation(out, exp, sim)
     typer.echo(f"{summary_line(sim.outcome)} -> {out}")
     if sim.outcome["interrupted"]:

@@ -291,11 +291,12 @@ def check_space(path: str | Path, samples: int) -> None:
 def write_trajectory(
     f: h5py.File, ex: Any, walk: Any, outcome: dict[str, Any], compression: str = "none"
 ) -> None:
-    """``/trajectory`` and ``/events`` of a walk (``Expanded`` and ``Walk`` of the simulator).
+    """``/trajectory`` and ``/events`` of a walk (an ``Expansion`` of the simulator's
+    ``Walk``), the samples streamed a block at a time into datasets made at their full size.
 
-    ``compression`` "none" writes each dataset contiguous, in one piece: for the compass's
-    1 kHz recording that is 0.09 ms a step, where gzip at level 1 (any HDF5 reader has it)
-    costs 1.2 ms a step, five times the walk itself, for a file 2.2 times smaller
+    ``compression`` "none" writes each dataset contiguous: for the compass's 1 kHz recording
+    that is 0.09 ms a step, where gzip at level 1 (any HDF5 reader has it) costs 1.2 ms a
+    step, five times the walk itself, for a file 2.2 times smaller
     (benchmarks/bench_simulate_cli.py); level 1 writes 0.8 % larger than level 4 and 18 %
     faster. h5py's own chunking by column compressed faster than chunks of whole rows."""
     g = f.create_group("trajectory")
@@ -304,15 +305,26 @@ def write_trajectory(
         if compression == "gzip"
         else {}
     )
-    g.create_dataset("t", data=ex.t, **opts)
-    g.create_dataset("q", data=ex.q, **opts)
-    g.create_dataset("qd", data=ex.qd, **opts)
-    g.create_dataset("phase", data=ex.phase.astype(np.int8), **opts)
-    g.create_dataset("stance_leg", data=ex.stance_leg.astype(np.int8), **opts)
-    g.create_dataset("actuators", data=ex.actuators, **opts)
-    g.create_dataset("foothold", data=ex.foothold, **opts)
-    g.create_dataset("ground_force", data=ex.ground_force, **opts)
-    g.create_dataset("energy", data=ex.energy, **opts)
+    n = ex.n
+    columns = {  # dataset: (columns, file type)
+        "t": (0, np.float64),
+        "q": (6, np.float64),
+        "qd": (6, np.float64),
+        "phase": (0, np.int8),
+        "stance_leg": (0, np.int8),
+        "actuators": (6, np.float64),
+        "foothold": (2, np.float64),
+        "ground_force": (2, np.float64),
+        "energy": (4, np.float64),
+    }
+    ds = {
+        name: g.create_dataset(name, shape=(n, c) if c else (n,), dtype=dt, **opts)
+        for name, (c, dt) in columns.items()
+    }
+    for lo, block in ex.blocks():
+        hi = lo + block.t.size
+        for name, d in ds.items():
+            d[lo:hi] = getattr(block, name)
     g["energy"].attrs["columns"] = "kinetic, gravitational, spring, dissipated by dampers (J)"
     g.create_dataset("footholds", data=walk.heights)
     g["footholds"].attrs["meaning"] = "terrain heights of footholds -1, 0, 1, ... (m)"

@@ -6,6 +6,7 @@ from __future__ import annotations
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -13,14 +14,18 @@ import numpy as np
 from .analysis import Gait, find_gait
 from .config import Experiment
 from .errors import ConfigError
-from .walker.simulate import Engine, Expanded, Walk, expand, servo_work, simulate
+from .walker.simulate import Engine, Expanded, Expansion, Walk, expand, servo_work, simulate
 
 
 @dataclass
 class Simulation:
     walk: Walk
-    expanded: Expanded
     outcome: dict[str, Any]
+
+    @cached_property
+    def expanded(self) -> Expanded:
+        """The whole record expanded in memory (plots, tests); the writer streams it."""
+        return expand(self.walk)
 
 
 def run_simulation(
@@ -43,16 +48,15 @@ def run_simulation(
         on_step=on_step,
         stop=stop,
     )
-    ex = expand(walk)
-    done = outcome(engine, walk, ex)
+    done = outcome(engine, walk, Expansion(walk))
     if stop is not None:
         done["interrupted"] = not walk.failure and walk.steps < n
-    return Simulation(walk, ex, done)
+    return Simulation(walk, done)
 
 
-def outcome(engine: Engine, walk: Walk, ex: Expanded) -> dict[str, Any]:
+def outcome(engine: Engine, walk: Walk, ex: Expansion) -> dict[str, Any]:
     """docs/results.md's outcome attributes of a walk."""
-    distance = float(ex.q[-1, 0] - ex.q[0, 0]) if ex.q.shape[0] else 0.0
+    distance = ex.hip_travel()
     pos, net = servo_work(walk, ex)
     weight = engine.walker.total_mass * engine.walker.gravity
     cot = pos / (weight * distance) if distance > 0 else float("nan")
@@ -237,7 +241,9 @@ def write_simulation(
     from . import results
 
     with _result(out, "simulation", 0, exp, run_attrs) as f:
-        results.write_trajectory(f, sim.expanded, sim.walk, sim.outcome, exp.simulation.compression)
+        results.write_trajectory(
+            f, Expansion(sim.walk), sim.walk, sim.outcome, exp.simulation.compression
+        )
 
 
 def write_found_gait(out: Any, exp: Experiment, gait: Gait, run_attrs: RunAttrs = None) -> None:
@@ -260,7 +266,7 @@ def learned_episode(exp: Experiment, run: Any) -> Walk:
 def _write_walk(f: Any, exp: Experiment, walk: Walk) -> None:
     from . import results
 
-    ex = expand(walk)
+    ex = Expansion(walk)
     done = outcome(Engine(exp.to_walker(), exp.to_settings()), walk, ex)
     results.write_trajectory(f, ex, walk, done, exp.simulation.compression)
 

@@ -8,7 +8,7 @@ coordinates, ground forces and servo work by ``expand``.
 from __future__ import annotations
 
 import copy
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -145,6 +145,8 @@ class Walk:
 
 Policy = Callable[[int, int, np.ndarray, np.ndarray], np.ndarray]
 
+REC_ROWS = 1 << 24  # the most rows a recording buffer is made with at first (1.2 GB of addresses)
+
 
 class Stepper:
     """Walks phase by phase, an action chosen at every event: the learners' interface.
@@ -177,13 +179,16 @@ class Stepper:
         self.fopt = engine.fopt.copy()
         if self.record:
             self.fopt[hy.O_RECDT] = 1.0 / engine.settings.record_rate
-        # one buffer for the whole walk, the compiled phase appending at ``nrec`` and the
-        # buffer doubled before a phase could fill it: no copy per phase, none at the end
+        # one buffer for the whole walk, the compiled phase appending at ``nrec``: sized for
+        # the longest walk the floor allows (a step lasts at most step_time_limit), up to
+        # REC_ROWS rows, and doubled before a phase could fill it. Untouched rows are only
+        # address space; copying a growing buffer cost more than the walk (page faults).
         self._phase_cap = int(engine.settings.step_time_limit * engine.settings.record_rate) + 16
         self._rec = engine.no_record()
         self.nrec = 0
         if self.record:
-            self._grow(4 * self._phase_cap)
+            steps = max(heights.size - 2, 1)
+            self._grow(min(max(4, 3 * steps) * self._phase_cap, REC_ROWS))
         self._ev = (np.zeros(1), np.zeros(1, dtype=np.int64), np.zeros((1, 2, m.N_Y)))
         self.spans: list[tuple[int, int]] = []  # (step, samples) of each phase run
         self.events: list[tuple[float, int, int, np.ndarray]] = []
@@ -204,7 +209,7 @@ class Stepper:
         eng = self.engine
         action = np.asarray(action, dtype=float)
         if self.record and self._rec[0].size - self.nrec < self._phase_cap:
-            self._grow(2 * self._rec[0].size)
+            self._grow(max(2 * self._rec[0].size, self.nrec + 4 * self._phase_cap))
         self.step_actions[-1][self.phase - 1] = action
         t_max = self.t_step + eng.settings.step_time_limit
         code, t, y, knee, nrec, h, nev = hy.run_segment(
@@ -254,7 +259,7 @@ class Stepper:
         the engine and floor are shared, everything an ``advance`` changes is copied."""
         other = copy.copy(self)
         other.y, other.par, other.fopt = self.y.copy(), self.par.copy(), self.fopt.copy()
-        other._rec = tuple(a.copy() for a in self._rec)  # the samples so far: O(walk)
+        other._rec = tuple(a[: self.nrec].copy() for a in self._rec)  # the samples so far
         other._ev = tuple(a.copy() for a in self._ev)
         other.spans = list(self.spans)
         other.events = list(self.events)
@@ -364,7 +369,7 @@ class Expanded:
 
 
 @compiled
-def _expand_samples(
+def _expand_into(
     ys: np.ndarray,
     which: np.ndarray,
     phases: np.ndarray,
@@ -372,28 +377,26 @@ def _expand_samples(
     seg_act: np.ndarray,
     seg_foot: np.ndarray,
     seg_leg: np.ndarray,
-) -> tuple[np.ndarray, ...]:
-    """Every sample's row of q, q̇, ground force (F_x, N), energies, actuator settings,
-    foothold and stance leg, compiled (``model.samples_into``, then the segments' settings):
-    sample i lies in segment ``which[i]`` (one phase of one step), whose parameters,
-    settings, foothold and leg are the ``seg_*`` rows."""
-    n = ys.shape[0]
-    q = np.empty((n, 6))
-    qd = np.empty((n, 6))
-    force = np.empty((n, 2))
-    energy = np.empty((n, 4))
-    act = np.empty((n, 6))
-    foot = np.empty((n, 2))
-    legs = np.empty(n, dtype=np.int64)
+    q: np.ndarray,
+    qd: np.ndarray,
+    force: np.ndarray,
+    energy: np.ndarray,
+    act: np.ndarray,
+    foot: np.ndarray,
+    legs: np.ndarray,
+) -> None:
+    """Each sample's row of q, q̇, ground force (F_x, N), energies, actuator settings,
+    foothold and stance leg into the given arrays, compiled (``model.samples_into``, then the
+    segments' settings): sample i lies in segment ``which[i]`` (one phase of one step), whose
+    parameters, settings, foothold and leg are the ``seg_*`` rows."""
     m.samples_into(ys, phases, which, pars, q, qd, force, energy)
-    for i in range(n):
+    for i in range(ys.shape[0]):
         k = which[i]
         for j in range(6):
             act[i, j] = seg_act[k, j]
         foot[i, 0] = seg_foot[k, 0]
         foot[i, 1] = seg_foot[k, 1]
         legs[i] = seg_leg[k]
-    return q, qd, force, energy, act, foot, legs
 
 
 def segments(walk: Walk) -> np.ndarray:
@@ -406,51 +409,111 @@ def segments(walk: Walk) -> np.ndarray:
     return np.cumsum(np.r_[True, keys[1:] != keys[:-1]]) - 1
 
 
-def expand(walk: Walk) -> Expanded:
-    """Full q, q̇, ground force, actuator settings and energies at every sample and event.
+class Expansion:
+    """A walk's record in the full coordinates of docs/results.md, expanded a block of
+    samples at a time: the writer streams the blocks to the file, so a long walk never holds
+    its whole expansion (27 numbers a sample, 17 GB for 10⁵ compass steps) in memory, and
+    the blocks' buffers, reused, stay in the cache. Python builds each segment's (one phase
+    of one step) parameters once; the samples run compiled."""
 
-    The per-sample work runs compiled over all samples at once; Python only builds each
-    segment's (one phase of one step) parameters, once."""
-    steps = np.asarray(walk.samples_step, dtype=np.int64)  # no copy: they are int64 already
-    phases = np.asarray(walk.samples_phase, dtype=np.int64)
-    if steps.size:
-        which = segments(walk)
-        first = np.r_[True, which[1:] != which[:-1]]
-        seg_step, seg_phase = steps[first], phases[first]
-        pars = np.array(
+    def __init__(self, walk: Walk) -> None:
+        self.walk = walk
+        self.n = int(walk.samples_t.size)
+        self.ev_q, self.ev_qd = event_states(walk)
+        if not self.n:
+            return
+        steps = np.asarray(walk.samples_step, dtype=np.int64)
+        self._phases = np.asarray(walk.samples_phase, dtype=np.int64)
+        self._which = segments(walk)
+        first = np.r_[True, self._which[1:] != self._which[:-1]]
+        seg_step, seg_phase = steps[first], self._phases[first]
+        self._pars = np.array(
             [phase_par(walk, int(k), int(p)) for k, p in zip(seg_step, seg_phase, strict=True)]
         )
         seg_act = np.asarray(walk.step_actions, dtype=np.float64)[seg_step, seg_phase - 1]
         heights = np.asarray(walk.heights, dtype=np.float64)
-        seg_foot = np.column_stack([[_contact_x(p) for p in pars], heights[seg_step + 1]])
-        seg_leg = np.asarray(walk.step_stance, dtype=np.int64)[seg_step]
-        q, qd, force, energy, act, foot, legs = _expand_samples(
-            np.ascontiguousarray(walk.samples_y, dtype=np.float64),
-            which,
-            phases,
-            pars,
-            np.ascontiguousarray(seg_act),
-            np.ascontiguousarray(seg_foot),
-            seg_leg,
+        seg_foot = np.column_stack([[_contact_x(p) for p in self._pars], heights[seg_step + 1]])
+        self._act = np.ascontiguousarray(seg_act)
+        self._foot = np.ascontiguousarray(seg_foot)
+        self._leg = np.asarray(walk.step_stance, dtype=np.int64)[seg_step]
+        self._ys = np.ascontiguousarray(walk.samples_y, dtype=np.float64)
+
+    def block(self, lo: int, hi: int, out: Expanded | None = None) -> Expanded:
+        """Samples lo..hi−1 (into ``out``'s arrays when given, of at least hi − lo rows)."""
+        k = hi - lo
+        if out is None:
+            out = _empty_expanded(k)
+        b = Expanded(
+            t=self.walk.samples_t[lo:hi],
+            q=out.q[:k],
+            qd=out.qd[:k],
+            phase=self.walk.samples_phase[lo:hi],
+            stance_leg=out.stance_leg[:k],
+            actuators=out.actuators[:k],
+            foothold=out.foothold[:k],
+            ground_force=out.ground_force[:k],
+            energy=out.energy[:k],
+            ev_q=self.ev_q,
+            ev_qd=self.ev_qd,
         )
-    else:
-        q, qd, act = np.zeros((0, 6)), np.zeros((0, 6)), np.zeros((0, 6))
-        force, foot, energy = np.zeros((0, 2)), np.zeros((0, 2)), np.zeros((0, 4))
-        legs = np.zeros(0, dtype=np.int64)
-    ev_q, ev_qd = event_states(walk)
+        if k:
+            _expand_into(
+                self._ys[lo:hi],
+                self._which[lo:hi],
+                self._phases[lo:hi],
+                self._pars,
+                self._act,
+                self._foot,
+                self._leg,
+                b.q,
+                b.qd,
+                b.ground_force,
+                b.energy,
+                b.actuators,
+                b.foothold,
+                b.stance_leg,
+            )
+        return b
+
+    block_rows = 1 << 15  # samples a block (7.4 MB of buffers)
+
+    def blocks(self) -> Iterator[tuple[int, Expanded]]:
+        """(first sample, block) over the whole record, the blocks sharing one set of
+        buffers: each is valid until the next is made."""
+        size = self.block_rows
+        buf = _empty_expanded(min(size, self.n))
+        for lo in range(0, self.n, size):
+            yield lo, self.block(lo, min(lo + size, self.n), buf)
+
+    def hip_travel(self) -> float:
+        """x of the hip at the last sample minus at the first (0 without samples)."""
+        if not self.n:
+            return 0.0
+        return float(self.block(self.n - 1, self.n).q[0, 0] - self.block(0, 1).q[0, 0])
+
+
+def _empty_expanded(n: int) -> Expanded:
+    e = np.zeros((0, 2, 6))
     return Expanded(
-        t=walk.samples_t,
-        q=q,
-        qd=qd,
-        phase=walk.samples_phase,
-        stance_leg=legs,
-        actuators=act,
-        foothold=foot,
-        ground_force=force,
-        energy=energy,
-        ev_q=ev_q,
-        ev_qd=ev_qd,
+        t=np.empty(n),
+        q=np.empty((n, 6)),
+        qd=np.empty((n, 6)),
+        phase=np.empty(n, dtype=np.int64),
+        stance_leg=np.empty(n, dtype=np.int64),
+        actuators=np.empty((n, 6)),
+        foothold=np.empty((n, 2)),
+        ground_force=np.empty((n, 2)),
+        energy=np.empty((n, 4)),
+        ev_q=e,
+        ev_qd=e,
     )
+
+
+def expand(walk: Walk) -> Expanded:
+    """Full q, q̇, ground force, actuator settings and energies at every sample and event,
+    all in memory (``Expansion`` gives them a block at a time)."""
+    ex = Expansion(walk)
+    return ex.block(0, ex.n)
 
 
 def event_states(walk: Walk) -> tuple[np.ndarray, np.ndarray]:

@@ -340,6 +340,31 @@ def test_the_compiled_events_and_servo_work_equal_a_python_walk_through_them(nam
         assert pos > 0.0
 
 
+def test_the_streamed_trajectory_is_the_expansion_in_memory(tmp_path):
+    """write_trajectory streams the samples a block at a time; with blocks that do not divide
+    the record, every dataset must still be the in-memory expansion's, bit for bit (gzip:
+    chunked datasets, the blocks crossing their chunks)."""
+    import h5py
+    from conftest import experiment
+
+    from pdwctl import results
+    from pdwctl.walker.simulate import Expansion
+
+    walk = simulate(*_walker_args(experiment("paper-uneven")), 3)
+    stream = Expansion(walk)
+    stream.block_rows = 101
+    assert stream.n > 4 * stream.block_rows
+    with h5py.File(tmp_path / "t.h5", "w") as f:
+        results.write_trajectory(f, stream, walk, {"steps": walk.steps}, "gzip")
+    whole = expand(walk)
+    with h5py.File(tmp_path / "t.h5") as f:
+        g = f["trajectory"]
+        for name in ("t", "q", "qd", "phase", "stance_leg", "actuators", "foothold", "energy"):
+            np.testing.assert_array_equal(g[name][()], getattr(whole, name), err_msg=name)
+        np.testing.assert_array_equal(g["ground_force"][()], whole.ground_force)
+        np.testing.assert_array_equal(f["events/q_plus"][()], whole.ev_q[:, 1])
+
+
 def _walker_args(exp):
     from pdwctl.walker.simulate import Engine
 
