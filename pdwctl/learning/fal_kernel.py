@@ -242,12 +242,6 @@ def run_trial(
     """A trial from the post-heel-strike state (y, par) over ``heights`` until a phase fails
     or ``steps_per_trial`` steps; returns (return, steps). ``learn`` False: the greedy
     policy, nothing learned, no draws (the return is then 0)."""
-    rec_t = np.zeros(0)
-    rec_y = np.zeros((0, m.N_Y))
-    rec_p = np.zeros(0, dtype=np.int64)
-    ev_t = np.zeros(1)
-    ev_kind = np.zeros(1, dtype=np.int64)
-    ev_y = np.zeros((1, 2, m.N_Y))
     n_alpha = ws[0].shape[0]
     alpha = np.zeros(n_alpha)
     alpha_next = np.zeros(n_alpha)
@@ -279,7 +273,7 @@ def run_trial(
                 _truth_values(err, centres, block, alpha)
                 _greedy_u(best, alpha, block, u)
         _offsets(target_actions[phase - 1], u, action)
-        code, t, y2, knee, _, h, _ = hy.run_segment(
+        code, t, y, knee, h = hy.run_phase(
             phase,
             y,
             t,
@@ -291,17 +285,8 @@ def run_trial(
             iopt,
             fopt,
             knee,
-            rec_t,
-            rec_y,
-            rec_p,
-            0,
             h,
-            ev_t,
-            ev_kind,
-            ev_y,
-            0,
         )
-        y = y2
         if code != hy.OK:
             if learn:
                 _update(ws, traces, chosens, alpha, alpha_next, True, -1.0, rates)

@@ -79,12 +79,6 @@ def run_trial(
     step cap, or meets a fixed-point candidate; ``resume``: carry on after a candidate the
     caller rejected. ``used`` (2, 3): the action indices of the previous and the current step;
     ``post`` (3, 4): the last three post-heel-strike sections, newest last."""
-    rec_t = np.zeros(0)
-    rec_y = np.zeros((0, m.N_Y))
-    rec_p = np.zeros(0, dtype=np.int64)
-    ev_t = np.zeros(1)
-    ev_kind = np.zeros(1, dtype=np.int64)
-    ev_y = np.zeros((1, 2, m.N_Y))
     tlimit = fopt[hy.O_TLIMIT]
     s, a = ints[I_S], ints[I_A]
     total = fs[F_TOTAL]
@@ -98,7 +92,7 @@ def run_trial(
             phase = ints[I_PHASE]
             used[1, phase - 1] = a
             step = ints[I_STEP]
-            code, t, y2, knee, _, h, _ = hy.run_segment(
+            code, t, y2, knee, h = hy.run_phase(
                 phase,
                 y,
                 fs[F_T],
@@ -110,15 +104,7 @@ def run_trial(
                 iopt,
                 fopt,
                 ints[I_KNEE],
-                rec_t,
-                rec_y,
-                rec_p,
-                0,
                 fs[F_H],
-                ev_t,
-                ev_kind,
-                ev_y,
-                0,
             )
             y[:] = y2
             fs[F_T], fs[F_H] = t, h

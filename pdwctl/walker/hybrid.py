@@ -348,6 +348,48 @@ def run_segment(
 
 
 @compiled
+def run_phase(
+    phase: int,
+    y0: np.ndarray,
+    t0: float,
+    t_max: float,
+    par: np.ndarray,
+    action: np.ndarray,
+    heights: np.ndarray,
+    limits: np.ndarray,
+    iopt: np.ndarray,
+    fopt: np.ndarray,
+    knee: int,
+    h: float,
+) -> tuple[int, float, np.ndarray, int, float]:
+    """``run_segment`` recording nothing (the learners' compiled trials): returns (outcome,
+    t, y, knee mode, h)."""
+    code, t, y, knee, _, h, _ = run_segment(
+        phase,
+        y0,
+        t0,
+        t_max,
+        par,
+        action,
+        heights,
+        limits,
+        iopt,
+        fopt,
+        knee,
+        np.zeros(0),
+        np.zeros((0, m.N_Y)),
+        np.zeros(0, dtype=np.int64),
+        0,
+        h,
+        np.zeros(1),
+        np.zeros(1, dtype=np.int64),
+        np.zeros((1, 2, m.N_Y)),
+        0,
+    )
+    return code, t, y, knee, h
+
+
+@compiled
 def walk_step(
     y0: np.ndarray,
     t0: float,
