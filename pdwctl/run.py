@@ -14,18 +14,19 @@ import numpy as np
 from .analysis import Gait, find_gait
 from .config import Experiment
 from .errors import ConfigError
-from .walker.simulate import Engine, Expanded, Expansion, Walk, expand, servo_work, simulate
+from .walker.simulate import Engine, Expanded, Expansion, Walk, servo_work, simulate
 
 
 @dataclass
 class Simulation:
     walk: Walk
+    expansion: Expansion  # the writer streams it to the file
     outcome: dict[str, Any]
 
     @cached_property
     def expanded(self) -> Expanded:
-        """The whole record expanded in memory (plots, tests); the writer streams it."""
-        return expand(self.walk)
+        """The whole record expanded in memory (plots, tests)."""
+        return self.expansion.block(0, self.expansion.n)
 
 
 def run_simulation(
@@ -48,10 +49,11 @@ def run_simulation(
         on_step=on_step,
         stop=stop,
     )
-    done = outcome(engine, walk, Expansion(walk))
+    ex = Expansion(walk)
+    done = outcome(engine, walk, ex)
     if stop is not None:
         done["interrupted"] = not walk.failure and walk.steps < n
-    return Simulation(walk, done)
+    return Simulation(walk, ex, done)
 
 
 def outcome(engine: Engine, walk: Walk, ex: Expansion) -> dict[str, Any]:
@@ -242,7 +244,7 @@ def write_simulation(
 
     with _result(out, "simulation", 0, exp, run_attrs) as f:
         results.write_trajectory(
-            f, Expansion(sim.walk), sim.walk, sim.outcome, exp.simulation.compression
+            f, sim.expansion, sim.walk, sim.outcome, exp.simulation.compression
         )
 
 

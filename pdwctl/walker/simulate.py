@@ -493,12 +493,13 @@ class Expansion:
 
 
 def _empty_expanded(n: int) -> Expanded:
+    """Buffers for ``Expansion.block`` (t and phase it takes from the walk itself)."""
     e = np.zeros((0, 2, 6))
     return Expanded(
-        t=np.empty(n),
+        t=np.empty(0),
         q=np.empty((n, 6)),
         qd=np.empty((n, 6)),
-        phase=np.empty(n, dtype=np.int64),
+        phase=np.empty(0, dtype=np.int64),
         stance_leg=np.empty(n, dtype=np.int64),
         actuators=np.empty((n, 6)),
         foothold=np.empty((n, 2)),
