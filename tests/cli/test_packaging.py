@@ -84,7 +84,9 @@ def test_a_wheel_installed_elsewhere_runs_the_reproduction_outside_the_tree(tmp_
     sim = run("simulate", "paper-flat")
     assert sim.returncode == 0, sim.stderr
     assert sim.stdout.startswith("15 steps")
-    rep = run("reproduce", "--quick", "-o", "q")
+    # one pool worker: the installed copy compiles everything afresh (its compile cache is
+    # its own), and two workers would each compile it at once (129 s of CPU against 96 s)
+    rep = run("reproduce", "--quick", "--workers", "1", "-o", "q")
     assert rep.returncode == 0, rep.stderr
     assert (work / "q" / "REPORT.md").is_file()
     with h5py.File(work / "results" / "paper-flat-simulation.h5") as f:
