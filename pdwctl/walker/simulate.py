@@ -188,7 +188,10 @@ class Stepper:
         self.nrec = 0
         if self.record:
             steps = max(heights.size - 2, 1)
-            self._grow(min(max(4, 3 * steps) * self._phase_cap, REC_ROWS))
+            try:
+                self._grow(min(max(4, 3 * steps) * self._phase_cap, REC_ROWS))
+            except MemoryError:  # a system that counts address space (strict overcommit)
+                self._grow(4 * self._phase_cap)
         self._ev = (np.zeros(1), np.zeros(1, dtype=np.int64), np.zeros((1, 2, m.N_Y)))
         self.spans: list[tuple[int, int]] = []  # (step, samples) of each phase run
         self.events: list[tuple[float, int, int, np.ndarray]] = []
