@@ -1,13 +1,14 @@
 """train-fal's trial in compiled code: one Python call per trial, not one per phase.
 
 The same trial as ``train_fal.FALWalker.trial_python`` (the readable path, kept as the oracle
-the tests compare with): the phases walked through ``hybrid.run_segment`` exactly as
-``Stepper`` drives them, the truth values as ``fuzzy.truth_values`` multiplies them, FAL's
-choice, traces and update (eqs. 11–14) as ``fal.FAL`` computes them, and the generator drawn
-in the same order (numba's ``Generator`` shares NumPy's algorithms: ``random()``, and
-``integers(0, n)``, which is also what ``choice`` over n items draws). The dot products are
-``np.dot`` over the same whole vectors, the BLAS ``ddot`` NumPy's ``@`` calls, so they sum in
-the same order. The result is bit for bit the Python path's.
+the tests compare with): the phases walked through ``hybrid.run_phase`` (``run_segment``
+recording nothing) exactly as ``Stepper`` drives them, the truth values as
+``fuzzy.truth_values`` multiplies them, FAL's choice, traces and update (eqs. 11–14) as
+``fal.FAL`` computes them, and the generator drawn in the same order (numba's ``Generator``
+shares NumPy's algorithms: ``random()``, and ``integers(0, n)``, which is also what
+``choice`` over n items draws). The dot products are ``np.dot`` over the same whole vectors,
+the BLAS ``ddot`` NumPy's ``@`` calls, so they sum in the same order. The result is bit for
+bit the Python path's.
 
 ``run_trial`` with ``learn`` False walks the greedy policy instead (``greedy_controller``: each
 rule's best local action, lowest index on ties), which is how ``fal.keep`` 'best' validates.
@@ -84,15 +85,26 @@ def _block(bases: int, step: int, phase: int, steps_per_trial: int) -> int:
 
 
 @compiled
-def _error(target_state: np.ndarray, phase: int, y: np.ndarray, err: np.ndarray) -> float:
-    """FALWalker.error into err; returns FALWalker.norm of it over ``widths`` (err[4:8])."""
+def _error(
+    target_state: np.ndarray, phase: int, y: np.ndarray, widths: np.ndarray, err: np.ndarray
+) -> float:
+    """FALWalker.error into err (4,); returns FALWalker.norm of it."""
     s = target_state[phase - 1]
     err[0] = s[0] - y[0]
     err[1] = s[1] - y[1]
     err[2] = s[2] - y[3]
     err[3] = s[3] - y[4]
-    x = err[:4] / err[4:8]
+    x = err / widths
     return math.sqrt(np.dot(x, x))  # np.linalg.norm of a vector: sqrt(x · x)
+
+
+@compiled
+def _row_max(w: np.ndarray, i: int) -> float:
+    """max_j w[i, j], as NumPy's row max takes it."""
+    best = w[i, 0]
+    for j in range(1, w.shape[1]):
+        best = max(best, w[i, j])
+    return best
 
 
 @compiled
@@ -114,9 +126,7 @@ def _choose(
         if rng.random() < epsilon:
             chosen[i] = rng.integers(0, n)
             continue
-        best = w[i, 0]
-        for j in range(1, n):
-            best = max(best, w[i, j])
+        best = _row_max(w, i)
         c = 0
         for j in range(n):
             if w[i, j] == best:
@@ -131,10 +141,7 @@ def _v_star(w: np.ndarray, alpha: np.ndarray) -> float:
     """OutputLearner.v_star: Σ α_i max_j w_ij."""
     rows = np.empty(w.shape[0])
     for i in range(w.shape[0]):
-        best = w[i, 0]
-        for j in range(1, w.shape[1]):
-            best = max(best, w[i, j])
-        rows[i] = best
+        rows[i] = _row_max(w, i)
     return np.dot(alpha, rows)
 
 
@@ -245,8 +252,7 @@ def run_trial(
     n_alpha = ws[0].shape[0]
     alpha = np.zeros(n_alpha)
     alpha_next = np.zeros(n_alpha)
-    err = np.empty(8)
-    err[4:8] = widths
+    err = np.empty(4)
     u = np.zeros(3)
     action = np.empty(6)
     t, t_step, h = 0.0, 0.0, fopt[hy.O_H0]
@@ -259,7 +265,7 @@ def run_trial(
     while True:
         decide = phase == 1 or not per_step
         if decide:
-            e_now = _error(target_state, phase, y, err)
+            e_now = _error(target_state, phase, y, widths, err)
             block = _block(bases, step, phase, steps_per_trial)
             if learn:
                 _truth_values(err, centres, block, alpha_next)
@@ -300,7 +306,7 @@ def run_trial(
         if step >= steps_per_trial:
             if not learn:
                 return 0.0, step
-            e_end = _error(target_state, phase, y, err)
+            e_end = _error(target_state, phase, y, widths, err)
             r = _reward(e_end, e_now, rates[R_CAP])
             _truth_values(err, centres, _block(bases, step, phase, steps_per_trial), alpha_next)
             _update(ws, traces, chosens, alpha, alpha_next, False, r, rates)
