@@ -579,23 +579,13 @@ def _post_heel_par(walk: Walk, j: int) -> np.ndarray:
     return after
 
 
-def actuator_energies(q: np.ndarray, action: np.ndarray, stance_leg: int) -> np.ndarray:
-    """Spring energy of each physical actuator [hip 0, hip 1, knee 0, knee 1], J.
-
-    The stance knee is locked and its actuator counts as relaxed (docs/model.md).
-    """
-    e = np.zeros(4)
-    _actuator_energies_into(
-        np.asarray(q, dtype=np.float64), np.asarray(action, dtype=np.float64), int(stance_leg), e
-    )
-    return e
-
-
 @compiled
 def _actuator_energies_into(q: np.ndarray, action: np.ndarray, leg: int, e: np.ndarray) -> None:
-    """``actuator_energies`` into e (4,), zero where no spring acts. Each square is a product
-    (d * d): a power (d ** 2 on a NumPy scalar is the C library's pow) differs from it in the
-    last bit for about 1 argument in 1,000, and compiled code folds it into the product."""
+    """Spring energy of each physical actuator [hip 0, hip 1, knee 0, knee 1] into e, J, for
+    the settings ``action`` with ``leg`` standing. The stance knee is locked and its actuator
+    counts as relaxed (docs/model.md). Each square is a product (d * d): a power (d ** 2 on a
+    NumPy scalar is the C library's pow) differs from it in the last bit for about 1 argument
+    in 1,000, and compiled code folds it into the product."""
     d1 = q[5] - q[2] - action[3]
     d3 = q[5] - q[3] - action[4]
     d4 = q[4] - q[3] - action[5]
