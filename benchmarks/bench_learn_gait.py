@@ -12,8 +12,9 @@ from pathlib import Path
 
 import numpy as np
 
-from pdwctl.config import apply_overrides, load_experiment
+from pdwctl.config import Experiment, apply_overrides, load_experiment
 from pdwctl.learning.gait import learn_gait
+from pdwctl.walker.simulate import Engine
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -32,10 +33,27 @@ def main() -> None:
     run = learn_gait(exp, 0)
     dt = time.perf_counter() - t0
     steps = int(np.sum(run.steps))
+    per_step = dt / max(steps, 1)
+    step = compiled_step(exp)
     print(
         f"2000 trials, {steps} steps walked, {dt:.1f} s on one core "
-        f"({dt / 2000 * 1e3:.2f} ms/trial, {dt / max(steps, 1) * 1e6:.0f} µs/step)"
+        f"({dt / 2000 * 1e3:.2f} ms/trial, {per_step * 1e6:.0f} µs/step, "
+        f"{per_step / step:.2f}x the compiled step, {step * 1e6:.0f} µs; bar: 8 s and 1.3x)"
     )
+
+
+def compiled_step(exp: Experiment, n: int = 200) -> float:
+    """Median wall time of one compiled step C → C from the experiment's initial state with
+    its actions, at its own tolerances (what a trial's steps are made of)."""
+    engine = Engine(exp.to_walker(), exp.to_settings())
+    heights = np.zeros(3)
+    times = []
+    for _ in range(n + 1):
+        y, par = engine.start(exp.initial.section())
+        t0 = time.perf_counter()
+        engine.step(y, 0.0, par, exp.actions.array(), heights)
+        times.append(time.perf_counter() - t0)
+    return float(np.median(times[1:]))
 
 
 if __name__ == "__main__":

@@ -32,6 +32,7 @@ def main() -> None:
             }
         )
     )
+    took = {}
     for workers in (1, 2):
         out = tmp / f"out{workers}"
         t0 = time.perf_counter()
@@ -51,7 +52,9 @@ def main() -> None:
             capture_output=True,
         )
         dt = time.perf_counter() - t0
+        took[workers] = dt
         print(f"{workers} worker(s): 20 runs in {dt:.1f} s = {20 / dt * 60:.1f} runs/min")
+    print(f"two workers: {took[1] / took[2]:.2f}x one worker (bar: 1.8x)")
 
 
 if __name__ == "__main__":
