@@ -624,7 +624,7 @@ class Experiment(Strict):
 
     def to_yaml(self) -> str:
         """The resolved experiment, every default filled in."""
-        return yaml.safe_dump(self.model_dump(mode="json"), sort_keys=False, allow_unicode=True)
+        return dump_yaml(self.model_dump(mode="json"))
 
 
 def json_schema() -> str:
@@ -679,15 +679,32 @@ def _where(marks: dict[tuple, tuple[int, int]], loc: tuple) -> tuple[int, int]:
     return (1, 1)
 
 
+# libyaml's parser and emitter when PyYAML was built with them (its wheels are): the same
+# documents, events and marks, 10-20x faster than the pure-Python ones, which a sweep pays for
+# on every run (an experiment is parsed and dumped several times per run).
+SafeLoader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+SafeDumper = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
+
+
+def dump_yaml(data: Any) -> str:
+    """YAML text of plain data, keys in their order (a resolved experiment, a sweep file)."""
+    return yaml.dump(data, Dumper=SafeDumper, sort_keys=False, allow_unicode=True)
+
+
+def compose_yaml(text: str) -> yaml.Node | None:
+    """The node tree of one YAML document (for the marks of its keys)."""
+    return yaml.compose(text, Loader=SafeLoader)
+
+
 MAX_ALIASES = 50  # an experiment needs few, if any; a billion-laughs file needs many
 MAX_DEPTH = 64
 
 
-def _guard(text: str, source: str) -> None:
+def _guard(text: str, source: str, loader: type = SafeLoader) -> None:
     """Refuse YAML that would expand or nest without bound, before composing it: the event
     stream is read once, in time linear in the text (aliases are not followed)."""
     aliases, depth, open_anchors = 0, 0, []
-    for ev in yaml.parse(text, Loader=yaml.SafeLoader):
+    for ev in yaml.parse(text, Loader=loader):
         where = f"{source}:{ev.start_mark.line + 1}:{ev.start_mark.column + 1}"
         if isinstance(ev, yaml.AliasEvent):
             aliases += 1
@@ -705,14 +722,29 @@ def _guard(text: str, source: str) -> None:
             open_anchors.pop()
 
 
+def _compose(text: str, source: str, loader: type) -> tuple[Any, yaml.Node | None]:
+    """The guarded document: its data and its node tree, composed once (the data is
+    constructed from the very nodes that give the marks)."""
+    _guard(text, source, loader)
+    reader = loader(text)
+    try:
+        node = reader.get_single_node()
+        return (None if node is None else reader.construct_document(node)), node
+    finally:
+        reader.dispose()
+
+
 def read_yaml(text: str, source: str, what: str = "experiment") -> tuple[dict, dict]:
     """A YAML mapping and the ``line, column`` of each key path, read safely: bounded
     aliases and nesting, no duplicate keys; ConfigError with ``file:line:column`` lines.
     Experiments and sweep files both come through here."""
     try:
-        _guard(text, source)
-        node = yaml.compose(text, Loader=yaml.SafeLoader)
-        data = yaml.safe_load(text)
+        try:
+            data, node = _compose(text, source, SafeLoader)
+        except yaml.YAMLError:
+            # A broken document is read again by the pure-Python parser, for its messages:
+            # libyaml's are terser, and it gives up on deep nesting before the guard can say why.
+            data, node = _compose(text, source, yaml.SafeLoader)
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
         line, col = (mark.line + 1, mark.column + 1) if mark else (1, 1)

@@ -232,3 +232,21 @@ def test_bundled_experiments_point_editors_at_the_schema():
         assert first.startswith("# yaml-language-server: $schema="), name
         schema = (path.parent / first.split("$schema=", 1)[1]).resolve()
         assert schema == bundled.schema().resolve() and schema.is_file(), name
+
+
+@pytest.mark.parametrize("name", sorted(p.stem for p in EXPERIMENTS.glob("*.yaml")))
+def test_libyaml_reads_and_writes_an_experiment_as_the_pure_python_yaml_does(name):
+    """Experiments are read and dumped by libyaml when PyYAML has it: the data, every key's
+    line and column, and the resolved experiment's text must be those of the pure-Python
+    parser and emitter, or a run's fingerprint and its messages would depend on the build."""
+    import yaml
+
+    from pdwctl import config
+
+    text = (EXPERIMENTS / f"{name}.yaml").read_text()
+    fast_data, fast_node = config._compose(text, "x", config.SafeLoader)
+    slow_data, slow_node = config._compose(text, "x", yaml.SafeLoader)
+    assert fast_data == slow_data
+    assert config._marks(fast_node) == config._marks(slow_node)
+    data = load_experiment(EXPERIMENTS / f"{name}.yaml").model_dump(mode="json")
+    assert config.dump_yaml(data) == yaml.safe_dump(data, sort_keys=False, allow_unicode=True)
