@@ -26,11 +26,10 @@ from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
-import yaml
 from pydantic import Field, ValidationError, field_validator
 
 from . import results
-from .config import ConfigError, Experiment, Strict, apply_overrides, load_experiment
+from .config import ConfigError, Experiment, Strict, apply_overrides, dump_yaml, load_experiment
 from .pool import process_pool
 
 
@@ -98,9 +97,9 @@ def load_sweep(path: Path) -> SweepFile:
 def axis_marks(path: Path, top: tuple[str, ...] = ()) -> dict[str, str]:
     """``file:line:column`` of each axis key of a sweep file (and of the ``top``-level keys
     named), for its error messages."""
-    from .config import _marks
+    from .config import _marks, compose_yaml
 
-    marks = _marks(yaml.compose(path.read_text(encoding="utf-8"), Loader=yaml.SafeLoader))
+    marks = _marks(compose_yaml(path.read_text(encoding="utf-8")))
     axes = {k[1]: v for k, v in marks.items() if len(k) == 2 and k[0] == "axes"}
     named = {k[0]: v for k, v in marks.items() if len(k) == 1 and k[0] in top}
     return {key: f"{path}:{line}:{col}" for key, (line, col) in {**axes, **named}.items()}
@@ -112,10 +111,14 @@ def checked_experiments(sweep_path: Path, sweep: SweepFile, exp: Experiment) -> 
     where = axis_marks(sweep_path)
     problems: list[str] = []
     resolved: dict[int, str] = {}
+    seen: dict[str, str] = {}  # runs that differ only in their seed share one resolution
     for run in runs_of(sweep):
         overrides = {k: v for k, v in run.values.items() if k != "seed"}
+        key = json.dumps(overrides, sort_keys=True, default=str)
         try:
-            resolved[run.index] = apply_overrides(exp, overrides, where).to_yaml()
+            if key not in seen:
+                seen[key] = apply_overrides(exp, overrides, where).to_yaml()
+            resolved[run.index] = seen[key]
         except ConfigError as exc:
             problems.extend(p for p in exc.problems if p not in problems)
     if problems:
@@ -281,6 +284,7 @@ def run_sweep(
     if sweep.command == "evaluate" and policy is None:
         raise ConfigError([f"{sweep_path}: policy: evaluate needs a policy file"])
     resolved = checked_experiments(sweep_path, sweep, exp)
+    base_yaml = exp.to_yaml()
     runs = runs_of(sweep)
     (outdir / "runs").mkdir(parents=True, exist_ok=True)
     local = isinstance(executor, ProcessPoolExecutor)  # workers on this machine's disk
@@ -302,7 +306,7 @@ def run_sweep(
         if state in ("stale", "interrupted"):
             replaced[run.index] = state
         to = str(path) if local else None
-        args = (to, prints[run.index], sweep.command, exp.to_yaml(), run.values, gait, policy)
+        args = (to, prints[run.index], sweep.command, base_yaml, run.values, gait, policy)
         futures[executor.submit(task_writing, *args)] = run
     for fut in as_completed(futures):
         run = futures[fut]
@@ -357,7 +361,7 @@ def write_summary(outdir: Path, sweep: SweepFile, outcomes: list[Outcome]) -> No
     }
     results.write_sweep_summary(
         outdir / "summary.h5",
-        yaml.safe_dump(sweep.model_dump(mode="json"), sort_keys=False),
+        dump_yaml(sweep.model_dump(mode="json")),
         columns,
     )
 
