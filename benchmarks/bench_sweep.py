@@ -1,11 +1,15 @@
 """Sweep throughput with 1 and 2 local workers (runs per minute).
 
 Run: python benchmarks/bench_sweep.py
-20 learn-gait seeds of the paper's robot, each capped at 300 trials, into a fresh folder.
+20 learn-gait seeds of the paper's robot, each capped at 300 trials, into a fresh folder,
+through the `pdwctl` on PATH: install it as a user would (`pip install .`, which compiles the
+modules' bytecode; an editable install under PYTHONDONTWRITEBYTECODE compiles every module
+from source in every worker, about 0.15 s a process).
 """
 
 from __future__ import annotations
 
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -32,15 +36,18 @@ def main() -> None:
             }
         )
     )
+    pdwctl = shutil.which("pdwctl") or sys.exit("pdwctl is not on PATH: install it first")
+    print(f"pdwctl: {pdwctl}")
+    warm = [pdwctl, "learn-gait", str(tmp / "base.yaml"), "--set", "learn_gait.trials=2"]
+    warm += ["-o", str(tmp / "warm.h5")]
+    subprocess.run(warm, capture_output=True)  # no gait in 2 trials (exit 3); the cache is warm
     took = {}
     for workers in (1, 2):
         out = tmp / f"out{workers}"
         t0 = time.perf_counter()
         subprocess.run(
             [
-                sys.executable,
-                "-m",
-                "pdwctl",
+                pdwctl,
                 "sweep",
                 str(tmp / "sweep.yaml"),
                 "-o",
