@@ -1,14 +1,17 @@
 """Sweep throughput with 1 and 2 local workers (runs per minute).
 
-Run: python benchmarks/bench_sweep.py
+Run: python benchmarks/bench_sweep.py [--repeat 3]
 20 learn-gait seeds of the paper's robot, each capped at 300 trials, into a fresh folder,
 through the `pdwctl` on PATH: install it as a user would (`pip install .`, which compiles the
 modules' bytecode; an editable install under PYTHONDONTWRITEBYTECODE compiles every module
-from source in every worker, about 0.15 s a process).
+from source in every worker, about 0.15 s a process). Each worker count is timed --repeat
+times, alternating; the ratio is of the best times (what the code costs when the machine's
+neighbours are quiet), and by medians beside it.
 """
 
 from __future__ import annotations
 
+import argparse
 import shutil
 import subprocess
 import sys
@@ -16,12 +19,16 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
 import yaml
 
 ROOT = Path(__file__).resolve().parent.parent
 
 
 def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--repeat", type=int, default=3, help="timed sweeps per worker count")
+    args = ap.parse_args()
     tmp = Path(tempfile.mkdtemp())
     exp = yaml.safe_load((ROOT / "experiments" / "paper-flat.yaml").read_text())
     exp["learn_gait"] = {"trials": 300}
@@ -41,27 +48,24 @@ def main() -> None:
     warm = [pdwctl, "learn-gait", str(tmp / "base.yaml"), "--set", "learn_gait.trials=2"]
     warm += ["-o", str(tmp / "warm.h5")]
     subprocess.run(warm, capture_output=True)  # no gait in 2 trials (exit 3); the cache is warm
-    took = {}
-    for workers in (1, 2):
-        out = tmp / f"out{workers}"
-        t0 = time.perf_counter()
-        subprocess.run(
-            [
-                pdwctl,
-                "sweep",
-                str(tmp / "sweep.yaml"),
-                "-o",
-                str(out),
-                "--workers",
-                str(workers),
-            ],
-            check=True,
-            capture_output=True,
-        )
-        dt = time.perf_counter() - t0
-        took[workers] = dt
-        print(f"{workers} worker(s): 20 runs in {dt:.1f} s = {20 / dt * 60:.1f} runs/min")
-    print(f"two workers: {took[1] / took[2]:.2f}x one worker (bar: 1.8x)")
+    took: dict[int, list[float]] = {1: [], 2: []}
+    for rep in range(args.repeat):  # alternating, so that a slow minute hits both
+        for workers in (1, 2):
+            out = tmp / f"out{workers}-{rep}"
+            cmd = [pdwctl, "sweep", str(tmp / "sweep.yaml"), "-o", str(out)]
+            t0 = time.perf_counter()
+            subprocess.run([*cmd, "--workers", str(workers)], check=True, capture_output=True)
+            took[workers].append(time.perf_counter() - t0)
+    for workers, times in took.items():
+        runs = ", ".join(f"{t:.1f}" for t in times)
+        best = min(times)
+        print(f"{workers} worker(s): 20 runs in {runs} s; best {20 / best * 60:.1f} runs/min")
+    best = min(took[1]) / min(took[2])
+    median = float(np.median(took[1]) / np.median(took[2]))
+    print(
+        f"two workers: {best:.2f}x one worker, best against best "
+        f"({median:.2f}x by medians; bar 1.8x)"
+    )
 
 
 if __name__ == "__main__":
