@@ -4,7 +4,10 @@ a hand-written compiled Dormand–Prince step of the closed-form compass at 1e-9
 
 Run: python benchmarks/bench_simulate_cli.py [--runs 25]
 The issue's bar: the CLI's per-step cost within 10× of the hand-written step. Measured
-twice: each run writing a new file, and each run replacing the same file.
+twice: each run writing a new file, and each run replacing the same file. Each is reported by
+the median of the pairs' differences (quartiles beside it), and best against best: the fastest
+220-step run minus the fastest 20-step run, beside the fastest hand-written step (the cost
+when this VM's neighbours are quiet; timeit's estimator).
 """
 
 from __future__ import annotations
@@ -49,7 +52,8 @@ def cli_pairs(pdwctl: str, folder: Path, runs: int, new_file: bool) -> list[tupl
     return pairs
 
 
-def hand_written_us(repeat: int = 500) -> float:
+def hand_written_us(repeat: int = 500) -> tuple[float, float]:
+    """Median and fastest of ``repeat`` steps, µs."""
     s0 = np.array([0.2186689, -0.3233889, -1.0918271, -0.3771805])  # the fixed point
     p = cf.goswami_parameters()
     cf.walk_step(s0.copy(), p, 1e-9, 1e-10, 0.05)
@@ -59,7 +63,7 @@ def hand_written_us(repeat: int = 500) -> float:
         t0 = time.perf_counter()
         cf.walk_step(s, p, 1e-9, 1e-10, 0.05)
         ts.append(time.perf_counter() - t0)
-    return float(np.median(ts) * 1e6)
+    return float(np.median(ts) * 1e6), float(np.min(ts) * 1e6)
 
 
 def main() -> None:
@@ -67,7 +71,7 @@ def main() -> None:
     ap.add_argument("--runs", type=int, default=25)
     args = ap.parse_args()
     pdwctl = shutil.which("pdwctl") or sys.exit("pdwctl is not on PATH: install it first")
-    hand = hand_written_us()
+    hand, hand_best = hand_written_us()
     for new_file in (True, False):
         with tempfile.TemporaryDirectory() as tmp:
             pairs = cli_pairs(pdwctl, Path(tmp), args.runs, new_file)
@@ -80,6 +84,11 @@ def main() -> None:
             f"{short:.2f} s, 220 steps {long:.2f} s (medians); per step through the CLI "
             f"{med:.0f} µs (quartiles {q1:.0f}–{q3:.0f}), hand-written compiled step "
             f"{hand:.1f} µs: ratio {med / hand:.1f} ({q1 / hand:.1f}–{q3 / hand:.1f}; bar 10)"
+        )
+        best = (min(p[1] for p in pairs) - min(p[0] for p in pairs)) / 200 * 1e6
+        print(
+            f"  best against best: per step {best:.0f} µs (fastest 220-step run minus fastest "
+            f"20-step run), hand-written {hand_best:.1f} µs (fastest): ratio {best / hand_best:.1f}"
         )
 
 
