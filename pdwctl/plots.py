@@ -429,8 +429,13 @@ def animate_result(path: Path, output: Path, fps: int = 25, on_frame: Any = None
         with results.replacing(output, ".part.gif") as tmp:
             anim.save(tmp, writer=PillowWriter(fps=fps), progress_callback=on_frame)
     except OSError as exc:
+        import warnings
+
         from .errors import WriteError
 
+        # the animation was never rendered, and matplotlib says so when it is collected, after
+        # this error's one line: that is the failure itself, not news
+        warnings.filterwarnings("ignore", "Animation was deleted without rendering", UserWarning)
         raise WriteError(f"{output}: could not write the animation ({exc})") from None
     finally:
         plt.close(fig)

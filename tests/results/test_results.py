@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
 from pathlib import Path
 
 import h5py
@@ -188,14 +190,31 @@ def test_plot_and_animate_leave_no_partial_files_or_empty_folders(sim_file, tmp_
         raise OSError(28, "No space left on device")
 
     monkeypatch.setattr(FuncAnimation, "save", broken)
-    import warnings
-
-    warnings.filterwarnings("ignore", "Animation was deleted")
     gifs = tmp_path / "gifs"
     gifs.mkdir()
     result = CliRunner().invoke(app, ["animate", str(sim_file), "-o", str(gifs / "w.gif")])
     assert result.exit_code == 8 and "could not write the animation" in result.stderr
     assert list(gifs.iterdir()) == []
+    import gc
+
+    del result  # its traceback holds the unsaved animation, which goes now, under this
+    gc.collect()  # test's warning filters (animate's own filter is this test's alone)
+
+
+def test_an_animation_that_cannot_be_written_is_one_line_of_error(sim_file, tmp_path):
+    """After the one-line error, matplotlib warned at exit that the animation 'was deleted
+    without rendering anything' (four more lines)."""
+    blocked = tmp_path / "a-file"
+    blocked.write_text("")
+    out = blocked / "walk.gif"  # under a file: no folder can be made there
+    r = subprocess.run(
+        [sys.executable, "-m", "pdwctl", "animate", str(sim_file), "-o", str(out)],
+        capture_output=True,
+        text=True,
+    )
+    assert r.returncode == 8
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"{out}: could not write the animation ("), lines
 
 
 def test_a_killed_writers_temporary_is_removed_by_the_next_write(tmp_path):
