@@ -92,6 +92,18 @@ def replacing(path: str | Path, suffix: str = ".part") -> Iterator[Path]:
         tmp.unlink(missing_ok=True)
 
 
+def _unreserved(tmp: Path) -> Path:
+    """``tmp``'s name, its placeholder removed, for a writer that creates the file itself.
+
+    HDF5's "w" opens an existing file with O_TRUNC, and on ext4 a file truncated to zero has
+    its data written out when it is closed (auto_da_alloc's heuristic for rewrites in place):
+    15 ms for a 38 MB trajectory, 70 µs a compass step, for no safety a new file needs. "x"
+    creates the name exclusively instead, so a clash could only fail, never clobber; the
+    rename over an existing result keeps its own write-out (kept for power cuts)."""
+    tmp.unlink()
+    return tmp
+
+
 def remove_stale_temporaries(target: Path, suffix: str = ".part") -> list[Path]:
     """Remove the temporaries that a killed writer of ``target`` left (SIGKILL, power loss):
     their names carry the writer's process id, and a live writer's are left alone."""
@@ -123,7 +135,7 @@ def result_file(
     """Open a new result file with docs/results.md's root attributes; in place on success."""
     target = Path(path)
     try:
-        with replacing(target) as tmp, h5py.File(tmp, "w") as f:
+        with replacing(target) as tmp, h5py.File(_unreserved(tmp), "x") as f:
             f.attrs["format_version"] = FORMAT_VERSION
             f.attrs["pdwctl_version"] = __version__
             f.attrs["kind"] = kind
