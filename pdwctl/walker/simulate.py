@@ -425,16 +425,24 @@ class Expansion:
         self.ev_q, self.ev_qd = event_states(walk)
         if not self.n:
             return
-        steps = np.asarray(walk.samples_step, dtype=np.int64)
-        self._phases = np.asarray(walk.samples_phase, dtype=np.int64)
-        self._which = segments(walk)
-        first = np.r_[True, self._which[1:] != self._which[:-1]]
+        steps = np.ascontiguousarray(walk.samples_step, dtype=np.int64)
+        self._phases = np.ascontiguousarray(walk.samples_phase, dtype=np.int64)
+        self._which = np.empty(self.n, dtype=np.int64)
+        first = np.empty(self.n, dtype=np.int64)
+        first = first[: _segments_into(steps, self._phases, self._which, first)]
         seg_step, seg_phase = steps[first], self._phases[first]
-        self._pars = np.array(
-            [phase_par(walk, int(k), int(p)) for k, p in zip(seg_step, seg_phase, strict=True)]
+        actions = np.ascontiguousarray(walk.step_actions, dtype=np.float64)
+        heights = np.ascontiguousarray(walk.heights, dtype=np.float64)
+        self._pars = np.empty((first.size, np.shape(walk.step_par)[1]))
+        _phase_pars_into(
+            np.ascontiguousarray(walk.step_par, dtype=np.float64),
+            heights,
+            actions,
+            seg_step,
+            seg_phase,
+            self._pars,
         )
-        seg_act = np.asarray(walk.step_actions, dtype=np.float64)[seg_step, seg_phase - 1]
-        heights = np.asarray(walk.heights, dtype=np.float64)
+        seg_act = actions[seg_step, seg_phase - 1]
         seg_foot = np.column_stack([[_contact_x(p) for p in self._pars], heights[seg_step + 1]])
         self._act = np.ascontiguousarray(seg_act)
         self._foot = np.ascontiguousarray(seg_foot)
@@ -493,6 +501,38 @@ class Expansion:
         if not self.n:
             return 0.0
         return float(self.block(self.n - 1, self.n).q[0, 0] - self.block(0, 1).q[0, 0])
+
+
+@compiled
+def _segments_into(
+    steps: np.ndarray, phases: np.ndarray, which: np.ndarray, first: np.ndarray
+) -> int:
+    """``segments`` in one pass: each sample's segment into ``which``, each segment's first
+    sample into ``first``; the number of segments."""
+    k = -1
+    for i in range(steps.size):
+        if i == 0 or steps[i] != steps[i - 1] or phases[i] != phases[i - 1]:
+            k += 1
+            first[k] = i
+        which[i] = k
+    return k + 1
+
+
+@compiled
+def _phase_pars_into(
+    step_par: np.ndarray,
+    heights: np.ndarray,
+    step_actions: np.ndarray,
+    seg_step: np.ndarray,
+    seg_phase: np.ndarray,
+    pars: np.ndarray,
+) -> None:
+    """``phase_par`` of every segment (step ``seg_step[j]``, phase ``seg_phase[j]``) into
+    ``pars[j]``: a Python call per segment had cost 5 µs."""
+    for j in range(seg_step.size):
+        k, phase = seg_step[j], seg_phase[j]
+        pars[j, :] = step_par[k]
+        hy.set_phase_inputs(pars[j], phase, heights[k : k + 3], step_actions[k, phase - 1])
 
 
 def _empty_expanded(n: int) -> Expanded:

@@ -365,6 +365,27 @@ def test_the_streamed_trajectory_is_the_expansion_in_memory(tmp_path):
         np.testing.assert_array_equal(f["events/q_plus"][()], whole.ev_q[:, 1])
 
 
+@pytest.mark.parametrize(("name", "steps"), [("compass-gait", 4), ("paper-uneven", 12)])
+def test_the_compiled_segments_are_the_python_ones(name, steps):
+    """Expansion finds each sample's segment and each segment's parameters in compiled code;
+    they must be ``segments`` and ``phase_par``'s, bit for bit (a walk that ends in a fall,
+    whose last step has no next one, included)."""
+    from conftest import experiment
+
+    from pdwctl.walker.simulate import Expansion, phase_par
+    from pdwctl.walker.simulate import segments as sample_segments
+
+    walk = simulate(*_walker_args(experiment(name)), steps)
+    ex = Expansion(walk)
+    np.testing.assert_array_equal(ex._which, sample_segments(walk))
+    first = np.r_[True, ex._which[1:] != ex._which[:-1]]
+    pars = [
+        phase_par(walk, int(k), int(p))
+        for k, p in zip(walk.samples_step[first], walk.samples_phase[first], strict=True)
+    ]
+    assert ex._pars.tobytes() == np.array(pars).tobytes()
+
+
 def _walker_args(exp):
     from pdwctl.walker.simulate import Engine
 
