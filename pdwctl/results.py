@@ -335,8 +335,9 @@ def write_trajectory(
     }
     for lo, block in ex.blocks():
         hi = lo + block.t.size
-        for name, d in ds.items():
-            d[lo:hi] = getattr(block, name)
+        for name, (_, file_type) in columns.items():
+            # NumPy narrows phase and stance leg to int8 faster than HDF5's conversion does
+            ds[name][lo:hi] = getattr(block, name).astype(file_type, copy=False)
     g["energy"].attrs["columns"] = "kinetic, gravitational, spring, dissipated by dampers (J)"
     g.create_dataset("footholds", data=walk.heights)
     g["footholds"].attrs["meaning"] = "terrain heights of footholds -1, 0, 1, ... (m)"
