@@ -1,0 +1,96 @@
+"""Where `pdwctl simulate`'s per-step time goes, measured in one process: the walk (with its
+1 kHz recording), the expansion of the record, and expansion and write together, per compass
+step (220 steps minus 20), beside the hand-written compiled step of the closed-form compass.
+
+Run: python benchmarks/bench_simulate_parts.py [--repeat 9] [--folder DIR]
+Each part is the fastest of --repeat runs: inside one process the parts do not pay the CLI's
+start-up, whose ±100 ms on this project's VMs is wider than the 200 steps' whole cost
+(bench_simulate_cli.py measures the CLI itself). The file goes to --folder (default: a
+temporary folder beside this script's repository, on the disk a user writes to).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from pdwctl import results, run
+from pdwctl.config import load_experiment
+from pdwctl.walker.simulate import Engine, Expansion, simulate
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT / "tests"))
+
+import closed_form_compass as cf  # noqa: E402
+
+
+def parts(exp, engine: Engine, steps: int, folder: Path) -> np.ndarray:
+    """Seconds of (walk, outcome, expansion alone, expansion and write) for one walk."""
+    t0 = time.perf_counter()
+    walk = simulate(
+        engine,
+        exp.actions.array(),
+        exp.initial.section(),
+        exp.terrain.to_terrain(),
+        steps,
+        stance_leg=exp.initial.stance_leg,
+    )
+    t1 = time.perf_counter()
+    ex = Expansion(walk)
+    out = run.outcome(engine, walk, ex)
+    t2 = time.perf_counter()
+    for _ in ex.blocks():
+        pass
+    t3 = time.perf_counter()
+    path = folder / "walk.h5"
+    with results.result_file(path, "simulation", 0, exp.to_yaml()) as f:
+        results.write_trajectory(f, ex, walk, out)
+    t4 = time.perf_counter()
+    path.unlink()
+    return np.array([t1 - t0, t2 - t1, t3 - t2, t4 - t3])
+
+
+def hand_written_us(repeat: int = 500) -> float:
+    """The fastest of ``repeat`` hand-written steps, µs."""
+    s0 = np.array([0.2186689, -0.3233889, -1.0918271, -0.3771805])  # the fixed point
+    p = cf.goswami_parameters()
+    cf.walk_step(s0.copy(), p, 1e-9, 1e-10, 0.05)
+    ts = []
+    for _ in range(repeat):
+        s = s0.copy()
+        t0 = time.perf_counter()
+        cf.walk_step(s, p, 1e-9, 1e-10, 0.05)
+        ts.append(time.perf_counter() - t0)
+    return float(np.min(ts) * 1e6)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--repeat", type=int, default=9)
+    ap.add_argument("--folder", type=Path, default=None)
+    args = ap.parse_args()
+    exp = load_experiment(ROOT / "experiments" / "compass-gait.yaml")
+    engine = Engine(exp.to_walker(), exp.to_settings())
+    with tempfile.TemporaryDirectory(dir=args.folder or ROOT) as tmp:
+        folder = Path(tmp)
+        parts(exp, engine, 20, folder)  # compile / load the cache
+        short = np.min([parts(exp, engine, 20, folder) for _ in range(args.repeat)], axis=0)
+        long = np.min([parts(exp, engine, 220, folder) for _ in range(args.repeat)], axis=0)
+    walk, outcome, expansion, written = (long - short) / 200 * 1e6
+    hand = hand_written_us()
+    total = walk + outcome + written
+    print(
+        f"per compass step (fastest of {args.repeat}): walk {walk:.0f} µs, outcome "
+        f"{outcome:.0f} µs, expansion {expansion:.0f} µs, expansion and write {written:.0f} µs; "
+        f"in all {total:.0f} µs, hand-written step {hand:.1f} µs: ratio {total / hand:.1f} "
+        "(bar 10)"
+    )
+
+
+if __name__ == "__main__":
+    main()
