@@ -5,8 +5,8 @@ step (220 steps minus 20), beside the hand-written compiled step of the closed-f
 Run: python benchmarks/bench_simulate_parts.py [--repeat 9] [--folder DIR]
 Each part is the fastest of --repeat runs: inside one process the parts do not pay the CLI's
 start-up, whose ±100 ms on this project's VMs is wider than the 200 steps' whole cost
-(bench_simulate_cli.py measures the CLI itself). The file goes to --folder (default: a
-temporary folder beside this script's repository, on the disk a user writes to).
+(bench_simulate_cli.py measures the CLI itself). The file goes to a temporary folder in
+--folder (default: the system's temporary folder; name one on the disk results go to).
 """
 
 from __future__ import annotations
@@ -76,7 +76,7 @@ def main() -> None:
     args = ap.parse_args()
     exp = load_experiment(ROOT / "experiments" / "compass-gait.yaml")
     engine = Engine(exp.to_walker(), exp.to_settings())
-    with tempfile.TemporaryDirectory(dir=args.folder or ROOT) as tmp:
+    with tempfile.TemporaryDirectory(dir=args.folder) as tmp:
         folder = Path(tmp)
         parts(exp, engine, 20, folder)  # compile / load the cache
         short = np.min([parts(exp, engine, 20, folder) for _ in range(args.repeat)], axis=0)
