@@ -12,21 +12,18 @@ start-up, whose ±100 ms on this project's VMs is wider than the 200 steps' whol
 from __future__ import annotations
 
 import argparse
-import sys
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
+from bench_simulate_cli import hand_written_us  # this folder is the script's: on sys.path
 
 from pdwctl import results, run
 from pdwctl.config import load_experiment
 from pdwctl.walker.simulate import Engine, Expansion, simulate
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT / "tests"))
-
-import closed_form_compass as cf  # noqa: E402
 
 
 def parts(exp, engine: Engine, steps: int, folder: Path) -> np.ndarray:
@@ -55,20 +52,6 @@ def parts(exp, engine: Engine, steps: int, folder: Path) -> np.ndarray:
     return np.array([t1 - t0, t2 - t1, t3 - t2, t4 - t3])
 
 
-def hand_written_us(repeat: int = 500) -> float:
-    """The fastest of ``repeat`` hand-written steps, µs."""
-    s0 = np.array([0.2186689, -0.3233889, -1.0918271, -0.3771805])  # the fixed point
-    p = cf.goswami_parameters()
-    cf.walk_step(s0.copy(), p, 1e-9, 1e-10, 0.05)
-    ts = []
-    for _ in range(repeat):
-        s = s0.copy()
-        t0 = time.perf_counter()
-        cf.walk_step(s, p, 1e-9, 1e-10, 0.05)
-        ts.append(time.perf_counter() - t0)
-    return float(np.min(ts) * 1e6)
-
-
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--repeat", type=int, default=9)
@@ -82,7 +65,7 @@ def main() -> None:
         short = np.min([parts(exp, engine, 20, folder) for _ in range(args.repeat)], axis=0)
         long = np.min([parts(exp, engine, 220, folder) for _ in range(args.repeat)], axis=0)
     walk, outcome, expansion, written = (long - short) / 200 * 1e6
-    hand = hand_written_us()
+    hand = hand_written_us()[1]  # the fastest
     total = walk + outcome + written
     print(
         f"per compass step (fastest of {args.repeat}): walk {walk:.0f} µs, outcome "
