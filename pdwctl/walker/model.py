@@ -651,6 +651,15 @@ def spring_energy(q: np.ndarray, par: np.ndarray) -> float:
 
 
 @compiled
+def _spring_energy_row(q: np.ndarray, row: int, par: np.ndarray) -> float:
+    """``spring_energy`` of row ``row`` of q, without a view of it."""
+    e = 0.5 * par[P_K1] * (q[row, 5] - q[row, 2] - par[P_PHI1]) ** 2
+    e += 0.5 * par[P_K3] * (q[row, 5] - q[row, 3] - par[P_PHI3]) ** 2
+    e += 0.5 * par[P_K4] * (q[row, 4] - q[row, 3] - par[P_PHI4]) ** 2
+    return e
+
+
+@compiled
 def energy(y: np.ndarray, par: np.ndarray) -> tuple[float, float, float]:
     """Kinetic, gravitational and spring energy of a reduced state."""
     q, qd = full_state(y, par)
@@ -680,9 +689,19 @@ def samples_into(
     bits). One loop over all samples, not a call per sample: a compiled call with five array
     arguments cost as much as the dynamics (numba counts references to each)."""
     wk = np.empty(WK)
+    # the sample's state and its segment's parameters are copied into scratch arrays (the
+    # parameters only when the segment changes): a row view costs a reference-counted array
+    # per sample, which was a third of the loop
+    y = np.empty(ys.shape[1])
+    par = np.empty(pars.shape[1])
+    seg = -1
     for row in range(ys.shape[0]):
-        y = ys[row]
-        par = pars[which[row]]
+        for i in range(y.size):
+            y[i] = ys[row, i]
+        if which[row] != seg:
+            seg = which[row]
+            for i in range(par.size):
+                par[i] = pars[seg, i]
         locked = phases[row] == 3 or abs(y[2] - y[1]) < 1e-14
         dynamics_into(y, par, KNEE_LOCKED if locked else KNEE_FREE, wk, True)
         full_state_row(y, par, wk[0], wk[4], q, qd, row)
@@ -705,7 +724,7 @@ def samples_into(
                     kin += pij * (wk[0 + i] * wk[0 + j] + wk[4 + i] * wk[4 + j]) * wk[8 + i] * wj
         energy[row, 0] = 0.5 * kin
         energy[row, 1] = pot
-        energy[row, 2] = spring_energy(q[row], par)
+        energy[row, 2] = _spring_energy_row(q, row, par)
         energy[row, 3] = y[6]
 
 
