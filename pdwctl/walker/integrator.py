@@ -17,6 +17,7 @@ from .vendor import dop853 as _c
 
 A = np.ascontiguousarray(_c.A, dtype=np.float64)
 B = np.ascontiguousarray(_c.B, dtype=np.float64)
+B_ROW = B.reshape(1, -1)  # B as a one-row tableau, for _stage_sum
 C = np.ascontiguousarray(_c.C, dtype=np.float64)
 E3 = np.ascontiguousarray(_c.E3, dtype=np.float64)
 E5 = np.ascontiguousarray(_c.E5, dtype=np.float64)
@@ -109,13 +110,13 @@ def guard_value(i: int, y: np.ndarray, par: np.ndarray, knee: int, gbuf: np.ndar
 
 @compiled
 def _stage_sum(
-    k: np.ndarray, a_row: np.ndarray, s: int, y: np.ndarray, h: float, out: np.ndarray
+    k: np.ndarray, a: np.ndarray, row: int, s: int, y: np.ndarray, h: float, out: np.ndarray
 ) -> None:
-    """out = y + h Σ_{j<s} a_row[j] k[j]."""
+    """out = y + h Σ_{j<s} a[row, j] k[j] (the tableau's row by index, not by a view)."""
     for i in range(y.shape[0]):
         out[i] = y[i]
     for j in range(s):
-        c = a_row[j] * h
+        c = a[row, j] * h
         if c != 0.0:
             for i in range(y.shape[0]):
                 out[i] += c * k[j, i]
@@ -137,8 +138,8 @@ def _dense_coeffs(
     ``fc``; ``ys`` is scratch for the stages."""
     n = y_old.shape[0]
     for s in range(N_STAGES + 1, N_EXT):
-        _stage_sum(k, A[s], s, y_old, h, ys)
-        m.rhs_into(ys, par, knee, k[s], wk)
+        _stage_sum(k, A, s, s, y_old, h, ys)
+        m.rhs_into_row(ys, par, knee, k, s, wk)
     for i in range(n):
         dy = y_new[i] - y_old[i]
         fc[0, i] = dy
@@ -297,11 +298,10 @@ def integrate_phase(
         for i in range(n):
             k[0, i] = f[i]
         for s in range(1, N_STAGES):
-            _stage_sum(k, A[s], s, y, h, ys)
-            m.rhs_into(ys, par, knee, k[s], wk)
-        _stage_sum(k, B, N_STAGES, y, h, y_new)
-        f_new = k[N_STAGES]
-        m.rhs_into(y_new, par, knee, f_new, wk, True)  # λ too: the guards below reuse it
+            _stage_sum(k, A, s, s, y, h, ys)
+            m.rhs_into_row(ys, par, knee, k, s, wk)
+        _stage_sum(k, B_ROW, 0, N_STAGES, y, h, y_new)
+        m.rhs_into_row(y_new, par, knee, k, N_STAGES, wk, True)  # λ too: the guards reuse it
         e5 = 0.0
         e3 = 0.0
         for i in range(n):
@@ -362,7 +362,7 @@ def integrate_phase(
         t = t_new
         y, y_new = y_new, y
         for i in range(n):
-            f[i] = f_new[i]
+            f[i] = k[N_STAGES, i]
         for i in range(N_GUARDS):
             g_old[i] = g_new[i]
         h_abs = min(h_abs * factor, max_step)

@@ -468,22 +468,36 @@ def rhs_into(
     wk: np.ndarray,
     want_lambda: bool = False,
 ) -> None:
-    """``rhs`` with a caller's scratch array: the integrator's inner call. With
-    ``want_lambda`` the multipliers stay in wk[WK_LAMBDA:WK] for the guards at the same state."""
+    """``rhs`` with a caller's scratch array. With ``want_lambda`` the multipliers stay in
+    wk[WK_LAMBDA:WK] for the guards at the same state."""
+    rhs_into_row(y, par, knee, out.reshape((1, out.size)), 0, wk, want_lambda)
+
+
+@compiled
+def rhs_into_row(
+    y: np.ndarray,
+    par: np.ndarray,
+    knee: int,
+    out: np.ndarray,
+    row: int,
+    wk: np.ndarray,
+    want_lambda: bool = False,
+) -> None:
+    """``rhs_into`` into row ``row`` of ``out``: the integrator's innermost call, a stage's
+    derivative into its row of the stages' array. Element by element, and not through a row
+    view (``k[s]``): each numba view is a reference-counted array made and released."""
     dynamics_into(y, par, knee, wk, want_lambda)
-    # element by element, no slices: each numba slice is a reference-counted view, and this is
-    # the integrator's innermost call
-    out[0] = y[3]
-    out[1] = y[4]
-    out[2] = y[5]
-    out[3] = wk[WK_QDD + 2]
-    out[4] = wk[WK_QDD + 3]
-    out[5] = wk[WK_QDD + 4]
+    out[row, 0] = y[3]
+    out[row, 1] = y[4]
+    out[row, 2] = y[5]
+    out[row, 3] = wk[WK_QDD + 2]
+    out[row, 4] = wk[WK_QDD + 3]
+    out[row, 5] = wk[WK_QDD + 4]
     w5 = 0.5 * (y[3] + y[4])
     p1 = w5 - y[3]
     p3 = w5 - y[4]
     p4 = y[5] - y[4]
-    out[6] = par[P_B1] * p1 * p1 + par[P_B3] * p3 * p3 + par[P_B4] * p4 * p4
+    out[row, 6] = par[P_B1] * p1 * p1 + par[P_B3] * p3 * p3 + par[P_B4] * p4 * p4
 
 
 @compiled
