@@ -334,10 +334,9 @@ def write_trajectory(
         for name, (c, dt) in columns.items()
     }
     for lo, block in ex.blocks():
-        hi = lo + block.t.size
         for name, (_, file_type) in columns.items():
             # NumPy narrows phase and stance leg to int8 faster than HDF5's conversion does
-            ds[name][lo:hi] = getattr(block, name).astype(file_type, copy=False)
+            _write_rows(ds[name], lo, getattr(block, name).astype(file_type, copy=False))
     g["energy"].attrs["columns"] = "kinetic, gravitational, spring, dissipated by dampers (J)"
     g.create_dataset("footholds", data=walk.heights)
     g["footholds"].attrs["meaning"] = "terrain heights of footholds -1, 0, 1, ... (m)"
@@ -352,6 +351,16 @@ def write_trajectory(
     e.create_dataset("qd_minus", data=ex.ev_qd[:, 0])
     e.create_dataset("q_plus", data=ex.ev_q[:, 1])
     e.create_dataset("qd_plus", data=ex.ev_qd[:, 1])
+
+
+def _write_rows(d: h5py.Dataset, lo: int, rows: np.ndarray) -> None:
+    """``d[lo : lo + len(rows)] = rows`` through h5py's low-level calls. The slice assignment
+    cost about 50 µs a call in selection objects, and 380 µs against 250 µs for a block of
+    32,768 rows of six numbers: 25 µs a compass step of the trajectory's write."""
+    rows = np.ascontiguousarray(rows, dtype=d.dtype)
+    space = d.id.get_space()
+    space.select_hyperslab((lo,) + (0,) * (rows.ndim - 1), rows.shape)
+    d.id.write(h5py.h5s.create_simple(rows.shape), space, rows)
 
 
 def write_gait(f: h5py.File, gait: Any, extra: dict[str, Any] | None = None) -> None:
