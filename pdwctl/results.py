@@ -71,9 +71,17 @@ def source_commit() -> str | None:
 
 @contextlib.contextmanager
 def replacing(path: str | Path, suffix: str = ".part") -> Iterator[Path]:
-    """A temporary file of a unique name beside ``path`` to write; renamed onto ``path`` when
-    the block ends without error, removed in every case: concurrent writers never share a
-    temporary file, and a failure (or Ctrl-C) leaves the old file and nothing else."""
+    """A unique temporary name beside ``path`` for the block to create its file at; renamed
+    onto ``path`` when the block ends without error, removed in every case: concurrent writers
+    never share a temporary file, and a failure (or Ctrl-C) leaves the old file and nothing
+    else.
+
+    The name is reserved by ``mkstemp`` and its placeholder removed before the block, so the
+    writer creates the file rather than truncating one: on ext4 a file truncated to zero has
+    its data written out when it is closed (auto_da_alloc's heuristic for rewrites in place),
+    15 ms for a 38 MB trajectory, 70 µs a compass step, for no safety that a new file needs.
+    The rename over an existing result keeps its own write-out (a power cut keeps one whole
+    file). The name carries this process's id, so no other writer can take it meanwhile."""
     target = Path(path)
     target.parent.mkdir(parents=True, exist_ok=True)
     remove_stale_temporaries(target, suffix)
@@ -82,6 +90,7 @@ def replacing(path: str | Path, suffix: str = ".part") -> Iterator[Path]:
     )
     os.close(fd)
     tmp = Path(name)
+    tmp.unlink()
     try:
         yield tmp
         umask = os.umask(0)
@@ -90,18 +99,6 @@ def replacing(path: str | Path, suffix: str = ".part") -> Iterator[Path]:
         os.replace(tmp, target)
     finally:
         tmp.unlink(missing_ok=True)
-
-
-def _unreserved(tmp: Path) -> Path:
-    """``tmp``'s name, its placeholder removed, for a writer that creates the file itself.
-
-    HDF5's "w" opens an existing file with O_TRUNC, and on ext4 a file truncated to zero has
-    its data written out when it is closed (auto_da_alloc's heuristic for rewrites in place):
-    15 ms for a 38 MB trajectory, 70 µs a compass step, for no safety a new file needs. "x"
-    creates the name exclusively instead, so a clash could only fail, never clobber; the
-    rename over an existing result keeps its own write-out (kept for power cuts)."""
-    tmp.unlink()
-    return tmp
 
 
 def remove_stale_temporaries(target: Path, suffix: str = ".part") -> list[Path]:
@@ -135,7 +132,7 @@ def result_file(
     """Open a new result file with docs/results.md's root attributes; in place on success."""
     target = Path(path)
     try:
-        with replacing(target) as tmp, h5py.File(_unreserved(tmp), "x") as f:
+        with replacing(target) as tmp, h5py.File(tmp, "x") as f:
             f.attrs["format_version"] = FORMAT_VERSION
             f.attrs["pdwctl_version"] = __version__
             f.attrs["kind"] = kind
