@@ -658,15 +658,12 @@ def stance_contact(q: np.ndarray, par: np.ndarray) -> tuple[float, float]:
 def spring_energy(q: np.ndarray, par: np.ndarray) -> float:
     """½ Σ k_i (φ_i − φ̄_i)² of the three active actuators (with the knee locked its spring's
     share is constant, φ4 = 0)."""
-    e = 0.5 * par[P_K1] * (q[5] - q[2] - par[P_PHI1]) ** 2
-    e += 0.5 * par[P_K3] * (q[5] - q[3] - par[P_PHI3]) ** 2
-    e += 0.5 * par[P_K4] * (q[4] - q[3] - par[P_PHI4]) ** 2
-    return e
+    return _spring_energy_row(q.reshape((1, q.size)), 0, par)
 
 
 @compiled
 def _spring_energy_row(q: np.ndarray, row: int, par: np.ndarray) -> float:
-    """``spring_energy`` of row ``row`` of q, without a view of it."""
+    """``spring_energy`` of row ``row`` of q (the expansion's call: no view of the row)."""
     e = 0.5 * par[P_K1] * (q[row, 5] - q[row, 2] - par[P_PHI1]) ** 2
     e += 0.5 * par[P_K3] * (q[row, 5] - q[row, 3] - par[P_PHI3]) ** 2
     e += 0.5 * par[P_K4] * (q[row, 4] - q[row, 3] - par[P_PHI4]) ** 2
