@@ -405,11 +405,16 @@ def _expand_into(
 def segments(walk: Walk) -> np.ndarray:
     """The segment (one phase of one step, one policy decision) of each sample, 0, 1, …:
     the samples run in time order, so each segment is one run of equal (step, phase)."""
-    keys = np.asarray(walk.samples_step, dtype=np.int64) * 3
-    keys += np.asarray(walk.samples_phase, dtype=np.int64)
-    if not keys.size:
-        return keys
-    return np.cumsum(np.r_[True, keys[1:] != keys[:-1]]) - 1
+    return _segments(walk)[0]
+
+
+def _segments(walk: Walk) -> tuple[np.ndarray, np.ndarray]:
+    """``segments`` and the first sample of each segment."""
+    steps = np.ascontiguousarray(walk.samples_step, dtype=np.int64)
+    phases = np.ascontiguousarray(walk.samples_phase, dtype=np.int64)
+    which = np.empty(steps.size, dtype=np.int64)
+    first = np.empty(steps.size, dtype=np.int64)
+    return which, first[: _segments_into(steps, phases, which, first)]
 
 
 class Expansion:
@@ -425,12 +430,10 @@ class Expansion:
         self.ev_q, self.ev_qd = event_states(walk)
         if not self.n:
             return
-        steps = np.ascontiguousarray(walk.samples_step, dtype=np.int64)
         self._phases = np.ascontiguousarray(walk.samples_phase, dtype=np.int64)
-        self._which = np.empty(self.n, dtype=np.int64)
-        first = np.empty(self.n, dtype=np.int64)
-        first = first[: _segments_into(steps, self._phases, self._which, first)]
-        seg_step, seg_phase = steps[first], self._phases[first]
+        self._which, first = _segments(walk)
+        seg_step = np.asarray(walk.samples_step, dtype=np.int64)[first]
+        seg_phase = self._phases[first]
         actions = np.ascontiguousarray(walk.step_actions, dtype=np.float64)
         heights = np.ascontiguousarray(walk.heights, dtype=np.float64)
         self._pars = np.empty((first.size, np.shape(walk.step_par)[1]))
@@ -507,8 +510,9 @@ class Expansion:
 def _segments_into(
     steps: np.ndarray, phases: np.ndarray, which: np.ndarray, first: np.ndarray
 ) -> int:
-    """``segments`` in one pass: each sample's segment into ``which``, each segment's first
-    sample into ``first``; the number of segments."""
+    """Each sample's segment into ``which`` (a new one wherever (step, phase) changes), each
+    segment's first sample into ``first``; the number of segments. One pass: the NumPy
+    version (keys, a comparison, a cumulative sum) made four."""
     k = -1
     for i in range(steps.size):
         if i == 0 or steps[i] != steps[i - 1] or phases[i] != phases[i - 1]:

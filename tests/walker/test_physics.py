@@ -377,7 +377,9 @@ def test_the_compiled_segments_are_the_python_ones(name, steps):
 
     walk = simulate(*_walker_args(experiment(name)), steps)
     ex = Expansion(walk)
-    np.testing.assert_array_equal(ex._which, sample_segments(walk))
+    keys = walk.samples_step * 3 + walk.samples_phase  # a new segment wherever the key changes
+    np.testing.assert_array_equal(ex._which, np.cumsum(np.r_[True, keys[1:] != keys[:-1]]) - 1)
+    np.testing.assert_array_equal(sample_segments(walk), ex._which)
     first = np.r_[True, ex._which[1:] != ex._which[:-1]]
     pars = [
         phase_par(walk, int(k), int(p))
