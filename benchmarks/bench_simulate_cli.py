@@ -5,9 +5,10 @@ a hand-written compiled Dormand–Prince step of the closed-form compass at 1e-9
 Run: python benchmarks/bench_simulate_cli.py [--runs 25]
 The issue's bar: the CLI's per-step cost within 10× of the hand-written step. Measured
 twice: each run writing a new file, and each run replacing the same file. Each is reported by
-the median of the pairs' differences (quartiles beside it), and best against best: the fastest
-220-step run minus the fastest 20-step run, beside the fastest hand-written step (the cost
-when this VM's neighbours are quiet; timeit's estimator).
+the median of the pairs' ratios, each pair's per-step cost over the fastest of 100 hand-written
+steps timed right after that pair (this VM's speed has doubled and halved within minutes, and
+a ratio taken in one moment cancels it; quartiles beside it), and best against best: the
+fastest 220-step run minus the fastest 20-step run, over the fastest hand-written step.
 """
 
 from __future__ import annotations
@@ -28,12 +29,15 @@ sys.path.insert(0, str(ROOT / "tests"))
 import closed_form_compass as cf  # noqa: E402
 
 
-def cli_pairs(pdwctl: str, folder: Path, runs: int, new_file: bool) -> list[tuple[float, float]]:
-    """(20 steps, 220 steps) wall times, the two runs of each pair back to back: this VM's
-    speed drifts over seconds (page faults, writeback, neighbours), and a pair shares its
-    moment. ``new_file``: each run writes a file of its own (a first run); else every run
-    replaces the same file (a rerun: ext4 then writes the new file's data out at the
-    rename, its auto_da_alloc, about 30 ms for the 220 steps' 38 MB)."""
+def cli_pairs(
+    pdwctl: str, folder: Path, runs: int, new_file: bool
+) -> list[tuple[float, float, float]]:
+    """(20 steps, 220 steps) wall times, the two runs of each pair back to back, and the
+    fastest hand-written step (µs) timed right after them: this VM's speed drifts over
+    seconds (page faults, writeback, neighbours), and a pair shares its moment. ``new_file``:
+    each run writes a file of its own (a first run); else every run replaces the same file (a
+    rerun: ext4 then writes the new file's data out at the rename, its auto_da_alloc, about
+    30 ms for the 220 steps' 38 MB)."""
 
     def run(steps: int, out: Path) -> float:
         cmd = [pdwctl, "simulate", "compass-gait", "--steps", str(steps), "-o", str(out)]
@@ -45,7 +49,7 @@ def cli_pairs(pdwctl: str, folder: Path, runs: int, new_file: bool) -> list[tupl
     pairs = []
     for i in range(runs):
         outs = [folder / (f"walk-{i}-{n}.h5" if new_file else "walk.h5") for n in (20, 220)]
-        pairs.append((run(20, outs[0]), run(220, outs[1])))
+        pairs.append((run(20, outs[0]), run(220, outs[1]), hand_written_us(100)[1]))
         if new_file:
             for out in outs:
                 out.unlink()
@@ -71,21 +75,22 @@ def main() -> None:
     ap.add_argument("--runs", type=int, default=25)
     args = ap.parse_args()
     pdwctl = shutil.which("pdwctl") or sys.exit("pdwctl is not on PATH: install it first")
-    hand, hand_best = hand_written_us()
     for new_file in (True, False):
         with tempfile.TemporaryDirectory() as tmp:
             pairs = cli_pairs(pdwctl, Path(tmp), args.runs, new_file)
-        per_step = np.array([(long - short) / 200 * 1e6 for short, long in pairs])
-        q1, med, q3 = np.percentile(per_step, [25, 50, 75])
-        short = float(np.median([p[0] for p in pairs]))
-        long = float(np.median([p[1] for p in pairs]))
+        per_step = np.array([(long - short) / 200 * 1e6 for short, long, _ in pairs])
+        ratios = per_step / np.array([hand for *_, hand in pairs])
+        q1, med, q3 = np.percentile(ratios, [25, 50, 75])
+        short, long = (float(np.median([p[i] for p in pairs])) for i in (0, 1))
         print(
             f"{'new files' if new_file else 'replacing a file'}, {args.runs} pairs: 20 steps "
             f"{short:.2f} s, 220 steps {long:.2f} s (medians); per step through the CLI "
-            f"{med:.0f} µs (quartiles {q1:.0f}–{q3:.0f}), hand-written compiled step "
-            f"{hand:.1f} µs: ratio {med / hand:.1f} ({q1 / hand:.1f}–{q3 / hand:.1f}; bar 10)"
+            f"{np.median(per_step):.0f} µs, hand-written compiled step "
+            f"{np.median([p[2] for p in pairs]):.1f} µs (medians): ratio {med:.1f} by the "
+            f"median of the pairs' ratios ({q1:.1f}–{q3:.1f}; bar 10)"
         )
         best = (min(p[1] for p in pairs) - min(p[0] for p in pairs)) / 200 * 1e6
+        hand_best = min(p[2] for p in pairs)
         print(
             f"  best against best: per step {best:.0f} µs (fastest 220-step run minus fastest "
             f"20-step run), hand-written {hand_best:.1f} µs (fastest): ratio {best / hand_best:.1f}"

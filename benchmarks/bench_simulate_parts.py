@@ -5,8 +5,11 @@ step (220 steps minus 20), beside the hand-written compiled step of the closed-f
 Run: python benchmarks/bench_simulate_parts.py [--repeat 9] [--folder DIR]
 Each part is the fastest of --repeat runs: inside one process the parts do not pay the CLI's
 start-up, whose ±100 ms on this project's VMs is wider than the 200 steps' whole cost
-(bench_simulate_cli.py measures the CLI itself). The file goes to a temporary folder in
---folder (default: the system's temporary folder; name one on the disk results go to).
+(bench_simulate_cli.py measures the CLI itself). The ratio is also given as the median of
+each repeat's own ratio, its 20- and 220-step walks over the fastest of 100 hand-written steps
+timed right after them: this VM's speed has doubled and halved within minutes. The file goes
+to a temporary folder in --folder (default: the system's temporary folder; name one on the
+disk results go to).
 """
 
 from __future__ import annotations
@@ -62,16 +65,22 @@ def main() -> None:
     with tempfile.TemporaryDirectory(dir=args.folder) as tmp:
         folder = Path(tmp)
         parts(exp, engine, 20, folder)  # compile / load the cache
-        short = np.min([parts(exp, engine, 20, folder) for _ in range(args.repeat)], axis=0)
-        long = np.min([parts(exp, engine, 220, folder) for _ in range(args.repeat)], axis=0)
+        rounds = []
+        for _ in range(args.repeat):
+            short, long = parts(exp, engine, 20, folder), parts(exp, engine, 220, folder)
+            rounds.append((short, long, hand_written_us(100)[1]))
+    short = np.min([r[0] for r in rounds], axis=0)
+    long = np.min([r[1] for r in rounds], axis=0)
     walk, outcome, expansion, written = (long - short) / 200 * 1e6
-    hand = hand_written_us()[1]  # the fastest
+    hand = min(r[2] for r in rounds)
     total = walk + outcome + written
+    ratios = [((lg - sh) / 200 * 1e6)[[0, 1, 3]].sum() / h for sh, lg, h in rounds]
     print(
         f"per compass step (fastest of {args.repeat}): walk {walk:.0f} µs, outcome "
         f"{outcome:.0f} µs, expansion {expansion:.0f} µs, expansion and write {written:.0f} µs; "
         f"in all {total:.0f} µs, hand-written step {hand:.1f} µs: ratio {total / hand:.1f} "
-        "(bar 10)"
+        f"(bar 10); median of the repeats' own ratios {np.median(ratios):.1f} "
+        f"({np.min(ratios):.1f}–{np.max(ratios):.1f})"
     )
 
 

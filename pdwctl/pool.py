@@ -2,7 +2,8 @@
 
 A ProcessPoolExecutor worker waits for work for ever: when its driver is killed (SIGKILL, a
 crash) it stays behind, holding its memory. On Linux each worker asks the kernel for SIGTERM
-when its parent dies (prctl PR_SET_PDEATHSIG); elsewhere the pool is a plain one.
+when its parent dies (prctl PR_SET_PDEATHSIG); elsewhere the pool is a plain one. Where
+there are several workers, each keeps to one thread (PDWCTL_EXPAND_THREADS=1).
 """
 
 from __future__ import annotations
@@ -14,10 +15,12 @@ from concurrent.futures import ProcessPoolExecutor
 PR_SET_PDEATHSIG = 1
 
 
-def _die_with_parent(parent: int) -> None:
+def _start_worker(parent: int, workers: int) -> None:
     from . import interrupt
 
     interrupt.quiet = True  # the driver says what a Ctrl-C does, not each worker
+    if workers > 1:  # the sibling workers have the other cores: no helper threads
+        os.environ.setdefault("PDWCTL_EXPAND_THREADS", "1")
     try:
         import ctypes
 
@@ -32,5 +35,5 @@ def _die_with_parent(parent: int) -> None:
 def process_pool(workers: int) -> ProcessPoolExecutor:
     """A local pool of ``workers`` processes that end when this process does."""
     return ProcessPoolExecutor(
-        max_workers=workers, initializer=_die_with_parent, initargs=(os.getpid(),)
+        max_workers=workers, initializer=_start_worker, initargs=(os.getpid(), workers)
     )

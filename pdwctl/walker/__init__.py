@@ -47,6 +47,9 @@ if not os.environ.get("NUMBA_CACHE_DIR"):
 # fails the phase if that does not help; the checks Python's model puts on every division
 # cost 8 % of the step (benchmarks/bench_step.py, the paper's robot).
 compiled = numba.njit(cache=True, error_model="numpy")
+# the same, releasing the GIL while it runs: for kernels that Python runs in two threads at
+# once on the two halves of their rows (``simulate.Expansion``)
+compiled_nogil = numba.njit(cache=True, error_model="numpy", nogil=True)
 
 
 # a cold cache's first run, 2 cores (README, Speed)

@@ -7,13 +7,16 @@ coordinates, ground forces and servo work by ``expand``.
 
 from __future__ import annotations
 
+import contextlib
 import copy
+import os
 from collections.abc import Callable, Iterator
+from concurrent.futures import Executor, ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
 
-from . import compiled
+from . import compiled, compiled_nogil
 from . import hybrid as hy
 from . import model as m
 from .params import SimSettings, WalkerParams
@@ -371,7 +374,7 @@ class Expanded:
     ev_qd: np.ndarray
 
 
-@compiled
+@compiled_nogil
 def _expand_into(
     ys: np.ndarray,
     which: np.ndarray,
@@ -417,6 +420,24 @@ def _segments(walk: Walk) -> tuple[np.ndarray, np.ndarray]:
     return which, first[: _segments_into(steps, phases, which, first)]
 
 
+# a block of at least this many samples (about 2 compass steps, 0.3 ms of work) is expanded
+# in two threads: handing half to the helper and waking it costs tens of microseconds
+PARALLEL_ROWS = 1500
+
+
+def expand_threads() -> int:
+    """How many threads ``Expansion.blocks`` runs a large block in: 1 where the environment
+    sets PDWCTL_EXPAND_THREADS=1 (a sweep's workers do: their siblings have the other
+    cores) or this process may run on one core only, else 2."""
+    if os.environ.get("PDWCTL_EXPAND_THREADS") == "1":
+        return 1
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except AttributeError:  # not Linux
+        cores = os.cpu_count() or 1
+    return min(cores, 2)
+
+
 class Expansion:
     """A walk's record in the full coordinates of docs/results.md, expanded a block of
     samples at a time: the writer streams the blocks to the file, so a long walk never holds
@@ -452,8 +473,11 @@ class Expansion:
         self._leg = np.asarray(walk.step_stance, dtype=np.int64)[seg_step]
         self._ys = np.ascontiguousarray(walk.samples_y, dtype=np.float64)
 
-    def block(self, lo: int, hi: int, out: Expanded | None = None) -> Expanded:
-        """Samples lo..hi−1 (into ``out``'s arrays when given, of at least hi − lo rows)."""
+    def block(
+        self, lo: int, hi: int, out: Expanded | None = None, helper: Executor | None = None
+    ) -> Expanded:
+        """Samples lo..hi−1 (into ``out``'s arrays when given, of at least hi − lo rows); with
+        a ``helper`` thread, half of a large block runs there."""
         k = hi - lo
         if out is None:
             out = _empty_expanded(k)
@@ -471,22 +495,20 @@ class Expansion:
             ev_qd=self.ev_qd,
         )
         if k:
-            _expand_into(
-                self._ys[lo:hi],
-                self._which[lo:hi],
-                self._phases[lo:hi],
-                self._pars,
-                self._act,
-                self._foot,
-                self._leg,
-                b.q,
-                b.qd,
-                b.ground_force,
-                b.energy,
-                b.actuators,
-                b.foothold,
-                b.stance_leg,
-            )
+            src = (self._ys[lo:hi], self._which[lo:hi], self._phases[lo:hi])
+            segs = (self._pars, self._act, self._foot, self._leg)
+            dst = (b.q, b.qd, b.ground_force, b.energy, b.actuators, b.foothold, b.stance_leg)
+
+            def expand(a: int, z: int) -> None:  # the block's rows a .. z − 1
+                _expand_into(*(x[a:z] for x in src), *segs, *(x[a:z] for x in dst))
+
+            if helper is not None and k >= PARALLEL_ROWS:
+                # the samples are independent: the second half on another core
+                other = helper.submit(expand, k // 2, k)
+                expand(0, k // 2)
+                other.result()
+            else:
+                expand(0, k)
         return b
 
     block_rows = 1 << 15  # samples a block (7.4 MB of buffers)
@@ -496,8 +518,12 @@ class Expansion:
         buffers: each is valid until the next is made."""
         size = self.block_rows
         buf = _empty_expanded(min(size, self.n))
-        for lo in range(0, self.n, size):
-            yield lo, self.block(lo, min(lo + size, self.n), buf)
+        with contextlib.ExitStack() as stack:
+            helper = None
+            if self.n >= PARALLEL_ROWS and expand_threads() > 1:
+                helper = stack.enter_context(ThreadPoolExecutor(1, "pdwctl-expand"))
+            for lo in range(0, self.n, size):
+                yield lo, self.block(lo, min(lo + size, self.n), buf, helper)
 
     def hip_travel(self) -> float:
         """x of the hip at the last sample minus at the first (0 without samples)."""

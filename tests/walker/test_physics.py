@@ -388,6 +388,29 @@ def test_the_compiled_segments_are_the_python_ones(name, steps):
     assert ex._pars.tobytes() == np.array(pars).tobytes()
 
 
+def test_the_expansion_in_two_threads_is_the_expansion_in_one(monkeypatch):
+    """Expansion runs half of a large block in a helper thread: every output of every block,
+    blocks of an odd number of rows and a last one too small to split included, must be what
+    one thread writes for the whole record in one block, bit for bit."""
+    from conftest import experiment
+
+    from pdwctl.walker import simulate as sim
+
+    walk = simulate(*_walker_args(experiment("compass-gait")), 12)
+    ex = sim.Expansion(walk)
+    names = ("q", "qd", "ground_force", "energy", "actuators", "foothold", "stance_leg")
+    monkeypatch.setattr(sim, "expand_threads", lambda: 1)
+    whole = ex.block(0, ex.n)
+    ex.block_rows = (ex.n - 101) // 2 | 1  # two blocks of an odd size, then 101 or 102 rows
+    monkeypatch.setattr(sim, "expand_threads", lambda: 2)  # even on a one-core machine
+    blocks = [(lo, {k: getattr(b, k).copy() for k in names}) for lo, b in ex.blocks()]
+    assert [lo for lo, _ in blocks] == [0, ex.block_rows, 2 * ex.block_rows]
+    assert ex.block_rows > sim.PARALLEL_ROWS > ex.n - 2 * ex.block_rows
+    for k in names:
+        got = np.concatenate([b[k] for _, b in blocks])
+        assert got.tobytes() == getattr(whole, k).tobytes(), k
+
+
 def _walker_args(exp):
     from pdwctl.walker.simulate import Engine
 
