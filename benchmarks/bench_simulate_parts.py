@@ -24,13 +24,17 @@ from bench_simulate_cli import hand_written_us  # this folder is the script's: o
 
 from pdwctl import results, run
 from pdwctl.config import load_experiment
-from pdwctl.walker.simulate import Engine, Expansion, simulate
+from pdwctl.walker.simulate import Engine, Expansion, ExpansionAhead, expand_threads, simulate
 
 ROOT = Path(__file__).resolve().parent.parent
 
 
 def parts(exp, engine: Engine, steps: int, folder: Path) -> np.ndarray:
-    """Seconds of (walk, outcome, expansion alone, expansion and write) for one walk."""
+    """Seconds of (walk, outcome, expansion alone, expansion and write) for one walk, as
+    ``pdwctl simulate`` runs them (``run.run_simulation(..., overlap=True)``): the walk's
+    first blocks expanded by a helper thread while it goes on. The expansion alone is of the
+    whole record, without that help (information; not in the sum)."""
+    ahead = ExpansionAhead() if expand_threads() > 1 else None
     t0 = time.perf_counter()
     walk = simulate(
         engine,
@@ -39,12 +43,13 @@ def parts(exp, engine: Engine, steps: int, folder: Path) -> np.ndarray:
         exp.terrain.to_terrain(),
         steps,
         stance_leg=exp.initial.stance_leg,
+        ahead=ahead,
     )
     t1 = time.perf_counter()
-    ex = Expansion(walk)
+    ex = Expansion(walk, ahead)
     out = run.outcome(engine, walk, ex)
     t2 = time.perf_counter()
-    for _ in ex.blocks():
+    for _ in Expansion(walk).blocks():
         pass
     t3 = time.perf_counter()
     path = folder / "walk.h5"

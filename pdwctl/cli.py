@@ -351,7 +351,7 @@ def simulate(
     out = _output(exp, "simulation", output, exp.terrain.seed)
     message = "stopping after this step; Ctrl-C again to stop at once"
     with graceful_interrupt(message) as stop, _step_progress(n, "walking") as on_step:
-        sim = run_simulation(exp, n, on_step, lambda: stop.requested)
+        sim = run_simulation(exp, n, on_step, lambda: stop.requested, overlap=True)
     results.check_space(out, sim.walk.samples_t.size)
     write_simulation(out, exp, sim)
     typer.echo(f"{summary_line(sim.outcome)} -> {out}")

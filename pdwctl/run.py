@@ -14,7 +14,16 @@ import numpy as np
 from .analysis import Gait, find_gait
 from .config import Experiment
 from .errors import ConfigError
-from .walker.simulate import Engine, Expanded, Expansion, Walk, servo_work, simulate
+from .walker.simulate import (
+    Engine,
+    Expanded,
+    Expansion,
+    ExpansionAhead,
+    Walk,
+    expand_threads,
+    servo_work,
+    simulate,
+)
 
 
 @dataclass
@@ -34,11 +43,15 @@ def run_simulation(
     steps: int | None = None,
     on_step: Callable[[int, str], None] | None = None,
     stop: Callable[[], bool] | None = None,
+    overlap: bool = False,
 ) -> Simulation:
     """Walk the experiment's robot from its initial state with its per-phase actions;
-    ``stop`` (asked after every step) ends the walk early, and the outcome says so."""
+    ``stop`` (asked after every step) ends the walk early, and the outcome says so. With
+    ``overlap`` (the CLI, on two cores or more) the record is expanded in a helper thread
+    while the walk goes on; the Simulation then must be written in this process."""
     engine = Engine(exp.to_walker(), exp.to_settings())
     n = steps if steps is not None else exp.simulation.steps
+    ahead = ExpansionAhead() if overlap and expand_threads() > 1 else None
     walk = simulate(
         engine,
         exp.actions.array(),
@@ -48,8 +61,9 @@ def run_simulation(
         stance_leg=exp.initial.stance_leg,
         on_step=on_step,
         stop=stop,
+        ahead=ahead,
     )
-    ex = Expansion(walk)
+    ex = Expansion(walk, ahead)
     done = outcome(engine, walk, ex)
     if stop is not None:
         done["interrupted"] = not walk.failure and walk.steps < n

@@ -11,7 +11,7 @@ import contextlib
 import copy
 import os
 from collections.abc import Callable, Iterator
-from concurrent.futures import Executor, ThreadPoolExecutor
+from concurrent.futures import Executor, Future, ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -320,12 +320,14 @@ def simulate(
     record: bool = True,
     on_step: Callable[[int, str], None] | None = None,
     stop: Callable[[], bool] | None = None,
+    ahead: ExpansionAhead | None = None,
 ) -> Walk:
     """Walk up to ``n_steps`` steps from a post-heel-strike ``section`` state.
 
     ``actions`` is either fixed per-phase settings (3, 6) or a policy
     ``(step, phase, y, par) -> action`` asked at every event. ``stop`` is asked after every
-    completed step: True ends the walk there (Ctrl-C), the steps done kept.
+    completed step: True ends the walk there (Ctrl-C), the steps done kept. ``ahead`` is
+    offered the walk after every completed step, to expand its record while it goes on.
     """
     st = Stepper(engine, section, terrain.footholds(n_steps), stance_leg, record)
     fixed = None if callable(actions) else np.asarray(actions, dtype=float)
@@ -337,6 +339,8 @@ def simulate(
                 on_step(step, st.failure)
             break
         if st.step > step:
+            if ahead is not None:
+                ahead.offer(st)
             if on_step:
                 on_step(step, "")
             if stop is not None and st.step < n_steps and stop():
@@ -445,8 +449,9 @@ class Expansion:
     the blocks' buffers, reused, stay in the cache. Python builds each segment's (one phase
     of one step) parameters once; the samples run compiled."""
 
-    def __init__(self, walk: Walk) -> None:
+    def __init__(self, walk: Walk, ahead: ExpansionAhead | None = None) -> None:
         self.walk = walk
+        self.ahead = ahead  # the blocks it expanded while the walk went on, taken by blocks()
         self.n = int(walk.samples_t.size)
         self.ev_q, self.ev_qd = event_states(walk)
         if not self.n:
@@ -515,21 +520,67 @@ class Expansion:
 
     def blocks(self) -> Iterator[tuple[int, Expanded]]:
         """(first sample, block) over the whole record, the blocks sharing one set of
-        buffers: each is valid until the next is made."""
+        buffers: each is valid until the next is made. Blocks that ``ahead`` expanded while
+        the walk went on come from it (once: a second pass expands them again)."""
         size = self.block_rows
         buf = _empty_expanded(min(size, self.n))
+        ahead, self.ahead = self.ahead, None  # its blocks are taken once
         with contextlib.ExitStack() as stack:
+            if ahead is not None:
+                stack.callback(ahead.close)
             helper = None
             if self.n >= PARALLEL_ROWS and expand_threads() > 1:
                 helper = stack.enter_context(ThreadPoolExecutor(1, "pdwctl-expand"))
             for lo in range(0, self.n, size):
-                yield lo, self.block(lo, min(lo + size, self.n), buf, helper)
+                hi = min(lo + size, self.n)
+                done = ahead.take(lo, hi) if ahead is not None else None
+                yield lo, done if done is not None else self.block(lo, hi, buf, helper)
 
     def hip_travel(self) -> float:
         """x of the hip at the last sample minus at the first (0 without samples)."""
         if not self.n:
             return 0.0
         return float(self.block(self.n - 1, self.n).q[0, 0] - self.block(0, 1).q[0, 0])
+
+
+class ExpansionAhead:
+    """A walk's first blocks expanded in a helper thread while the walk goes on (the CLI's
+    simulate): the record of completed steps no longer changes, and a block expanded from a
+    snapshot of the walk then is the final expansion's, bit for bit (a test holds them). At
+    most ``max_blocks`` blocks are held (7.4 MB each); the others are expanded when written.
+    The walk and its expansion then share the two cores, where one waited for the other."""
+
+    max_blocks = 8
+
+    def __init__(self) -> None:
+        self._pool = ThreadPoolExecutor(1, "pdwctl-expand-ahead")
+        self._blocks: dict[int, Future[Expanded]] = {}
+        self._next = 0  # the first sample no block covers yet
+
+    def offer(self, st: Stepper) -> None:
+        """After a completed step (every sample so far is final): each whole block of the
+        record not yet submitted goes to the helper."""
+        size = Expansion.block_rows
+        if st.nrec - self._next < size or len(self._blocks) >= self.max_blocks:
+            return
+        snapshot = Expansion(st.walk())
+        while st.nrec - self._next >= size and len(self._blocks) < self.max_blocks:
+            lo, self._next = self._next, self._next + size
+            self._blocks[lo] = self._pool.submit(snapshot.block, lo, lo + size)
+
+    def take(self, lo: int, hi: int) -> Expanded | None:
+        """Samples lo..hi−1 if they are a block expanded here (each is given once)."""
+        done = self._blocks.pop(lo, None)
+        if done is None or hi - lo != Expansion.block_rows:
+            return None
+        return done.result()
+
+    def close(self) -> None:
+        """Stop the helper; blocks not taken are dropped."""
+        for done in self._blocks.values():
+            done.cancel()
+        self._blocks.clear()
+        self._pool.shutdown(wait=True)
 
 
 @compiled

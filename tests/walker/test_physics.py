@@ -411,6 +411,38 @@ def test_the_expansion_in_two_threads_is_the_expansion_in_one(monkeypatch):
         assert got.tobytes() == getattr(whole, k).tobytes(), k
 
 
+def test_blocks_expanded_while_the_walk_goes_on_are_the_final_ones(monkeypatch):
+    """The CLI's simulate expands its record's first blocks in a helper thread from
+    snapshots of the walk taken after completed steps: every block, those taken from the
+    helper and those expanded at the end, must be the plain expansion's, bit for bit."""
+    from conftest import experiment
+
+    from pdwctl.walker import simulate as sim
+
+    monkeypatch.setattr(sim.Expansion, "block_rows", 1001)  # a block about every 1.4 steps
+    monkeypatch.setattr(sim.ExpansionAhead, "max_blocks", 4)  # and more blocks than it holds
+    taken = []
+    take = sim.ExpansionAhead.take
+
+    def counted(self, lo, hi):
+        taken.append(take(self, lo, hi))
+        return taken[-1]
+
+    monkeypatch.setattr(sim.ExpansionAhead, "take", counted)
+    args = _walker_args(experiment("compass-gait"))
+    names = ("q", "qd", "ground_force", "energy", "actuators", "foothold", "stance_leg")
+
+    def blocks(ex):
+        return [(lo, b"".join(getattr(b, k).tobytes() for k in names)) for lo, b in ex.blocks()]
+
+    ahead = sim.ExpansionAhead()
+    walk = simulate(*args, 9, ahead=ahead)
+    with_help = blocks(sim.Expansion(walk, ahead))
+    plain = blocks(sim.Expansion(simulate(*args, 9)))
+    assert len(plain) > 6 and with_help == plain
+    assert sum(t is not None for t in taken) == 4  # the helper's blocks were used
+
+
 def _walker_args(exp):
     from pdwctl.walker.simulate import Engine
 
