@@ -5,10 +5,11 @@ a hand-written compiled Dormand–Prince step of the closed-form compass at 1e-9
 Run: python benchmarks/bench_simulate_cli.py [--runs 25]
 The issue's bar: the CLI's per-step cost within 10× of the hand-written step. Measured
 twice: each run writing a new file, and each run replacing the same file. Each is reported by
-the median of the pairs' ratios, each pair's per-step cost over the fastest of 100 hand-written
-steps timed right after that pair (this VM's speed has doubled and halved within minutes, and
-a ratio taken in one moment cancels it; quartiles beside it), and best against best: the
-fastest 220-step run minus the fastest 20-step run, over the fastest hand-written step.
+the median of the pairs' ratios, each pair's per-step cost over the mean step of 1,500
+hand-written steps walked right after that pair (this VM's speed has doubled and halved within
+minutes, and a ratio taken in one moment cancels it; quartiles beside it), and best against
+best: the fastest 220-step run minus the fastest 20-step run, over the fastest hand-written
+step.
 """
 
 from __future__ import annotations
@@ -33,11 +34,11 @@ def cli_pairs(
     pdwctl: str, folder: Path, runs: int, new_file: bool
 ) -> list[tuple[float, float, float]]:
     """(20 steps, 220 steps) wall times, the two runs of each pair back to back, and the
-    fastest hand-written step (µs) timed right after them: this VM's speed drifts over
-    seconds (page faults, writeback, neighbours), and a pair shares its moment. ``new_file``:
-    each run writes a file of its own (a first run); else every run replaces the same file (a
-    rerun: ext4 then writes the new file's data out at the rename, its auto_da_alloc, about
-    30 ms for the 220 steps' 38 MB)."""
+    hand-written step (µs, ``hand_written_walk_us``) timed right after them: this VM's speed
+    drifts over seconds (page faults, writeback, neighbours), and a pair shares its moment.
+    ``new_file``: each run writes a file of its own (a first run); else every run replaces
+    the same file (a rerun: ext4 then writes the new file's data out at the rename, its
+    auto_da_alloc, about 30 ms for the 220 steps' 38 MB)."""
 
     def run(steps: int, out: Path) -> float:
         cmd = [pdwctl, "simulate", "compass-gait", "--steps", str(steps), "-o", str(out)]
@@ -49,11 +50,25 @@ def cli_pairs(
     pairs = []
     for i in range(runs):
         outs = [folder / (f"walk-{i}-{n}.h5" if new_file else "walk.h5") for n in (20, 220)]
-        pairs.append((run(20, outs[0]), run(220, outs[1]), hand_written_us(100)[1]))
+        pairs.append((run(20, outs[0]), run(220, outs[1]), hand_written_walk_us()))
         if new_file:
             for out in outs:
                 out.unlink()
     return pairs
+
+
+def hand_written_walk_us(steps: int = 1500) -> float:
+    """Mean µs a step of ``steps`` hand-written steps walked one after another, timed as one
+    block as the CLI's 200 steps are: on this VM a neighbour can slow a 50 ms stretch by half
+    while single 30 µs steps still find quiet moments, so the fastest single step flatters
+    the hand-written side in a slow minute."""
+    s = np.array([0.2186689, -0.3233889, -1.0918271, -0.3771805])  # the fixed point
+    p = cf.goswami_parameters()
+    cf.walk_step(s.copy(), p, 1e-9, 1e-10, 0.05)
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        cf.walk_step(s, p, 1e-9, 1e-10, 0.05)  # a stable gait: every step the same work
+    return (time.perf_counter() - t0) / steps * 1e6
 
 
 def hand_written_us(repeat: int = 500) -> tuple[float, float]:
@@ -90,7 +105,7 @@ def main() -> None:
             f"median of the pairs' ratios ({q1:.1f}–{q3:.1f}; bar 10)"
         )
         best = (min(p[1] for p in pairs) - min(p[0] for p in pairs)) / 200 * 1e6
-        hand_best = min(p[2] for p in pairs)
+        hand_best = hand_written_us()[1]
         print(
             f"  best against best: per step {best:.0f} µs (fastest 220-step run minus fastest "
             f"20-step run), hand-written {hand_best:.1f} µs (fastest): ratio {best / hand_best:.1f}"

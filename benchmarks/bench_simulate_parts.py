@@ -6,8 +6,8 @@ Run: python benchmarks/bench_simulate_parts.py [--repeat 9] [--folder DIR]
 Each part is the fastest of --repeat runs: inside one process the parts do not pay the CLI's
 start-up, whose ±100 ms on this project's VMs is wider than the 200 steps' whole cost
 (bench_simulate_cli.py measures the CLI itself). The ratio is also given as the median of
-each repeat's own ratio, its 20- and 220-step walks over the fastest of 100 hand-written steps
-timed right after them: this VM's speed has doubled and halved within minutes. The file goes
+each repeat's own ratio, its 20- and 220-step walks over the mean step of 1,500 hand-written
+steps walked right after them: this VM's speed has doubled and halved within minutes. The file goes
 to a temporary folder in --folder (default: the system's temporary folder; name one on the
 disk results go to).
 """
@@ -20,7 +20,10 @@ import time
 from pathlib import Path
 
 import numpy as np
-from bench_simulate_cli import hand_written_us  # this folder is the script's: on sys.path
+from bench_simulate_cli import (  # this folder is the script's: on sys.path
+    hand_written_us,
+    hand_written_walk_us,
+)
 
 from pdwctl import results, run
 from pdwctl.config import load_experiment
@@ -73,11 +76,11 @@ def main() -> None:
         rounds = []
         for _ in range(args.repeat):
             short, long = parts(exp, engine, 20, folder), parts(exp, engine, 220, folder)
-            rounds.append((short, long, hand_written_us(100)[1]))
+            rounds.append((short, long, hand_written_walk_us()))
     short = np.min([r[0] for r in rounds], axis=0)
     long = np.min([r[1] for r in rounds], axis=0)
     walk, outcome, expansion, written = (long - short) / 200 * 1e6
-    hand = min(r[2] for r in rounds)
+    hand = hand_written_us()[1]  # the fastest single step
     total = walk + outcome + written
     ratios = [((lg - sh) / 200 * 1e6)[[0, 1, 3]].sum() / h for sh, lg, h in rounds]
     print(
