@@ -279,15 +279,16 @@ class Stepper:
     def failure(self) -> str:
         return hy.FAILURES[self.code]
 
-    def walk(self) -> Walk:
-        """What was walked so far, as a ``Walk``."""
+    def walk(self, samples: slice = slice(None), events: bool = True) -> Walk:
+        """What was walked so far, as a ``Walk``: of the record only ``samples``, and no
+        events unless ``events`` (what expanding those samples needs: ``ExpansionAhead``)."""
         n = self.step + (0 if self.code == hy.OK else 1)
         n = max(1, min(n, len(self.step_par)))
         k = self.nrec
-        st, sy, sp = self._rec[0][:k], self._rec[1][:k], self._rec[2][:k]
+        st, sy, sp = (a[:k][samples] for a in self._rec)
         spans = np.array(self.spans or [(0, 0)], dtype=np.int64)
-        ss = np.repeat(spans[:, 0], spans[:, 1])
-        ev = self.events
+        ss = np.repeat(spans[:, 0], spans[:, 1])[samples]
+        ev = self.events if events else []
         return Walk(
             samples_t=st,
             samples_y=sy,
@@ -472,7 +473,7 @@ class Expansion:
             self._pars,
         )
         seg_act = actions[seg_step, seg_phase - 1]
-        seg_foot = np.column_stack([[_contact_x(p) for p in self._pars], heights[seg_step + 1]])
+        seg_foot = np.column_stack([_contact_x(self._pars), heights[seg_step + 1]])
         self._act = np.ascontiguousarray(seg_act)
         self._foot = np.ascontiguousarray(seg_foot)
         self._leg = np.asarray(walk.step_stance, dtype=np.int64)[seg_step]
@@ -545,8 +546,8 @@ class Expansion:
 
 class ExpansionAhead:
     """A walk's first blocks expanded in a helper thread while the walk goes on (the CLI's
-    simulate): the record of completed steps no longer changes, and a block expanded from a
-    snapshot of the walk then is the final expansion's, bit for bit (a test holds them). At
+    simulate): the record of completed steps no longer changes, and a block expanded from
+    those samples of the walk then is the final expansion's, bit for bit (a test holds them). At
     most ``max_blocks`` blocks are held (7.4 MB each); the others are expanded when written.
     The walk and its expansion then share the two cores, where one waited for the other."""
 
@@ -563,10 +564,12 @@ class ExpansionAhead:
         size = Expansion.block_rows
         if st.nrec - self._next < size or len(self._blocks) >= self.max_blocks:
             return
-        snapshot = Expansion(st.walk())
         while st.nrec - self._next >= size and len(self._blocks) < self.max_blocks:
             lo, self._next = self._next, self._next + size
-            self._blocks[lo] = self._pool.submit(snapshot.block, lo, lo + size)
+            # the block's samples alone, with the steps' parameters: their segments are
+            # numbered afresh, but each sample's segment has the same parameters
+            part = Expansion(st.walk(slice(lo, lo + size), events=False))
+            self._blocks[lo] = self._pool.submit(part.block, 0, size)
 
     def take(self, lo: int, hi: int) -> Expanded | None:
         """Samples lo..hi−1 if they are a block expanded here (each is given once)."""
@@ -684,9 +687,14 @@ def _event_states(
             m.full_state_row(y, par, np.cos(y[0]), np.sin(y[0]), ev_q[j], ev_qd[j], side)
 
 
-def _contact_x(par: np.ndarray) -> float:
-    """x of the stance contact at this step's heel strike (C⁺ − r n)."""
-    return par[m.P_CX] - par[m.P_R] * np.sin(par[m.P_GAMMA])
+def _contact_x(pars: np.ndarray) -> np.ndarray:
+    """x of the stance contact at each segment's heel strike (C⁺ − r n), rows of ``pars``.
+    sin γ is taken once per slope in the walk (one, but for a floor that changes its slope),
+    as NumPy's scalar sine: the array sine may differ from it in the last bit on some CPUs,
+    and the footholds of a file would move."""
+    slopes, which = np.unique(pars[:, m.P_GAMMA], return_inverse=True)
+    sines = np.array([np.sin(g) for g in slopes])[which.reshape(-1)]
+    return pars[:, m.P_CX] - pars[:, m.P_R] * sines
 
 
 def _post_heel_par(walk: Walk, j: int) -> np.ndarray:

@@ -386,6 +386,10 @@ def test_the_compiled_segments_are_the_python_ones(name, steps):
         for k, p in zip(walk.samples_step[first], walk.samples_phase[first], strict=True)
     ]
     assert ex._pars.tobytes() == np.array(pars).tobytes()
+    # each segment's contact x, C⁺ − r n, as the scalar formula gives it (the sine is taken
+    # once per slope, as a NumPy scalar)
+    xs = [p[m.P_CX] - p[m.P_R] * np.sin(p[m.P_GAMMA]) for p in pars]
+    assert ex._foot[:, 0].tobytes() == np.array(xs).tobytes()
 
 
 def test_the_expansion_in_two_threads_is_the_expansion_in_one(monkeypatch):
