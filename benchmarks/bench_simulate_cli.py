@@ -2,9 +2,11 @@
 1 kHz recording, per step (N = 220 minus N = 20, so start-up and compilation cancel), beside
 a hand-written compiled Dormand–Prince step of the closed-form compass at 1e-9, same run.
 
-Run: python benchmarks/bench_simulate_cli.py [--runs 25]
+Run: python benchmarks/bench_simulate_cli.py [--runs 25] [--in-process-runs 40]
 The issue's bar: the CLI's per-step cost within 10× of the hand-written step. Measured
-twice: each run writing a new file, and each run replacing the same file. Each is reported by
+with the command run in this process (the typer app, from argument parsing to the renamed
+file) and then as a `pdwctl` process a run, each way twice: each run writing a new file, and
+each run replacing the same file. Each is reported by
 the median of the pairs' ratios, each pair's per-step cost over the mean step of 1,500
 hand-written steps walked right after that pair (this VM's speed has doubled and halved within
 minutes, and a ratio taken in one moment cancels it; quartiles beside it), and best against
@@ -15,6 +17,8 @@ step.
 from __future__ import annotations
 
 import argparse
+import contextlib
+import io
 import shutil
 import subprocess
 import sys
@@ -57,6 +61,32 @@ def cli_pairs(
     return pairs
 
 
+def command_pairs(folder: Path, runs: int, new_file: bool) -> list[tuple[float, float, float]]:
+    """``cli_pairs`` with the command run in this process (the typer app called with the
+    same arguments, its output captured): the CLI's whole path from argument parsing to the
+    renamed file, without the interpreter's and numba's start-up, whose ±100 ms per process
+    is wider than the 200 steps' cost."""
+    from pdwctl.cli import app
+
+    def run(steps: int, out: Path) -> float:
+        args = ["simulate", "compass-gait", "--steps", str(steps), "-o", str(out)]
+        with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
+            t0 = time.perf_counter()
+            app(args, standalone_mode=False)
+            return time.perf_counter() - t0
+
+    run(20, folder / "warm.h5")
+    run(220, folder / "warm.h5")  # the helper threads' first blocks too
+    pairs = []
+    for i in range(runs):
+        outs = [folder / (f"walk-{i}-{n}.h5" if new_file else "walk.h5") for n in (20, 220)]
+        pairs.append((run(20, outs[0]), run(220, outs[1]), hand_written_walk_us()))
+        if new_file:
+            for out in outs:
+                out.unlink()
+    return pairs
+
+
 def hand_written_walk_us(steps: int = 1500) -> float:
     """Mean µs a step of ``steps`` hand-written steps walked one after another, timed as one
     block as the CLI's 200 steps are: on this VM a neighbour can slow a 50 ms stretch by half
@@ -87,29 +117,41 @@ def hand_written_us(repeat: int = 500) -> tuple[float, float]:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--runs", type=int, default=25)
+    ap.add_argument("--runs", type=int, default=25, help="pairs of pdwctl processes")
+    ap.add_argument("--in-process-runs", type=int, default=40, help="pairs in this process")
     args = ap.parse_args()
     pdwctl = shutil.which("pdwctl") or sys.exit("pdwctl is not on PATH: install it first")
-    for new_file in (True, False):
-        with tempfile.TemporaryDirectory() as tmp:
-            pairs = cli_pairs(pdwctl, Path(tmp), args.runs, new_file)
-        per_step = np.array([(long - short) / 200 * 1e6 for short, long, _ in pairs])
-        ratios = per_step / np.array([hand for *_, hand in pairs])
-        q1, med, q3 = np.percentile(ratios, [25, 50, 75])
-        short, long = (float(np.median([p[i] for p in pairs])) for i in (0, 1))
-        print(
-            f"{'new files' if new_file else 'replacing a file'}, {args.runs} pairs: 20 steps "
-            f"{short:.2f} s, 220 steps {long:.2f} s (medians); per step through the CLI "
-            f"{np.median(per_step):.0f} µs, hand-written compiled step "
-            f"{np.median([p[2] for p in pairs]):.1f} µs (medians): ratio {med:.1f} by the "
-            f"median of the pairs' ratios ({q1:.1f}–{q3:.1f}; bar 10)"
-        )
-        best = (min(p[1] for p in pairs) - min(p[0] for p in pairs)) / 200 * 1e6
-        hand_best = hand_written_us()[1]
-        print(
-            f"  best against best: per step {best:.0f} µs (fastest 220-step run minus fastest "
-            f"20-step run), hand-written {hand_best:.1f} µs (fastest): ratio {best / hand_best:.1f}"
-        )
+    for in_process in (True, False):
+        if not (args.in_process_runs if in_process else args.runs):
+            continue  # --runs 0: that way not measured
+        for new_file in (True, False):
+            with tempfile.TemporaryDirectory() as tmp:
+                if in_process:
+                    pairs = command_pairs(Path(tmp), args.in_process_runs, new_file)
+                else:
+                    pairs = cli_pairs(pdwctl, Path(tmp), args.runs, new_file)
+            report(pairs, in_process, new_file)
+
+
+def report(pairs: list[tuple[float, float, float]], in_process: bool, new_file: bool) -> None:
+    per_step = np.array([(long - short) / 200 * 1e6 for short, long, _ in pairs])
+    ratios = per_step / np.array([hand for *_, hand in pairs])
+    q1, med, q3 = np.percentile(ratios, [25, 50, 75])
+    short, long = (float(np.median([p[i] for p in pairs])) for i in (0, 1))
+    where = "the command in this process" if in_process else "pdwctl, a process a run"
+    print(
+        f"{where}, {'new files' if new_file else 'replacing a file'}, {len(pairs)} pairs: "
+        f"20 steps {short:.3f} s, 220 steps {long:.3f} s (medians); per step "
+        f"{np.median(per_step):.0f} µs, hand-written compiled step "
+        f"{np.median([p[2] for p in pairs]):.1f} µs (medians): ratio {med:.1f} by the "
+        f"median of the pairs' ratios ({q1:.1f}–{q3:.1f}; bar 10)"
+    )
+    best = (min(p[1] for p in pairs) - min(p[0] for p in pairs)) / 200 * 1e6
+    hand_best = hand_written_us()[1]
+    print(
+        f"  best against best: per step {best:.0f} µs (fastest 220-step run minus fastest "
+        f"20-step run), hand-written {hand_best:.1f} µs (fastest): ratio {best / hand_best:.1f}"
+    )
 
 
 if __name__ == "__main__":
