@@ -265,7 +265,7 @@ def test_expand_compiled_over_all_samples_equals_the_model_sample_by_sample():
 
     from pdwctl.run import run_simulation
     from pdwctl.walker import model as m
-    from pdwctl.walker.simulate import _contact_x, phase_par
+    from pdwctl.walker.simulate import phase_par
 
     sim = run_simulation(experiment("paper-uneven"), 6)
     walk, ex = sim.walk, sim.expanded
@@ -281,7 +281,8 @@ def test_expand_compiled_over_all_samples_equals_the_model_sample_by_sample():
         np.testing.assert_array_equal(ex.ground_force[i], [fx, fy])
         np.testing.assert_allclose(ex.energy[i], [*m.energy(y, par), y[6]], rtol=1e-13, atol=1e-13)
         np.testing.assert_array_equal(ex.actuators[i], walk.step_actions[k][p - 1])
-        np.testing.assert_array_equal(ex.foothold[i], [_contact_x(par), walk.heights[k + 1]])
+        contact_x = par[m.P_CX] - par[m.P_R] * np.sin(par[m.P_GAMMA])  # C⁺ − r n
+        np.testing.assert_array_equal(ex.foothold[i], [contact_x, walk.heights[k + 1]])
         assert ex.stance_leg[i] == walk.step_stance[k]
 
 
