@@ -3,7 +3,9 @@
 The compiled functions are cached on disk by numba. Numba keys a cache entry on its own
 source file only, so a caller cached before a callee in another module changed would keep
 the old callee compiled in. The cache directory is therefore named after a hash of every
-physics source: any edit here compiles afresh.
+physics source: any edit here compiles afresh. Inside it, each source folder's entries are
+filed under the folder's path in the package, not on disk, so that a checkout and an
+installed copy of the same sources share them.
 """
 
 from __future__ import annotations
@@ -13,6 +15,7 @@ import os
 from pathlib import Path
 
 import numba
+from numba.core.caching import UserProvidedCacheLocator
 
 _HERE = Path(__file__).resolve().parent
 # every compiled source another module's compiled code calls into: numba stamps a cached
@@ -41,6 +44,30 @@ def _cache_dir() -> Path:
 if not os.environ.get("NUMBA_CACHE_DIR"):
     numba.config.CACHE_DIR = str(_cache_dir())
 
+
+class _PackageCacheLocator(UserProvidedCacheLocator):
+    """numba's locator for a CACHE_DIR, with each source folder's cache named after its path
+    inside the package (``walker_<sha1 of "pdwctl/walker">``) instead of its absolute path:
+    a checkout and an installed copy of the same sources then share one compile cache. numba
+    stamps every entry with its source file's content hash, and the cache directory is named
+    after a hash of the physics sources (above), so a shared entry is never stale."""
+
+    @classmethod
+    def get_suitable_cache_subpath(cls, py_file: str) -> str:
+        return _cache_subpath(Path(py_file)) or super().get_suitable_cache_subpath(py_file)
+
+
+def _cache_subpath(py_file: Path) -> str | None:
+    try:
+        inside = py_file.resolve().parent.relative_to(_HERE.parent.parent)
+    except ValueError:  # not one of pdwctl's files (a test's or a benchmark's)
+        return None
+    return f"{inside.name}_{hashlib.sha1(inside.as_posix().encode()).hexdigest()}"
+
+
+if not os.environ.get("NUMBA_CACHE_LOCATOR_CLASSES"):
+    numba.config.CACHE_LOCATOR_CLASSES = f"{__name__}._PackageCacheLocator"
+
 # How every compiled function here is compiled: cached on disk (above), and with NumPy's
 # error model, so a division by zero gives inf or nan, as in NumPy, where Python's model
 # would raise. The integrator meets a non-finite error estimate by shrinking the step, and
@@ -57,9 +84,8 @@ COMPILE_SECONDS = {"simulate": 30, "learn-gait": 50, "train-fal": 40}
 
 
 def cache_is_cold() -> bool:
-    """Nothing compiled yet for this copy of the code and this numba: the next run compiles
-    first. numba files each source folder's cache under ``<folder name>_<sha1 of its path>``
-    (numba.core.caching's get_suitable_cache_subpath), so a checkout and an installed copy
-    of the same sources have caches of their own."""
-    sub = f"{_HERE.name}_{hashlib.sha1(str(_HERE).encode()).hexdigest()}"
+    """Nothing compiled yet for these sources and this numba: the next run compiles first.
+    Each source folder's cache is ``<folder name>_<sha1 of its path in the package>``
+    (``_PackageCacheLocator``), shared by a checkout and an installed copy."""
+    sub = _cache_subpath(_HERE / "model.py") or ""
     return not any((Path(numba.config.CACHE_DIR) / sub).glob("*.nbi"))

@@ -3,6 +3,7 @@ from it outside the source tree (no editable install, no checkout to lean on).""
 
 from __future__ import annotations
 
+import hashlib
 import os
 import subprocess
 import sys
@@ -84,8 +85,15 @@ def test_a_wheel_installed_elsewhere_runs_the_reproduction_outside_the_tree(tmp_
     sim = run("simulate", "paper-flat")
     assert sim.returncode == 0, sim.stderr
     assert sim.stdout.startswith("15 steps")
-    # one pool worker: the installed copy compiles everything afresh (its compile cache is
-    # its own), and two workers would each compile it at once (129 s of CPU against 96 s)
+    # the installed copy shares this checkout's compile cache: its folders are named after
+    # their paths in the package, not on disk
+    from pdwctl.walker import numba  # the numba whose cache directory pdwctl.walker set
+
+    cache = Path(numba.config.CACHE_DIR)
+    own = "walker_" + hashlib.sha1(str(Path(site, "pdwctl", "walker")).encode()).hexdigest()
+    assert (cache / ("walker_" + hashlib.sha1(b"pdwctl/walker").hexdigest())).is_dir()
+    assert not (cache / own).exists()
+    # one pool worker: two would each compile at once whatever the cache lacks
     rep = run("reproduce", "--quick", "--workers", "1", "-o", "q")
     assert rep.returncode == 0, rep.stderr
     assert (work / "q" / "REPORT.md").is_file()

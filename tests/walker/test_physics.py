@@ -467,15 +467,14 @@ def test_the_vendored_dop853_tableau_is_scipys():
 
 
 def test_a_cold_compile_cache_is_told_apart_from_a_warm_one(tmp_path):
-    """The first run says it compiles: cold means no index numba would read for this copy of
-    the walker's sources (numba files them under <folder>_<sha1 of the folder's path>)."""
+    """The first run says it compiles: cold means no index numba would read for the walker's
+    sources (filed under <folder>_<sha1 of the folder's path in the package>, so that a
+    checkout and an installed copy share them)."""
     import hashlib
     import os
     import subprocess
     import sys
     from pathlib import Path
-
-    import pdwctl.walker as w
 
     probe = (
         "import numba; from pdwctl.walker import cache_is_cold; "
@@ -485,8 +484,7 @@ def test_a_cold_compile_cache_is_told_apart_from_a_warm_one(tmp_path):
     said = subprocess.run([sys.executable, "-c", probe], env=env, capture_output=True, text=True)
     cold, cache = said.stdout.split()
     assert cold == "True" and Path(cache).is_relative_to(tmp_path)
-    here = Path(w.__file__).resolve().parent
-    sub = Path(cache) / f"walker_{hashlib.sha1(str(here).encode()).hexdigest()}"
+    sub = Path(cache) / f"walker_{hashlib.sha1(b'pdwctl/walker').hexdigest()}"
     sub.mkdir(parents=True)
     (sub / "model.dynamics_into-1.py311.nbi").write_bytes(b"")
     said = subprocess.run([sys.executable, "-c", probe], env=env, capture_output=True, text=True)
