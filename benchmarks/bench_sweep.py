@@ -6,7 +6,8 @@ through the `pdwctl` on PATH: install it as a user would (`pip install .`, which
 modules' bytecode; an editable install under PYTHONDONTWRITEBYTECODE compiles every module
 from source in every worker, about 0.15 s a process). Each worker count is timed --repeat
 times, alternating; the ratio is of the best times (what the code costs when the machine's
-neighbours are quiet), and by medians beside it.
+neighbours are quiet), by medians, and as the median of each repeat's own ratio (its two
+sweeps ran back to back, in one moment of this VM's drifting speed).
 """
 
 from __future__ import annotations
@@ -62,9 +63,11 @@ def main() -> None:
         print(f"{workers} worker(s): 20 runs in {runs} s; best {20 / best * 60:.1f} runs/min")
     best = min(took[1]) / min(took[2])
     median = float(np.median(took[1]) / np.median(took[2]))
+    pairs = np.array(took[1]) / np.array(took[2])  # each repeat's two sweeps, back to back
     print(
         f"two workers: {best:.2f}x one worker, best against best "
-        f"({median:.2f}x by medians; bar 1.8x)"
+        f"({median:.2f}x by medians; median of the repeats' own ratios {np.median(pairs):.2f}x, "
+        f"{pairs.min():.2f}–{pairs.max():.2f}x; bar 1.8x)"
     )
 
 
