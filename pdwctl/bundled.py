@@ -11,6 +11,7 @@ from __future__ import annotations
 from pathlib import Path
 
 _HERE = Path(__file__).resolve().parent
+SCHEMA_PATH = Path("schemas") / "experiment.schema.json"  # `pdwctl schema`'s default output
 
 
 def folder(name: str) -> Path:

@@ -9,14 +9,16 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from functools import partial
 from pathlib import Path
-from typing import Annotated, Any, NoReturn, TypeVar
+from typing import TYPE_CHECKING, Annotated, Any, NoReturn, TypeVar
 
-import numpy as np
 import typer
 
-from . import config
+from .bundled import SCHEMA_PATH
 from .errors import NoGaitError, PdwctlError, RunsFailedError
 from .interrupt import graceful_interrupt
+
+if TYPE_CHECKING:  # imported where used: --help need not build the experiment's models
+    from . import config
 
 app = typer.Typer(
     name="pdwctl",
@@ -320,9 +322,11 @@ def validate(experiment: ExpArg, set_: SetOpt = None) -> None:
 def schema(
     output: Annotated[
         Path, typer.Option("-o", "--output", help="Where to write the JSON schema.")
-    ] = config.SCHEMA_PATH,
+    ] = SCHEMA_PATH,
 ) -> None:
     """Write the experiment JSON schema (for editors and validation elsewhere)."""
+    from . import config
+
     output.parent.mkdir(parents=True, exist_ok=True)
     output.write_text(config.json_schema(), encoding="utf-8")
     typer.echo(f"wrote {output}")
@@ -364,7 +368,7 @@ def _simulated_experiment(
 ) -> Any:
     """The experiment, with a result's /gait replayed and --steps applied (validated with the
     rest: the record must fit)."""
-    from . import results
+    from . import config, results
     from .run import gait_overrides
 
     exp = _overridden(experiment, {}, sets)
@@ -458,11 +462,14 @@ def _seeded_runs(
     seeds: int,
     one: Callable[[int, Any], Any],
     many: Callable[[list[int], Any], list[Any]],
-    max_seed: int | None = None,
+    floors: bool = False,
 ) -> list[Any]:
     """One seed with a trial bar (``one(seed, on_trial)``), or several on a pool with a seed
-    bar (``many(seeds, on_done)``): learn-gait's and train-fal's way to run. ``max_seed``: the
-    largest seed the run may reach."""
+    bar (``many(seeds, on_done)``): learn-gait's and train-fal's way to run. ``floors``: the
+    seeds draw training floors, so the last may not pass config.MAX_FLOOR_SEED."""
+    from . import config
+
+    max_seed = config.MAX_FLOOR_SEED if floors else None
     if max_seed is not None and first + seeds - 1 > max_seed:
         raise config.ConfigError(
             [
@@ -518,7 +525,7 @@ def train_fal(
     out = _output(exp, "fal", output, exp.fal.seed)
     many = partial(app.fal_many, exp, target, workers=workers)
     one = partial(tf.train_fal, exp, target)
-    runs = _seeded_runs(exp.fal.trials, exp.fal.seed, seeds, one, many, config.MAX_FLOOR_SEED)
+    runs = _seeded_runs(exp.fal.trials, exp.fal.seed, seeds, one, many, floors=True)
     walk = tf.greedy_walk(exp, target, runs[0])  # over an uneven floor, for Figs. 9–10
     app.write_trained(out, exp, runs[0], walk, runs if seeds > 1 else None, target=target)
     _echo_fal(exp, runs, out)
@@ -529,6 +536,8 @@ def train_fal(
 
 def _echo_fal(exp: config.Experiment, runs: list[Any], out: Path) -> None:
     """train-fal's report: every further seed in a line, then the first seed's outcome."""
+    import numpy as np
+
     cfg = exp.fal
     window = cfg.learned_window
     for r in runs[1:]:
@@ -595,6 +604,8 @@ def _overridden(
     """The experiment with ``--set FIELD=VALUE`` applied, then the command's own options
     (None: not given); validated again, each problem naming the option it came from."""
     import yaml
+
+    from . import config
 
     exp = config.load_experiment(experiment)
     parsed: dict[str, Any] = {}
@@ -667,6 +678,7 @@ def export(
     ] = None,
 ) -> None:
     """The controller image of docs/protocol.md (Q10 tables, records, CRCs)."""
+    from . import config
     from .deploy.export import export_image
     from .deploy.image import c_header as header_text
 
@@ -727,6 +739,7 @@ deploy = app.command("deploy", help="Export a result's controller and flash it."
 
 def _image_or_export(path: Path) -> bytes:
     """The bytes of an image file, or the image exported from a result file."""
+    from . import config
     from .deploy.export import export_image
     from .deploy.image import MAGIC
 
@@ -817,6 +830,7 @@ def emulate(
     ] = False,
 ) -> None:
     """The device side of docs/protocol.md on a pseudo-terminal, with fault injection."""
+    from . import config
     from .deploy.device import Device, Faults, Flash
     from .deploy.emulator import serve, serve_firmware
 
@@ -856,7 +870,7 @@ def monitor(
 ) -> None:
     """Record the device's TELEMETRY stream, and the image it runs, into HDF5 (kind
     telemetry). Exit 15 if the device sends no frame."""
-    from . import results
+    from . import config, results
     from .deploy.host import Host, open_port
     from .run import write_telemetry_file
 
@@ -1009,6 +1023,8 @@ def show(
 
 def _write_config(described: dict[str, Any], out: Path) -> None:
     """The resolved experiment a result holds, as YAML: the run can be repeated from it."""
+    from . import config
+
     text = described["config_yaml"]
     if not text:
         raise config.ConfigError([f"{described['file']}: holds no experiment (config_yaml)"])

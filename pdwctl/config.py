@@ -16,13 +16,12 @@ import numpy as np
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
+from .bundled import SCHEMA_PATH  # noqa: F401  (config.SCHEMA_PATH, as before)
 from .errors import ConfigError
 
 if TYPE_CHECKING:  # the physics loads numba: imported where it is used, not for --help
     from .walker.params import Link, SimSettings, WalkerParams
     from .walker.terrain import Terrain
-
-SCHEMA_PATH = Path("schemas") / "experiment.schema.json"  # `pdwctl schema`'s default output
 
 
 MAX_RECORD_SAMPLES = 2e7  # a recorded walk's worst case, ~5 GB: refused before allocating

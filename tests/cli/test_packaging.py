@@ -126,6 +126,25 @@ def test_help_validate_and_schema_load_neither_numba_nor_scipy():
     assert out.stdout.strip() == "", f"loaded at start-up: {out.stdout.strip()}"
 
 
+def test_help_builds_no_experiment_model():
+    """`pdwctl --help` lists the commands without importing NumPy, pydantic or the experiment's
+    models (pdwctl.config): they were 0.2 s of a 0.5 s --help."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys\n"
+        "from typer.testing import CliRunner\n"
+        "from pdwctl.cli import app\n"
+        "assert CliRunner().invoke(app, ['--help']).exit_code == 0\n"
+        "heavy = ('numpy', 'pydantic', 'pdwctl.config', 'yaml')\n"
+        "print(','.join(sorted(m for m in heavy if m in sys.modules)))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "", f"loaded by --help: {out.stdout.strip()}"
+
+
 def test_the_packages_names_load_on_first_use():
     import pdwctl
     from pdwctl.config import Experiment
