@@ -24,6 +24,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -33,16 +34,11 @@ sys.path.insert(0, str(ROOT / "tests"))
 
 import closed_form_compass as cf  # noqa: E402
 
+Pairs = list[tuple[float, float, float]]
 
-def cli_pairs(
-    pdwctl: str, folder: Path, runs: int, new_file: bool
-) -> list[tuple[float, float, float]]:
-    """(20 steps, 220 steps) wall times, the two runs of each pair back to back, and the
-    hand-written step (µs, ``hand_written_walk_us``) timed right after them: this VM's speed
-    drifts over seconds (page faults, writeback, neighbours), and a pair shares its moment.
-    ``new_file``: each run writes a file of its own (a first run); else every run replaces
-    the same file (a rerun: ext4 then writes the new file's data out at the rename, its
-    auto_da_alloc, about 30 ms for the 220 steps' 38 MB)."""
+
+def cli_pairs(pdwctl: str, folder: Path, runs: int, new_file: bool) -> Pairs:
+    """``timed_pairs`` of ``pdwctl simulate`` processes."""
 
     def run(steps: int, out: Path) -> float:
         cmd = [pdwctl, "simulate", "compass-gait", "--steps", str(steps), "-o", str(out)]
@@ -50,19 +46,11 @@ def cli_pairs(
         subprocess.run(cmd, capture_output=True, check=True)
         return time.perf_counter() - t0
 
-    run(20, folder / "warm.h5")  # compile / load the cache
-    pairs = []
-    for i in range(runs):
-        outs = [folder / (f"walk-{i}-{n}.h5" if new_file else "walk.h5") for n in (20, 220)]
-        pairs.append((run(20, outs[0]), run(220, outs[1]), hand_written_walk_us()))
-        if new_file:
-            for out in outs:
-                out.unlink()
-    return pairs
+    return timed_pairs(run, folder, runs, new_file)
 
 
-def command_pairs(folder: Path, runs: int, new_file: bool) -> list[tuple[float, float, float]]:
-    """``cli_pairs`` with the command run in this process (the typer app called with the
+def command_pairs(folder: Path, runs: int, new_file: bool) -> Pairs:
+    """``timed_pairs`` of the command run in this process (the typer app called with the
     same arguments, its output captured): the CLI's whole path from argument parsing to the
     renamed file, without the interpreter's and numba's start-up, whose ±100 ms per process
     is wider than the 200 steps' cost."""
@@ -75,8 +63,20 @@ def command_pairs(folder: Path, runs: int, new_file: bool) -> list[tuple[float, 
             app(args, standalone_mode=False)
             return time.perf_counter() - t0
 
-    run(20, folder / "warm.h5")
-    run(220, folder / "warm.h5")  # the helper threads' first blocks too
+    return timed_pairs(run, folder, runs, new_file)
+
+
+def timed_pairs(
+    run: Callable[[int, Path], float], folder: Path, runs: int, new_file: bool
+) -> Pairs:
+    """(20 steps, 220 steps) wall times of ``run(steps, output)``, the two runs of each pair
+    back to back, and the hand-written step (µs, ``hand_written_walk_us``) timed right after
+    them: this VM's speed drifts over seconds (page faults, writeback, neighbours), and a
+    pair shares its moment. ``new_file``: each run writes a file of its own (a first run);
+    else every run replaces the same file (a rerun: ext4 then writes the new file's data out
+    at the rename, its auto_da_alloc, about 20 ms for the 220 steps' 38 MB)."""
+    run(20, folder / "warm.h5")  # compile / load the cache
+    run(220, folder / "warm.h5")  # and the helper threads' first blocks
     pairs = []
     for i in range(runs):
         outs = [folder / (f"walk-{i}-{n}.h5" if new_file else "walk.h5") for n in (20, 220)]
@@ -133,7 +133,7 @@ def main() -> None:
             report(pairs, in_process, new_file)
 
 
-def report(pairs: list[tuple[float, float, float]], in_process: bool, new_file: bool) -> None:
+def report(pairs: Pairs, in_process: bool, new_file: bool) -> None:
     per_step = np.array([(long - short) / 200 * 1e6 for short, long, _ in pairs])
     ratios = per_step / np.array([hand for *_, hand in pairs])
     q1, med, q3 = np.percentile(ratios, [25, 50, 75])
