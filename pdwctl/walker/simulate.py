@@ -620,20 +620,25 @@ def _phase_pars_into(
 
 
 def _empty_expanded(n: int) -> Expanded:
-    """Buffers for ``Expansion.block`` (t and phase it takes from the walk itself)."""
+    """Buffers for ``Expansion.block`` (t and phase it takes from the walk itself): views into
+    one allocation of 27 numbers a row. A block's 7.4 MB as nine arrays of at most 1.5 MB was
+    nine mappings of 4 kB pages (1,800 page faults a fresh block); one array of 4 MB or more
+    NumPy asks the kernel to back with huge pages."""
+    widths = {"q": 6, "qd": 6, "actuators": 6, "foothold": 2, "ground_force": 2, "energy": 4}
+    buf = np.empty(n * (sum(widths.values()) + 1))
+    views: dict[str, np.ndarray] = {}
+    at = 0
+    for name, width in widths.items():
+        views[name] = buf[at : at + n * width].reshape(n, width)
+        at += n * width
     e = np.zeros((0, 2, 6))
     return Expanded(
         t=np.empty(0),
-        q=np.empty((n, 6)),
-        qd=np.empty((n, 6)),
         phase=np.empty(0, dtype=np.int64),
-        stance_leg=np.empty(n, dtype=np.int64),
-        actuators=np.empty((n, 6)),
-        foothold=np.empty((n, 2)),
-        ground_force=np.empty((n, 2)),
-        energy=np.empty((n, 4)),
+        stance_leg=buf[at : at + n].view(np.int64),
         ev_q=e,
         ev_qd=e,
+        **views,
     )
 
 
