@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from pdwctl.config import load_experiment
+from pdwctl.run import run_simulation
 from pdwctl.walker import simulate as sim
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -36,16 +37,8 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=25)
     args = ap.parse_args()
     exp = load_experiment(ROOT / "experiments" / "compass-gait.yaml")
-    engine = sim.Engine(exp.to_walker(), exp.to_settings())
-    walk = sim.simulate(
-        engine,
-        exp.actions.array(),
-        exp.initial.section(),
-        exp.terrain.to_terrain(),
-        STEPS,
-        stance_leg=exp.initial.stance_leg,
-    )
-    ex = sim.Expansion(walk)
+    simulation = run_simulation(exp, STEPS)  # no helper during the walk: all blocks to time
+    walk, ex = simulation.walk, simulation.expansion
     one, two = expand(ex, 1)[1], expand(ex, 2)[1]  # also loads the compiled cache
     same = all(np.array_equal(a, b) for a, b in zip(one, two, strict=True))
     took: dict[int, list[float]] = {1: [], 2: []}

@@ -562,8 +562,6 @@ class ExpansionAhead:
         """After a completed step (every sample so far is final): each whole block of the
         record not yet submitted goes to the helper."""
         size = Expansion.block_rows
-        if st.nrec - self._next < size or len(self._blocks) >= self.max_blocks:
-            return
         while st.nrec - self._next >= size and len(self._blocks) < self.max_blocks:
             lo, self._next = self._next, self._next + size
             # the block's samples alone, with the steps' parameters: their segments are
