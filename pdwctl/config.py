@@ -16,7 +16,6 @@ import numpy as np
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from .bundled import SCHEMA_PATH  # noqa: F401  (config.SCHEMA_PATH, as before)
 from .errors import ConfigError
 
 if TYPE_CHECKING:  # the physics loads numba: imported where it is used, not for --help
