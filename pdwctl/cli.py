@@ -830,11 +830,14 @@ def emulate(
     ] = False,
 ) -> None:
     """The device side of docs/protocol.md on a pseudo-terminal, with fault injection."""
-    from . import config
     from .deploy.device import Device, Faults, Flash
     from .deploy.emulator import serve, serve_firmware
 
-    exp = config.load_experiment(experiment) if experiment else None
+    exp = None
+    if experiment:  # a given robot is checked now; the default one is read at the first stream
+        from . import config
+
+        exp = config.load_experiment(experiment)
     faults = Faults(set(drop or ()), set(corrupt or ()), delay, cut_after, silent)
     if firmware:  # built (or found in the cache) before the link appears
         typer.echo(f"emulating the controller at {link} with the C firmware", err=True)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import functools
 import os
 import select
 import signal
@@ -33,14 +34,11 @@ def serve(
     With TELEMETRY on, the robot of ``experiment`` (default: the bundled paper-flat) walks
     with the active image's policy in Q10 and its state streams as frames 0x90, paced in
     real time. The device clock of a stream starts when its first frame is ready: the walk is
-    simulated once per image (cached), and the link appears only once the simulator is loaded.
+    simulated once per image (cached), and the simulator loads at the first TELEMETRY, so the
+    link appears at once (0.3 s rather than 0.8 s: a flash needs none of the physics).
     SIGTERM stops it like the end of ``stop_after``: the link is removed.
     """
-    from ..config import bundled_experiment, load_experiment
-    from . import telemetry  # noqa: F401  (loads the simulator now, not at the first TELEMETRY)
-
     device = device or Device()
-    experiment = experiment or load_experiment(bundled_experiment("paper-flat"))
     walks: dict[bytes, dict[str, Any]] = {}
     reader = fr.FrameReader()
     received = 0
@@ -110,11 +108,9 @@ def serve_firmware(
     import subprocess
     import tempfile
 
-    from ..config import bundled_experiment, load_experiment
     from .native import host_firmware
 
     binary = host_firmware()
-    experiment = experiment or load_experiment(bundled_experiment("paper-flat"))
     with tempfile.TemporaryDirectory(prefix="pdwctl-firmware-") as tmp:
         flash_file = flash if flash is not None else Path(tmp) / "flash.bin"
         cmd = [str(binary), "--flash", str(flash_file), "--robot", tmp, "--speed", repr(speed)]
@@ -188,13 +184,23 @@ def _record_walk(flash: Path, folder: Path, experiment: Any, walked: set[int]) -
         return
     walked.add(crc)
     try:
-        table = telemetry.robot_table(telemetry.walk_samples(experiment, image), crc)
+        walk = telemetry.walk_samples(experiment or default_robot(), image)
+        table = telemetry.robot_table(walk, crc)
     except Exception as exc:  # the firmware keeps waiting; say why once, not a trace
         print(f"emulate: no TELEMETRY walk for image {crc:08x}: {exc}", file=sys.stderr)
         return
     part = folder / f".robot-{crc:08x}.part"
     part.write_bytes(table)
     part.replace(folder / f"robot-{crc:08x}.bin")
+
+
+@functools.cache
+def default_robot() -> Any:
+    """The robot TELEMETRY walks when no experiment was given: the bundled paper-flat, read at
+    the first stream (an emulator that only takes uploads never builds the experiment)."""
+    from ..config import bundled_experiment, load_experiment
+
+    return load_experiment(bundled_experiment("paper-flat"))
 
 
 def _exit_on_sigterm(signum: int, frame: Any) -> None:
@@ -210,14 +216,14 @@ def _telemetry(
     walks: dict[bytes, dict[str, Any]],
 ) -> dict[str, Any] | None:
     """Send the telemetry frames that are due; start or stop the stream as the device says."""
-    from .telemetry import payload, walk_samples
-
     if not device.telemetry_ms:
         return None
+    from .telemetry import payload, walk_samples  # the simulator, at the first stream
+
     if stream is None:
         image = device.active_image()
         if image not in walks:
-            walks[image] = walk_samples(experiment, image)
+            walks[image] = walk_samples(experiment or default_robot(), image)
         stream = {"samples": walks[image], "start": time.monotonic(), "tick": 0}
     now = (time.monotonic() - stream["start"]) * speed
     period = device.telemetry_ms
