@@ -104,6 +104,33 @@ def hello(link: Path) -> dict:
         port.close()
 
 
+def test_an_emulator_answers_without_loading_the_physics(tmp_path):
+    """The Python device loads the simulator at its first TELEMETRY only: an emulator that
+    takes uploads starts in 0.4 s rather than 0.8 s (the cut-anywhere test starts 31)."""
+    code = (
+        "import sys, threading, time\n"
+        "from pathlib import Path\n"
+        "from pdwctl.deploy.device import Faults\n"
+        "from pdwctl.deploy.emulator import serve\n"
+        "from pdwctl.deploy.host import Host, open_port\n"
+        "link, stop = Path(sys.argv[1]), threading.Event()\n"
+        "kw = {'stop': stop}\n"
+        "t = threading.Thread(target=serve, args=(link, Faults()), kwargs=kw, daemon=True)\n"
+        "t.start()\n"
+        "while not link.exists(): time.sleep(0.01)\n"
+        "port = open_port(str(link), 115200, 5.0)\n"
+        "assert Host(port).hello()['firmware'].startswith('pdwctl-emulator')\n"
+        "port.close(); stop.set(); t.join()\n"
+        "heavy = ('numba', 'scipy', 'pdwctl.walker', 'pdwctl.config')\n"
+        "print(','.join(m for m in heavy if m in sys.modules))\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code, str(tmp_path / "tty")], capture_output=True, text=True
+    )
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "", f"loaded to answer HELLO: {out.stdout.strip()}"
+
+
 def test_deploy_reads_back_identical_and_becomes_active(tmp_path, images, emulator):
     proc, link = emulator(tmp_path)
     try:
