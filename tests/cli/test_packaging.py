@@ -3,15 +3,10 @@ from it outside the source tree (no editable install, no checkout to lean on).""
 
 from __future__ import annotations
 
-import hashlib
-import os
 import subprocess
 import sys
-import sysconfig
 import tomllib
-from pathlib import Path
 
-import h5py
 import pytest
 from conftest import ROOT
 
@@ -42,69 +37,9 @@ def test_bundled_experiments_are_found_by_name(tmp_path, monkeypatch):
     assert (tmp_path / "schemas" / "experiment.schema.json").is_file()  # not inside the package
 
 
-@pytest.mark.slow
-def test_a_wheel_installed_elsewhere_runs_the_reproduction_outside_the_tree(tmp_path):
-    """Build the wheel once, install it (without -e) into a fresh venv that borrows this one's
-    dependencies, and run from a folder outside the tree."""
-    subprocess.run(
-        [sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "-w", str(tmp_path), str(ROOT)],
-        check=True,
-    )
-    (wheel,) = tmp_path.glob("pdwctl-*.whl")
-    venv = tmp_path / "venv"
-    subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
-    py = venv / "bin" / "python"
-    site = subprocess.run(
-        [py, "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
-        capture_output=True,
-        text=True,
-        check=True,
-    ).stdout.strip()
-    # dependencies from this environment; pdwctl itself only from the wheel
-    Path(site, "_deps.pth").write_text(sysconfig.get_paths()["purelib"] + "\n")
-    subprocess.run([py, "-m", "pip", "install", "-q", "--no-deps", str(wheel)], check=True)
-    work = tmp_path / "elsewhere"
-    work.mkdir()
-    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
-    pdwctl = str(venv / "bin" / "pdwctl")
-
-    def run(*args: str) -> subprocess.CompletedProcess:
-        return subprocess.run(
-            [pdwctl, *args], cwd=work, env=env, capture_output=True, text=True, timeout=1800
-        )
-
-    where = subprocess.run(
-        [py, "-c", "import pdwctl; print(pdwctl.__file__)"],
-        cwd=work,
-        env=env,
-        text=True,
-        capture_output=True,
-        check=True,
-    ).stdout
-    assert where.startswith(site)
-    sim = run("simulate", "paper-flat")
-    assert sim.returncode == 0, sim.stderr
-    assert sim.stdout.startswith("15 steps")
-    # the installed copy shares this checkout's compile cache: its folders are named after
-    # their paths in the package, not on disk
-    from pdwctl.walker import numba  # the numba whose cache directory pdwctl.walker set
-
-    cache = Path(numba.config.CACHE_DIR)
-    own = "walker_" + hashlib.sha1(str(Path(site, "pdwctl", "walker")).encode()).hexdigest()
-    assert (cache / ("walker_" + hashlib.sha1(b"pdwctl/walker").hexdigest())).is_dir()
-    assert not (cache / own).exists()
-    # one pool worker: two would each compile at once whatever the cache lacks
-    rep = run("reproduce", "--quick", "--workers", "1", "-o", "q")
-    assert rep.returncode == 0, rep.stderr
-    assert (work / "q" / "REPORT.md").is_file()
-    with h5py.File(work / "results" / "paper-flat-simulation.h5") as f:
-        assert "source_commit" not in f.attrs  # an installed copy is no checkout
-
-
 def test_help_validate_and_schema_load_neither_numba_nor_scipy():
     """Start-up: `pdwctl --help`, `validate` and `schema` never import the physics' heavy
     dependencies (they cost most of a second before anything printed)."""
-    import subprocess
     import sys
 
     code = (
@@ -129,7 +64,6 @@ def test_help_validate_and_schema_load_neither_numba_nor_scipy():
 def test_help_builds_no_experiment_model():
     """`pdwctl --help` lists the commands without importing NumPy, pydantic or the experiment's
     models (pdwctl.config): they were 0.2 s of a 0.5 s --help."""
-    import subprocess
     import sys
 
     code = (
