@@ -85,7 +85,7 @@ def emulator(request):
             stderr=subprocess.PIPE,
             text=True,
         )
-        # the link appears once the emulator has loaded the simulator: a cold start can take
+        # the link appears once the emulator has started (the C firmware built): a start can take
         # a while on a loaded machine, so wait for the link (or the process's end), not a time
         while not link.exists() and proc.poll() is None:
             time.sleep(0.05)
