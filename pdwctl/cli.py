@@ -831,13 +831,9 @@ def emulate(
 ) -> None:
     """The device side of docs/protocol.md on a pseudo-terminal, with fault injection."""
     from .deploy.device import Device, Faults, Flash
-    from .deploy.emulator import serve, serve_firmware
+    from .deploy.emulator import load_robot, serve, serve_firmware
 
-    exp = None
-    if experiment:  # a given robot is checked now; the default one is read at the first stream
-        from . import config
-
-        exp = config.load_experiment(experiment)
+    exp = load_robot(experiment)  # a given robot is checked now, the default at the first stream
     faults = Faults(set(drop or ()), set(corrupt or ()), delay, cut_after, silent)
     if firmware:  # built (or found in the cache) before the link appears
         typer.echo(f"emulating the controller at {link} with the C firmware", err=True)

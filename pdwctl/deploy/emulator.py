@@ -194,6 +194,16 @@ def _record_walk(flash: Path, folder: Path, experiment: Any, walked: set[int]) -
     part.replace(folder / f"robot-{crc:08x}.bin")
 
 
+def load_robot(path: Path | None) -> Any:
+    """The experiment at ``path`` (validated now, so a bad file fails before the link appears),
+    or None for the default robot, which ``default_robot`` reads at the first stream."""
+    if path is None:
+        return None
+    from ..config import load_experiment
+
+    return load_experiment(path)
+
+
 @functools.cache
 def default_robot() -> Any:
     """The robot TELEMETRY walks when no experiment was given: the bundled paper-flat, read at
