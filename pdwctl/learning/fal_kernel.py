@@ -258,7 +258,7 @@ def run_trial(
     t, t_step, h = 0.0, 0.0, fopt[hy.O_H0]
     tlimit = fopt[hy.O_TLIMIT]
     knee = m.KNEE_LOCKED
-    phase, step = 1, 0
+    phase, step = np.int64(1), 0  # phase as the other callers pass it (not a literal)
     total = 0.0
     e_now, e_last = 0.0, 0.0
     have_last = False

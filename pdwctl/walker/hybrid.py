@@ -379,12 +379,12 @@ def run_phase(
         np.zeros(0),
         np.zeros((0, m.N_Y)),
         np.zeros(0, dtype=np.int64),
-        0,
+        np.int64(0),  # not the literal 0: numba would compile run_segment once more for it
         h,
         np.zeros(1),
         np.zeros(1, dtype=np.int64),
         np.zeros((1, 2, m.N_Y)),
-        0,
+        np.int64(0),
     )
     return code, t, y, knee, h
 
@@ -416,7 +416,7 @@ def walk_step(
     h = fopt[O_H0]
     y = y0.copy()
     t = t0
-    nev = 0
+    nev = np.int64(0)  # as the Python callers pass it (a literal would be compiled apart)
     knee = m.KNEE_LOCKED
     for phase in range(1, 4):
         if phase == 2 and iopt[I_KNEE_LOCKED] == 1:
