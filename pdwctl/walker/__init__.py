@@ -79,8 +79,8 @@ compiled = numba.njit(cache=True, error_model="numpy")
 compiled_nogil = numba.njit(cache=True, error_model="numpy", nogil=True)
 
 
-# a cold cache's first run, 2 cores (README, Speed)
-COMPILE_SECONDS = {"simulate": 30, "learn-gait": 50, "train-fal": 40}
+# a cold cache's first run, 2 cores (README, Speed; measured 2026-12-21: 30, 43 and 44 s)
+COMPILE_SECONDS = {"simulate": 30, "learn-gait": 40, "train-fal": 40}
 
 
 def cache_is_cold() -> bool:
