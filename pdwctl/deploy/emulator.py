@@ -13,11 +13,14 @@ import time
 import tty
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from . import frames as fr
 from .device import Device, Faults
 from .host import TELEMETRY_PAYLOAD
+
+if TYPE_CHECKING:  # the experiment's models are read when a robot is, not at start-up
+    from ..config import Experiment
 
 
 def serve(
@@ -35,7 +38,7 @@ def serve(
     with the active image's policy in Q10 and its state streams as frames 0x90, paced in
     real time. The device clock of a stream starts when its first frame is ready: the walk is
     simulated once per image (cached), and the simulator loads at the first TELEMETRY, so the
-    link appears at once (0.3 s rather than 0.8 s: a flash needs none of the physics).
+    link appears at once (0.4 s rather than 0.8 s: a flash needs none of the physics).
     SIGTERM stops it like the end of ``stop_after``: the link is removed.
     """
     device = device or Device()
@@ -194,7 +197,7 @@ def _record_walk(flash: Path, folder: Path, experiment: Any, walked: set[int]) -
     part.replace(folder / f"robot-{crc:08x}.bin")
 
 
-def load_robot(path: Path | None) -> Any:
+def load_robot(path: Path | None) -> Experiment | None:
     """The experiment at ``path`` (validated now, so a bad file fails before the link appears),
     or None for the default robot, which ``default_robot`` reads at the first stream."""
     if path is None:
@@ -205,7 +208,7 @@ def load_robot(path: Path | None) -> Any:
 
 
 @functools.cache
-def default_robot() -> Any:
+def default_robot() -> Experiment:
     """The robot TELEMETRY walks when no experiment was given: the bundled paper-flat, read at
     the first stream (an emulator that only takes uploads never builds the experiment)."""
     from ..config import bundled_experiment, load_experiment
