@@ -1,5 +1,7 @@
-"""A regular install: the wheel carries the bundled experiments and the schema, and pdwctl runs
-from it outside the source tree (no editable install, no checkout to lean on)."""
+"""A regular install: the wheel carries the bundled experiments and the schema, and start-up
+loads only what a command needs. The run from an installed wheel, outside the source tree (no
+editable install, no checkout to lean on), is tests/results/test_reproduce.py's: it runs the
+quick reproduction from one."""
 
 from __future__ import annotations
 
