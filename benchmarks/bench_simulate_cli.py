@@ -6,12 +6,12 @@ Run: python benchmarks/bench_simulate_cli.py [--runs 25] [--in-process-runs 40]
 The issue's bar: the CLI's per-step cost within 10× of the hand-written step. Measured
 with the command run in this process (the typer app, from argument parsing to the renamed
 file) and then as a `pdwctl` process a run, each way twice: each run writing a new file, and
-each run replacing the same file. Each is reported by
-the median of the pairs' ratios, each pair's per-step cost over the mean step of 1,500
-hand-written steps walked right after that pair (this VM's speed has doubled and halved within
-minutes, and a ratio taken in one moment cancels it; quartiles beside it), and best against
-best: the fastest 220-step run minus the fastest 20-step run, over the fastest hand-written
-step.
+each run replacing the same file (--files picks one). The long run goes first in every other
+pair. Each is reported by the median of the pairs' ratios, with quartiles and a bootstrap
+95 % interval of that median: each pair's per-step cost over the mean step of 1,500
+hand-written steps walked right after that pair (this VM's speed has doubled and halved
+within minutes, and a ratio taken in one moment cancels it); and best against best: the
+fastest 220-step run minus the fastest 20-step run, over the fastest hand-written step.
 """
 
 from __future__ import annotations
@@ -80,7 +80,12 @@ def timed_pairs(
     pairs = []
     for i in range(runs):
         outs = [folder / (f"walk-{i}-{n}.h5" if new_file else "walk.h5") for n in (20, 220)]
-        pairs.append((run(20, outs[0]), run(220, outs[1]), hand_written_walk_us()))
+        if i % 2:  # every other pair the long run first: the second of two back-to-back
+            long = run(220, outs[1])  # runs reads a few % slower, 70 ms of a process's
+            short = run(20, outs[0])  # 1.8 s, as much as the 200 steps themselves
+        else:
+            short, long = run(20, outs[0]), run(220, outs[1])
+        pairs.append((short, long, hand_written_walk_us()))
         if new_file:
             for out in outs:
                 out.unlink()
@@ -115,16 +120,25 @@ def hand_written_us(repeat: int = 500) -> tuple[float, float]:
     return float(np.median(ts) * 1e6), float(np.min(ts) * 1e6)
 
 
+def median_interval(x: np.ndarray, draws: int = 10_000, seed: int = 0) -> tuple[float, float]:
+    """95 % bootstrap interval of the median of ``x`` (percentiles of resampled medians)."""
+    rng = np.random.default_rng(seed)
+    medians = np.median(rng.choice(x, size=(draws, x.size)), axis=1)
+    return float(np.percentile(medians, 2.5)), float(np.percentile(medians, 97.5))
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--runs", type=int, default=25, help="pairs of pdwctl processes")
     ap.add_argument("--in-process-runs", type=int, default=40, help="pairs in this process")
+    ap.add_argument("--files", choices=["new", "replaced", "both"], default="both")
     args = ap.parse_args()
+    ways = {"new": (True,), "replaced": (False,), "both": (True, False)}[args.files]
     pdwctl = shutil.which("pdwctl") or sys.exit("pdwctl is not on PATH: install it first")
     for in_process in (True, False):
         if not (args.in_process_runs if in_process else args.runs):
             continue  # --runs 0: that way not measured
-        for new_file in (True, False):
+        for new_file in ways:
             with tempfile.TemporaryDirectory() as tmp:
                 if in_process:
                     pairs = command_pairs(Path(tmp), args.in_process_runs, new_file)
@@ -137,6 +151,7 @@ def report(pairs: Pairs, in_process: bool, new_file: bool) -> None:
     per_step = np.array([(long - short) / 200 * 1e6 for short, long, _ in pairs])
     ratios = per_step / np.array([hand for *_, hand in pairs])
     q1, med, q3 = np.percentile(ratios, [25, 50, 75])
+    lo, hi = median_interval(ratios)
     short, long = (float(np.median([p[i] for p in pairs])) for i in (0, 1))
     where = "the command in this process" if in_process else "pdwctl, a process a run"
     print(
@@ -144,8 +159,12 @@ def report(pairs: Pairs, in_process: bool, new_file: bool) -> None:
         f"20 steps {short:.3f} s, 220 steps {long:.3f} s (medians); per step "
         f"{np.median(per_step):.0f} µs, hand-written compiled step "
         f"{np.median([p[2] for p in pairs]):.1f} µs (medians): ratio {med:.1f} by the "
-        f"median of the pairs' ratios ({q1:.1f}–{q3:.1f}; bar 10)"
+        f"median of the pairs' ratios (quartiles {q1:.1f}–{q3:.1f}; 95 % interval of the "
+        f"median {lo:.1f}–{hi:.1f}; bar 10)"
     )
+    if len(pairs) > 1:
+        first, second = (np.median(ratios[k::2]) for k in (0, 1))
+        print(f"  short run first {first:.1f}, long run first {second:.1f} (medians)")
     best = (min(p[1] for p in pairs) - min(p[0] for p in pairs)) / 200 * 1e6
     hand_best = hand_written_us()[1]
     print(
