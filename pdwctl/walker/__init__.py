@@ -12,14 +12,10 @@ from __future__ import annotations
 
 import hashlib
 import os
-from collections.abc import Callable
 from pathlib import Path
-from typing import Any
 
 import numba
 from numba.core.caching import UserProvidedCacheLocator
-
-from .compile_lock import share_compiles
 
 _HERE = Path(__file__).resolve().parent
 # every compiled source another module's compiled code calls into: numba stamps a cached
@@ -77,22 +73,10 @@ if not os.environ.get("NUMBA_CACHE_LOCATOR_CLASSES"):
 # would raise. The integrator meets a non-finite error estimate by shrinking the step, and
 # fails the phase if that does not help; the checks Python's model puts on every division
 # cost 8 % of the step (benchmarks/bench_step.py, the paper's robot).
-# A cold cache's miss waits for another process compiling the same function, and then loads
-# its result (``compile_lock``): processes that start together compile each kernel once.
-_njit = numba.njit(cache=True, error_model="numpy")
+compiled = numba.njit(cache=True, error_model="numpy")
 # the same, releasing the GIL while it runs: for kernels that Python runs in two threads at
 # once on the two halves of their rows (``simulate.Expansion``)
-_njit_nogil = numba.njit(cache=True, error_model="numpy", nogil=True)
-
-
-def compiled(fn: Callable[..., Any]) -> Any:
-    """``fn`` compiled, cached on disk, with NumPy's error model."""
-    return share_compiles(_njit(fn))
-
-
-def compiled_nogil(fn: Callable[..., Any]) -> Any:
-    """``compiled``, releasing the GIL while it runs."""
-    return share_compiles(_njit_nogil(fn))
+compiled_nogil = numba.njit(cache=True, error_model="numpy", nogil=True)
 
 
 # a cold cache's first run, 2 cores (README, Speed; measured 2026-12-21: 30, 43 and 44 s)
