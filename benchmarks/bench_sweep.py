@@ -5,9 +5,11 @@ Run: python benchmarks/bench_sweep.py [--repeat 3]
 through the `pdwctl` on PATH: install it as a user would (`pip install .`, which compiles the
 modules' bytecode; an editable install under PYTHONDONTWRITEBYTECODE compiles every module
 from source in every worker, about 0.15 s a process). Each worker count is timed --repeat
-times, alternating; the ratio is of the best times (what the code costs when the machine's
-neighbours are quiet), by medians, and as the median of each repeat's own ratio (its two
-sweeps ran back to back, in one moment of this VM's drifting speed).
+times, alternating, the two-worker sweep first in every other repeat (the second of two
+back-to-back runs reads a few % slower on this project's VMs). The ratio is of the best
+times (what the code costs when the machine's neighbours are quiet), by medians, and as the
+median of each repeat's own ratio (its two sweeps ran back to back, in one moment of this
+VM's drifting speed).
 """
 
 from __future__ import annotations
@@ -50,8 +52,8 @@ def main() -> None:
     warm += ["-o", str(tmp / "warm.h5")]
     subprocess.run(warm, capture_output=True)  # no gait in 2 trials (exit 3); the cache is warm
     took: dict[int, list[float]] = {1: [], 2: []}
-    for rep in range(args.repeat):  # alternating, so that a slow minute hits both
-        for workers in (1, 2):
+    for rep in range(args.repeat):  # alternating, so that a slow minute hits both, and
+        for workers in (1, 2) if rep % 2 == 0 else (2, 1):  # which goes first, too
             out = tmp / f"out{workers}-{rep}"
             cmd = [pdwctl, "sweep", str(tmp / "sweep.yaml"), "-o", str(out)]
             t0 = time.perf_counter()
@@ -69,6 +71,9 @@ def main() -> None:
         f"({median:.2f}x by medians; median of the repeats' own ratios {np.median(pairs):.2f}x, "
         f"{pairs.min():.2f}–{pairs.max():.2f}x; bar 1.8x)"
     )
+    if args.repeat > 1:
+        one_first, two_first = (np.median(pairs[k::2]) for k in (0, 1))
+        print(f"  one worker first {one_first:.2f}x, two workers first {two_first:.2f}x (medians)")
 
 
 if __name__ == "__main__":
