@@ -9,7 +9,9 @@ times, alternating, the two-worker sweep first in every other repeat (the second
 back-to-back runs reads a few % slower on this project's VMs). The ratio is of the best
 times (what the code costs when the machine's neighbours are quiet), by medians, and as the
 median of each repeat's own ratio (its two sweeps ran back to back, in one moment of this
-VM's drifting speed).
+VM's drifting speed). --fixed-cost also times 2-run sweeps: a sweep's time as a fixed part
+(the driver's start, each worker's numba import and set-up, the summary) plus a part a run,
+and the ratio two workers could reach if they divided the runs' part and nothing else.
 """
 
 from __future__ import annotations
@@ -31,34 +33,33 @@ ROOT = Path(__file__).resolve().parent.parent
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--repeat", type=int, default=3, help="timed sweeps per worker count")
+    ap.add_argument(
+        "--fixed-cost",
+        action="store_true",
+        help="also time 2-run sweeps: what a sweep costs besides its runs, and the best ratio "
+        "two workers could reach with it",
+    )
     args = ap.parse_args()
     tmp = Path(tempfile.mkdtemp())
     exp = yaml.safe_load((ROOT / "experiments" / "paper-flat.yaml").read_text())
     exp["learn_gait"] = {"trials": 300}
     (tmp / "base.yaml").write_text(yaml.safe_dump(exp))
-    (tmp / "sweep.yaml").write_text(
-        yaml.safe_dump(
-            {
-                "name": "bench",
-                "experiment": "base.yaml",
-                "command": "learn-gait",
-                "axes": {"seed": {"range": [0, 20]}},
-            }
-        )
-    )
+    for name, runs in (("sweep", 20), ("short", 2)):
+        sweep = {"name": name, "experiment": "base.yaml", "command": "learn-gait"}
+        sweep["axes"] = {"seed": {"range": [0, runs]}}
+        (tmp / f"{name}.yaml").write_text(yaml.safe_dump(sweep))
     pdwctl = shutil.which("pdwctl") or sys.exit("pdwctl is not on PATH: install it first")
     print(f"pdwctl: {pdwctl}")
     warm = [pdwctl, "learn-gait", str(tmp / "base.yaml"), "--set", "learn_gait.trials=2"]
     warm += ["-o", str(tmp / "warm.h5")]
     subprocess.run(warm, capture_output=True)  # no gait in 2 trials (exit 3); the cache is warm
     took: dict[int, list[float]] = {1: [], 2: []}
+    short: dict[int, list[float]] = {1: [], 2: []}  # --fixed-cost: the 2-run sweeps
     for rep in range(args.repeat):  # alternating, so that a slow minute hits both, and
         for workers in (1, 2) if rep % 2 == 0 else (2, 1):  # which goes first, too
-            out = tmp / f"out{workers}-{rep}"
-            cmd = [pdwctl, "sweep", str(tmp / "sweep.yaml"), "-o", str(out)]
-            t0 = time.perf_counter()
-            subprocess.run([*cmd, "--workers", str(workers)], check=True, capture_output=True)
-            took[workers].append(time.perf_counter() - t0)
+            took[workers].append(timed_sweep(pdwctl, tmp, "sweep", workers, rep))
+            if args.fixed_cost:
+                short[workers].append(timed_sweep(pdwctl, tmp, "short", workers, rep))
     for workers, times in took.items():
         runs = ", ".join(f"{t:.1f}" for t in times)
         best = min(times)
@@ -74,6 +75,37 @@ def main() -> None:
     if args.repeat > 1:
         one_first, two_first = (np.median(pairs[k::2]) for k in (0, 1))
         print(f"  one worker first {one_first:.2f}x, two workers first {two_first:.2f}x (medians)")
+    if args.fixed_cost:
+        fixed_cost(took, short)
+
+
+def timed_sweep(pdwctl: str, tmp: Path, name: str, workers: int, rep: int) -> float:
+    """Wall seconds of ``pdwctl sweep`` on ``tmp/<name>.yaml`` into a fresh folder."""
+    out = tmp / f"{name}-out{workers}-{rep}"
+    cmd = [pdwctl, "sweep", str(tmp / f"{name}.yaml"), "-o", str(out), "--workers", str(workers)]
+    t0 = time.perf_counter()
+    subprocess.run(cmd, check=True, capture_output=True)
+    return time.perf_counter() - t0
+
+
+def fixed_cost(took: dict[int, list[float]], short: dict[int, list[float]]) -> None:
+    """A sweep's time as fixed + per run, from the medians of the 20- and 2-run sweeps, and
+    the ratio two workers would reach if they divided every run's time and nothing else."""
+    fit = {}
+    for workers in (1, 2):
+        long, brief = np.median(took[workers]), np.median(short[workers])
+        per_run = (long - brief) / 18
+        fit[workers] = (brief - 2 * per_run, per_run)  # per_run: the sweep's wall time a run
+        print(
+            f"{workers} worker(s): {fit[workers][0]:.2f} s fixed + {per_run:.3f} s a run "
+            f"(2 runs {brief:.2f} s, 20 runs {long:.2f} s, medians)"
+        )
+    fixed, per_run = (fit[1][0] + fit[2][0]) / 2, fit[1][1]  # the two fits' fixed parts agree
+    ceiling = (fixed + 20 * per_run) / (fixed + 10 * per_run)  # within this VM's noise
+    print(
+        f"  with the fixed part ({fixed:.2f} s, the two fits' mean) undivided and the runs "
+        f"divided by two: at most {ceiling:.2f}x for 20 runs"
+    )
 
 
 if __name__ == "__main__":
