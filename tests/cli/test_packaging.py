@@ -42,8 +42,6 @@ def test_bundled_experiments_are_found_by_name(tmp_path, monkeypatch):
 def test_help_validate_and_schema_load_neither_numba_nor_scipy():
     """Start-up: `pdwctl --help`, `validate` and `schema` never import the physics' heavy
     dependencies (they cost most of a second before anything printed)."""
-    import sys
-
     code = (
         "import sys\n"
         "from typer.testing import CliRunner\n"
@@ -66,8 +64,6 @@ def test_help_validate_and_schema_load_neither_numba_nor_scipy():
 def test_help_builds_no_experiment_model():
     """`pdwctl --help` lists the commands without importing NumPy, pydantic or the experiment's
     models (pdwctl.config): they were 0.2 s of a 0.5 s --help."""
-    import sys
-
     code = (
         "import sys\n"
         "from typer.testing import CliRunner\n"
