@@ -15,18 +15,17 @@ interval of that median. --fixed-cost also times 2-run sweeps: a sweep's time as
 part (the driver's start, each worker's numba import and set-up, the summary) plus a part a
 run, and the ratio two workers could reach if they divided the runs' part and nothing else.
 
-Two workers can only go as fast as the machine lets two processes go: this project's VMs are
-sometimes given two cores' worth of time and sometimes little more than one (a second busy
-process, even `yes > /dev/null`, has halved a first one's speed). So before and after each
-repeat's two sweeps the benchmark also times a plain Python loop alone and two copies of it
-side by side: the machine's two-process scaling at that moment (2 × one loop's time alone
-over the slower of the two side by side; 2 on two free cores, 1 on one), and each repeat's
-ratio is also given as a share of it.
+Each sweep's CPU time (user and system, its driver and workers, from getrusage) is kept
+too. Where two workers fall short of 2×, it tells the two causes apart: cores left idle
+(the driver's start, the last run's tail: "cores busy" below 2) and each process running
+slower when both cores are busy, or doing more (a second worker's start): more CPU time for
+the same 20 runs. This project's VMs do the second by themselves in some stretches.
 """
 
 from __future__ import annotations
 
 import argparse
+import resource
 import shutil
 import subprocess
 import sys
@@ -68,14 +67,14 @@ def main() -> None:
     subprocess.run(warm, capture_output=True)  # no gait in 2 trials (exit 3); the cache is warm
     took: dict[int, list[float]] = {1: [], 2: []}
     short: dict[int, list[float]] = {1: [], 2: []}  # --fixed-cost: the 2-run sweeps
-    scaling: list[float] = []  # the machine's own two-process scaling, beside each repeat
+    cpu: dict[int, list[float]] = {1: [], 2: []}  # each 20-run sweep's CPU seconds
     for rep in range(args.repeat):  # alternating, so that a slow minute hits both, and
-        before = machine_scaling()
         for workers in (1, 2) if rep % 2 == 0 else (2, 1):  # which goes first, too
-            took[workers].append(timed_sweep(pdwctl, tmp, "sweep", workers, rep))
+            wall, used = timed_sweep(pdwctl, tmp, "sweep", workers, rep)
+            took[workers].append(wall)
+            cpu[workers].append(used)
             if args.fixed_cost:
-                short[workers].append(timed_sweep(pdwctl, tmp, "short", workers, rep))
-        scaling.append((before + machine_scaling()) / 2)
+                short[workers].append(timed_sweep(pdwctl, tmp, "short", workers, rep)[0])
     for workers, times in took.items():
         runs = ", ".join(f"{t:.1f}" for t in times)
         best = min(times)
@@ -92,51 +91,31 @@ def main() -> None:
     if args.repeat > 1:
         one_first, two_first = (np.median(pairs[k::2]) for k in (0, 1))
         print(f"  one worker first {one_first:.2f}x, two workers first {two_first:.2f}x (medians)")
-    machine = np.array(scaling)
-    print(
-        f"the machine's two-process scaling beside them: {', '.join(f'{x:.2f}' for x in machine)}"
-        f" (median {np.median(machine):.2f}x); each repeat's ratio over it: median "
-        f"{np.median(pairs / machine):.0%}, {np.min(pairs / machine):.0%}–"
-        f"{np.max(pairs / machine):.0%}"
-    )
+    for workers in (1, 2):
+        used, wall = np.array(cpu[workers]), np.array(took[workers])
+        print(
+            f"  {workers} worker(s): CPU {', '.join(f'{x:.1f}' for x in used)} s "
+            f"(median {np.median(used):.1f}); cores busy {np.median(used / wall):.2f} (median)"
+        )
+    extra = np.array(cpu[2]) / np.array(cpu[1]) - 1  # each repeat's, back to back
+    each = ", ".join(f"{x:+.0%}" for x in extra)
+    print(f"  two workers' CPU time over one worker's, each repeat: {each}")
     if args.fixed_cost:
         fixed_cost(took, short)
 
 
-LOOP = """
-import sys, time
-time.sleep(max(0.0, float(sys.argv[1]) - time.time()))
-t0 = time.perf_counter()
-s = 0
-for i in range(3_000_000):
-    s += i * i
-print(time.perf_counter() - t0)
-"""
-
-
-def loops(n: int) -> list[float]:
-    """Seconds each of ``n`` copies of LOOP took, started together."""
-    start = str(time.time() + 0.3)  # past the interpreters' start-up
-    cmd = [sys.executable, "-c", LOOP, start]
-    procs = [subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True) for _ in range(n)]
-    return [float(p.communicate()[0]) for p in procs]
-
-
-def machine_scaling() -> float:
-    """How much more two busy processes get done than one, on this machine now: 2 × LOOP's
-    time alone over the slower of two side by side (best of three each)."""
-    alone = min(loops(1)[0] for _ in range(3))
-    pair = min(max(loops(2)) for _ in range(3))
-    return 2 * alone / pair
-
-
-def timed_sweep(pdwctl: str, tmp: Path, name: str, workers: int, rep: int) -> float:
-    """Wall seconds of ``pdwctl sweep`` on ``tmp/<name>.yaml`` into a fresh folder."""
+def timed_sweep(pdwctl: str, tmp: Path, name: str, workers: int, rep: int) -> tuple[float, float]:
+    """Wall seconds of ``pdwctl sweep`` on ``tmp/<name>.yaml`` into a fresh folder, and the
+    CPU seconds of its process tree (the driver waits for its workers, so theirs count)."""
     out = tmp / f"{name}-out{workers}-{rep}"
     cmd = [pdwctl, "sweep", str(tmp / f"{name}.yaml"), "-o", str(out), "--workers", str(workers)]
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     subprocess.run(cmd, check=True, capture_output=True)
-    return time.perf_counter() - t0
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    used = after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime
+    return wall, used
 
 
 def fixed_cost(took: dict[int, list[float]], short: dict[int, list[float]]) -> None:
