@@ -2,8 +2,8 @@
 
 Run: python benchmarks/bench_sweep.py [--repeat 3] [--trials 300] [--fixed-cost]
 20 learn-gait seeds of the paper's robot, each capped at 300 trials (the issue's workload;
---trials sets another cap, to see how the ratio grows as runs outweigh a sweep's fixed
-part), into a fresh folder, through the `pdwctl` on PATH: install it as a user would
+--trials sets another cap, to see whether the ratio grows as runs outweigh a sweep's
+fixed part), into a fresh folder, through the `pdwctl` on PATH: install it as a user would
 (`pip install .`, which compiles the modules' bytecode; an editable install under
 PYTHONDONTWRITEBYTECODE compiles every module from source in every worker, about 0.15 s a
 process). Each worker count is timed --repeat times, alternating, the two-worker sweep first
