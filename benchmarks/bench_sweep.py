@@ -91,15 +91,7 @@ def main() -> None:
     if args.repeat > 1:
         one_first, two_first = (np.median(pairs[k::2]) for k in (0, 1))
         print(f"  one worker first {one_first:.2f}x, two workers first {two_first:.2f}x (medians)")
-    for workers in (1, 2):
-        used, wall = np.array(cpu[workers]), np.array(took[workers])
-        print(
-            f"  {workers} worker(s): CPU {', '.join(f'{x:.1f}' for x in used)} s "
-            f"(median {np.median(used):.1f}); cores busy {np.median(used / wall):.2f} (median)"
-        )
-    extra = np.array(cpu[2]) / np.array(cpu[1]) - 1  # each repeat's, back to back
-    each = ", ".join(f"{x:+.0%}" for x in extra)
-    print(f"  two workers' CPU time over one worker's, each repeat: {each}")
+    cpu_report(took, cpu)
     if args.fixed_cost:
         fixed_cost(took, short)
 
@@ -116,6 +108,20 @@ def timed_sweep(pdwctl: str, tmp: Path, name: str, workers: int, rep: int) -> tu
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     used = after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime
     return wall, used
+
+
+def cpu_report(took: dict[int, list[float]], cpu: dict[int, list[float]]) -> None:
+    """Each worker count's CPU seconds and cores kept busy (CPU over wall), and each repeat's
+    two-worker CPU over its one-worker CPU: what is not idle cores is in that excess."""
+    for workers in (1, 2):
+        used, wall = np.array(cpu[workers]), np.array(took[workers])
+        print(
+            f"  {workers} worker(s): CPU {', '.join(f'{x:.1f}' for x in used)} s "
+            f"(median {np.median(used):.1f}); cores busy {np.median(used / wall):.2f} (median)"
+        )
+    extra = np.array(cpu[2]) / np.array(cpu[1]) - 1  # each repeat's, back to back
+    each = ", ".join(f"{x:+.0%}" for x in extra)
+    print(f"  two workers' CPU time over one worker's, each repeat: {each}")
 
 
 def fixed_cost(took: dict[int, list[float]], short: dict[int, list[float]]) -> None:
