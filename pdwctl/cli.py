@@ -417,9 +417,9 @@ def learn_gait(
 
     _as_json[0] = as_json
     exp = _overridden(experiment, {}, set_)
-    out = _output(exp, "learn-gait", output, exp.learn_gait.seed if seed is None else seed)
     previous = app.resumed_learning(resume, exp, seeds) if resume is not None else None
     first = previous.seed if previous else exp.learn_gait.seed if seed is None else seed
+    out = _output(exp, "learn-gait", output, first)  # after --resume's file is read
     one = partial(learn, exp, resume=previous)
     runs = _seeded_runs(  # no trial total: learn-gait stops at its first stable gait
         None, first, seeds, one, partial(app.learn_many, exp, workers=workers)
@@ -583,12 +583,13 @@ def evaluate(
     as_json: JsonOpt = False,
 ) -> None:
     """Open loop, FAL and a feedback baseline on the same held-out floors, over floor ranges."""
-    from .run import write_evaluation_file
+    from .run import read_policy, write_evaluation_file
 
     _as_json[0] = as_json
     exp = _overridden(experiment, {"evaluate.terrains": terrains, "evaluate.seed": seed}, set_)
+    controllers = read_policy(policy)  # a bad file fails before the run is announced
     out = _output(exp, "evaluation", output, exp.evaluate.seed)
-    table, attrs, left = _evaluated(exp, policy)
+    table, attrs, left = _evaluated(exp, controllers)
     if not table:
         _interrupted("interrupted before any evaluation finished; nothing was written")
     write_evaluation_file(out, exp, table, attrs)
@@ -625,9 +626,9 @@ def _overridden(
     return config.apply_overrides(exp, given) if given else exp
 
 
-def _evaluated(exp: config.Experiment, policy: Path) -> tuple[dict, dict[str, Any], int]:
-    """evaluate_policy with a bar, and Ctrl-C stopping it after the (range, controller) in
-    hand."""
+def _evaluated(exp: config.Experiment, policy: tuple) -> tuple[dict, dict[str, Any], int]:
+    """evaluate_policy of ``read_policy``'s (target, FAL), with a bar, and Ctrl-C stopping
+    it after the (range, controller) in hand."""
     from .run import evaluate_policy
 
     message = "stopping after this floor range's controller; Ctrl-C again to stop at once"

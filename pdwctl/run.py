@@ -412,23 +412,30 @@ def _check_resume(path: Any, state: dict, exp: Experiment, seeds: int) -> None:
         )
 
 
+def read_policy(path: Any) -> tuple[Any, dict[str, Any] | None]:
+    """A policy file's target gait (TargetGait) and its FAL: a train-fal file's, or None for
+    a learn-gait or find-gait file (open loop and the baseline only)."""
+    from . import results
+    from .learning.train_fal import target_from
+
+    fal = results.read_fal(path) if "fal" in results.groups(path) else None
+    return (target_from(fal["gait"]) if fal else target_of(path)), fal
+
+
 def evaluate_policy(
     exp: Experiment,
-    policy: Any,
+    policy: tuple[Any, dict[str, Any] | None],
     on_total: Callable[[int], None] | None = None,
     on_done: Callable[[str, str], None] | None = None,
     stop: Callable[[], bool] | None = None,
 ) -> tuple[dict, dict[str, Any], int]:
-    """evaluate: the policy file's controllers (FAL when it has one, else open loop and the
-    baseline of its gait) on held-out floors. Returns the table of what was done (ranges with
-    no controller done left out), /evaluation's attributes, and how many (range, controller)
-    evaluations a ``stop`` left undone."""
-    from . import results
+    """evaluate: a policy's controllers (``read_policy``'s target and FAL; FAL when there
+    is one, else open loop and the baseline of its gait) on held-out floors. Returns the
+    table of what was done (ranges with no controller done left out), /evaluation's
+    attributes, and how many (range, controller) evaluations a ``stop`` left undone."""
     from .evaluate import evaluate
-    from .learning.train_fal import target_from
 
-    fal = results.read_fal(policy) if "fal" in results.groups(policy) else None
-    target = target_from(fal["gait"]) if fal else target_of(policy)
+    target, fal = policy
     jobs = len(exp.evaluate.ranges) * (3 if fal else 2)
     if on_total:
         on_total(jobs)

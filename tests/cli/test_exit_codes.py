@@ -243,6 +243,7 @@ def test_a_malformed_result_is_exit_4_with_a_message(tmp_path, gait_file, how):
         result = run(*args)
         assert result.exit_code == 4, (how, args[0], result.output)
         assert str(bad) in result.stderr and "Traceback" not in result.output
+        assert " -> " not in result.output, (args[0], "announced a run it did not start")
 
 
 def test_resume_refuses_what_it_cannot_continue_exactly(tmp_path):
@@ -266,6 +267,23 @@ def test_resume_refuses_what_it_cannot_continue_exactly(tmp_path):
     assert run("learn-gait", PAPER, "--seed", "6", "-o", str(gait)).exit_code == 0  # 5 trials
     done = run("learn-gait", PAPER, "--resume", str(gait), "-o", out)
     assert done.exit_code == 1 and "nothing to resume" in done.stderr
+    for refused in (two, at_cap, changed, done):  # refused before the run is announced
+        assert " -> " not in refused.output, refused.output
+
+
+def test_a_resumed_run_announces_the_seed_it_continues(tmp_path):
+    import yaml
+
+    exp, data = three_trials(tmp_path)
+    part = tmp_path / "part.h5"
+    assert run("learn-gait", str(exp), "--seed", "4", "-o", str(part)).exit_code == 3
+    data["learn_gait"] = {"trials": 4}
+    more = tmp_path / "more.yaml"
+    more.write_text(yaml.safe_dump(data))
+    out = tmp_path / "more.h5"
+    resumed = run("learn-gait", str(more), "--resume", str(part), "-o", str(out))
+    assert resumed.exit_code in (0, 3), resumed.output  # 4 trials: a gait or not
+    assert f"seed 4 -> {out}" in resumed.output  # not the experiment's seed 0
 
 
 def test_8_a_full_disk_keeps_the_old_file_and_leaves_no_part(tmp_path, monkeypatch):
