@@ -831,10 +831,12 @@ def emulate(
     ] = False,
 ) -> None:
     """The device side of docs/protocol.md on a pseudo-terminal, with fault injection."""
-    from .deploy.device import Device, Faults, Flash
+    from .deploy.device import Device, Faults, Flash, check_flash_file
     from .deploy.emulator import load_robot, serve, serve_firmware
 
     exp = load_robot(experiment)  # a given robot is checked now, the default at the first stream
+    if flash_file is not None:
+        check_flash_file(flash_file)
     faults = Faults(set(drop or ()), set(corrupt or ()), delay, cut_after, silent)
     if firmware:  # built (or found in the cache) before the link appears
         typer.echo(f"emulating the controller at {link} with the C firmware", err=True)

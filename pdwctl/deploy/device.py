@@ -54,6 +54,26 @@ class Flash:
         self.save()
 
 
+def check_flash_file(path: Path, sectors: int = 2) -> None:
+    """OutputPathError unless ``path`` can hold an emulator's flash: a file of exactly
+    ``sectors`` sectors (one an emulator wrote), or a new file in a folder that exists. Checked
+    before the link appears, not at the first erase of an upload."""
+    from ..errors import OutputPathError
+
+    want = sectors * SECTOR
+    if path.is_dir():
+        raise OutputPathError(f"--flash {path}: is a folder; it wants a file")
+    if path.exists():
+        size = path.stat().st_size
+        if size != want:
+            raise OutputPathError(
+                f"--flash {path}: {size} bytes, not an emulator's flash ({sectors} sectors, "
+                f"{want} bytes); give a new file or one an emulator wrote"
+            )
+    elif not path.parent.is_dir():
+        raise OutputPathError(f"--flash {path}: no such folder: {path.parent}")
+
+
 @dataclass
 class Faults:
     """Fault injection: drop or corrupt the reply to request k (1-based), delay replies, cut

@@ -542,3 +542,34 @@ def test_monitor_keeps_what_it_received_when_frames_go_wrong_or_the_device_goes_
 
     with h5py.File(out) as f:
         assert 80 <= f["telemetry"].attrs["frames"] <= 90  # 100 ticks, every tenth skipped
+
+
+@pytest.mark.parametrize("firmware", [[], ["--firmware"]])
+@pytest.mark.parametrize(
+    "how, says",
+    [
+        ("no folder", "no such folder"),
+        ("a folder", "is a folder"),
+        ("an image", "not an emulator's flash"),
+    ],
+)
+def test_a_flash_file_that_cannot_be_the_flash_is_refused_before_the_link(
+    tmp_path, images, firmware, how, says
+):
+    """Before: the Python emulator started, and died with an internal error at an upload's
+    first erase (a folder that does not exist), or took a controller image of the wrong size
+    for its two sectors."""
+    flash = {
+        "no folder": tmp_path / "missing" / "flash.bin",
+        "a folder": tmp_path,
+        "an image": tmp_path / "a.pdwc",
+    }[how]
+    (tmp_path / "a.pdwc").write_bytes(images[0][1])
+    link = tmp_path / "tty"
+    result = CliRunner().invoke(
+        app, ["emulate", "--link", str(link), "--flash", str(flash), "--duration", "2", *firmware]
+    )  # --duration: without the check, an emulator that started ends by itself
+    assert result.exit_code == 1, result.output
+    assert f"--flash {flash}: " in result.stderr and says in result.stderr
+    assert "Traceback" not in result.output
+    assert not link.exists()
