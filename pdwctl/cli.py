@@ -685,11 +685,21 @@ def export(
 
     deploy = config.load_calibration(calibration) if calibration is not None else None
     image, ctrl = export_image(result, deploy)
+    _checked_outputs(output, c_header)
     _atomic_write(output, image)
     typer.echo(f"wrote {output} ({len(image)} bytes, CRC-32 {image[-4:][::-1].hex()})")
     if c_header is not None:
         _atomic_write(c_header, header_text(ctrl).encode())
         typer.echo(f"wrote {c_header}")
+
+
+def _checked_outputs(image: Path, header: Path | None) -> None:
+    """export's image and C header: both can be written, before either is."""
+    from . import results
+
+    results.check_writable(image)
+    if header is not None:
+        results.check_writable(header, "--c-header")
 
 
 def _atomic_write(path: Path, data: bytes) -> None:
@@ -832,9 +842,10 @@ def emulate(
 ) -> None:
     """The device side of docs/protocol.md on a pseudo-terminal, with fault injection."""
     from .deploy.device import Device, Faults, Flash, check_flash_file
-    from .deploy.emulator import load_robot, serve, serve_firmware
+    from .deploy.emulator import check_link, load_robot, serve, serve_firmware
 
     exp = load_robot(experiment)  # a given robot is checked now, the default at the first stream
+    check_link(link)
     if flash_file is not None:
         check_flash_file(flash_file)
     faults = Faults(set(drop or ()), set(corrupt or ()), delay, cut_after, silent)
@@ -925,10 +936,12 @@ def sweep(
     scheduler: SchedulerOpt = None,
 ) -> None:
     """Run every combination of a sweep's axes; skip runs already complete (resume)."""
+    from .results import check_folder
     from .sweep import load_sweep, make_executor, run_sweep, runs_of
 
     spec = load_sweep(sweep_file)
     out = outdir or Path("results") / "sweeps" / spec.name
+    check_folder(out)
     executor, client = make_executor(workers, scheduler)
     try:
         with _sweep_progress(len(runs_of(spec))) as (on_done, counts):
@@ -983,10 +996,12 @@ def reproduce(
     scheduler: SchedulerOpt = None,
 ) -> None:
     """The paper's pipeline (learn-gait, train-fal, evaluate) and REPORT.md beside its claims."""
+    from . import results
     from .reproduce import reproduce as run_all
     from .sweep import make_executor
 
     out = outdir or Path("results") / ("reproduction-quick" if quick else "reproduction")
+    results.check_folder(out)
     executor, client = make_executor(workers, scheduler)
     _compile_notice()
     try:

@@ -70,7 +70,8 @@ def plot_result(path: Path, outdir: Path) -> list[Path]:
     """Every figure a result file supports: Figs. 6–8 of its trajectory, its learning curve
     (Fig. 11 for train-fal), its evaluation's success rate against floor range."""
     plt = _pyplot()
-    held = results.groups(path)  # the folder is made by the first figure saved
+    held = results.groups(path)
+    results.check_folder(outdir)  # before any figure is drawn
     has_traj, has_eval = "trajectory" in held, "evaluation" in held
     has_tele = "telemetry" in held
     has_learning = "learning" in held
@@ -382,6 +383,7 @@ def animate_result(path: Path, output: Path, fps: int = 25, on_frame: Any = None
     from matplotlib.animation import FuncAnimation, PillowWriter
 
     d = _read(path)
+    results.check_writable(output)  # before the frames are drawn
     exp = parse_experiment(d["config_yaml"], f"{path}:config_yaml")
     t = d["t"]
     frames = np.searchsorted(t, np.arange(t[0], t[-1], 1.0 / fps))

@@ -766,23 +766,50 @@ def write_sweep_summary(path: Path, sweep_yaml: str, columns: dict[str, list[Any
             g.create_dataset(name, data=_column(values))
 
 
-def check_writable(path: Path) -> None:
+def check_writable(path: Path, option: str = "-o") -> None:
     """OutputPathError unless a result can be written at ``path``: not a folder, not empty,
-    and its folder exists or can be made and takes a file (tried, then removed)."""
+    and its folder exists or can be made and takes a file (tried, then removed). ``option``
+    names the command-line option in the message."""
     from .errors import OutputPathError
 
     p = Path(path)
     if str(path) in ("", ".") or p.name in ("", ".", ".."):
-        raise OutputPathError(f"{str(path)!r}: not a file name (-o wants a file path)")
+        raise OutputPathError(f"{str(path)!r}: not a file name ({option} wants a file path)")
     if p.is_dir():
-        raise OutputPathError(f"{p}: is a folder; -o wants a file path")
+        raise OutputPathError(f"{p}: is a folder; {option} wants a file path")
+    _probe(p.parent, p)
+
+
+def check_folder(path: Path, option: str = "-o") -> None:
+    """OutputPathError unless results can be written into the folder ``path``: not a file, and
+    it, or the nearest folder above it that exists, takes a file (tried, then removed).
+    Nothing is made: a command refused later leaves no empty folder behind."""
+    from .errors import OutputPathError
+
+    p = Path(path)
+    if p.exists() and not p.is_dir():
+        raise OutputPathError(f"{p}: is a file; {option} wants a folder")
+    there = p
+    while not there.exists():
+        there = there.parent
+    if not there.is_dir():
+        raise OutputPathError(f"{p}: {there} is a file; {option} wants a folder")
+    _probe(there, p, make=False)
+
+
+def _probe(folder: Path, named: Path, make: bool = True) -> None:
+    """Write a file in ``folder`` (then removed), having made the folder if ``make``; else
+    OutputPathError naming ``named``, the path the user gave."""
+    from .errors import OutputPathError
+
     try:
-        p.parent.mkdir(parents=True, exist_ok=True)
-        fd, probe = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".probe", dir=p.parent)
+        if make:
+            folder.mkdir(parents=True, exist_ok=True)
+        fd, probe = tempfile.mkstemp(prefix=f".{named.name}.", suffix=".probe", dir=folder)
         os.close(fd)
         os.unlink(probe)
     except OSError as exc:
-        raise OutputPathError(f"{p}: cannot write a result here ({exc.strerror})") from None
+        raise OutputPathError(f"{named}: cannot write a result here ({exc.strerror})") from None
 
 
 def atomic_write(path: str | Path, data: bytes) -> None:

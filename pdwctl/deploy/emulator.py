@@ -71,6 +71,23 @@ def serve(
     return device
 
 
+def check_link(link: Path) -> None:
+    """OutputPathError unless ``link`` can be the pty's symlink: a new path in a folder that
+    exists, or an old symlink (a killed emulator's), which is replaced. A file or a folder
+    there is the user's, never removed."""
+    from ..errors import OutputPathError
+
+    if link.is_symlink():
+        return
+    if link.exists():
+        what = "is a folder" if link.is_dir() else "is a file, not a link"
+        raise OutputPathError(
+            f"--link {link}: {what}; it wants a new path (an old link is replaced)"
+        )
+    if not link.parent.is_dir():
+        raise OutputPathError(f"--link {link}: no such folder: {link.parent}")
+
+
 @contextlib.contextmanager
 def _pty_at(link: Path) -> Iterator[int]:
     """A raw pty whose slave is symlinked at ``link``; the link goes at the end, SIGTERM

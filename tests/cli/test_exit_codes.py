@@ -458,3 +458,45 @@ def test_every_option_has_help_and_flags_show_no_metavar():
                 assert getattr(p, "help", None), f"{name} {p.name}: no help text"
     r = run("train-fal", "--help")
     assert "<bool>" not in r.stdout and "[default: 2]" in r.stdout
+
+
+@pytest.fixture(scope="module")
+def walk_file(tmp_path_factory):
+    out = tmp_path_factory.mktemp("w") / "walk.h5"
+    assert run("simulate", PAPER, "--steps", "2", "-o", str(out)).exit_code == 0
+    return out
+
+
+WRONG_KIND = {  # the arguments (F a folder, f a file, G a gait, W a walk), what stderr says
+    "export -o folder": ("export G -o F", "is a folder; -o wants a file path"),
+    "export --c-header folder": ("export G -o I --c-header F", "is a folder; --c-header wants"),
+    "animate -o folder": ("animate W -o F", "is a folder; -o wants a file path"),
+    "plot -o file": ("plot G -o f", "is a file; -o wants a folder"),
+    "sweep -o file": ("sweep S -o f", "is a file; -o wants a folder"),
+    "reproduce -o file": ("reproduce --quick -o f", "is a file; -o wants a folder"),
+    "emulate --link folder": ("emulate --link F --duration 1", "is a folder; it wants a new"),
+    "emulate --link file": ("emulate --link f --duration 1", "is a file, not a link"),
+}
+
+
+@pytest.mark.parametrize("case", list(WRONG_KIND))
+def test_an_output_of_the_wrong_kind_is_exit_1_before_anything_is_written(
+    tmp_path, gait_file, walk_file, case
+):
+    """A folder where a file goes, a file where a folder goes: one line naming the option, exit
+    1, and nothing written. Before: internal errors (exit 70) from export, plot, sweep and
+    reproduce, after export had written its image or animate had drawn every frame; and
+    emulate's --link deleted a file that stood at that path."""
+    folder, file = tmp_path / "folder", tmp_path / "file.txt"
+    folder.mkdir()
+    file.write_text("the user's")
+    sweep = tmp_path / "s.yaml"
+    sweep.write_text(f"name: s\nexperiment: {PAPER}\ncommand: simulate\naxes: {{seed: [0]}}\n")
+    image = tmp_path / "c.pdwc"
+    names = {"F": folder, "f": file, "G": gait_file, "W": walk_file, "S": sweep, "I": image}
+    args, says = WRONG_KIND[case]
+    result = run(*(str(names.get(a, a)) for a in args.split()))
+    assert result.exit_code == 1, result.output
+    assert says in result.stderr and "Traceback" not in result.output, result.output
+    assert not image.exists()  # export's image waits until the header can be written too
+    assert file.read_text() == "the user's" and list(folder.iterdir()) == []

@@ -203,16 +203,25 @@ def test_plot_and_animate_leave_no_partial_files_or_empty_folders(sim_file, tmp_
 
 def test_an_animation_that_cannot_be_written_is_one_line_of_error(sim_file, tmp_path):
     """After the one-line error, matplotlib warned at exit that the animation 'was deleted
-    without rendering anything' (four more lines)."""
-    blocked = tmp_path / "a-file"
-    blocked.write_text("")
-    out = blocked / "walk.gif"  # under a file: no folder can be made there
+    without rendering anything' (four more lines). The disk fills while the GIF is saved (a
+    path that cannot take a file is refused before any frame is drawn, exit 1)."""
+    out = tmp_path / "walk.gif"
+    full_disk = (
+        "import sys\n"
+        "from matplotlib.animation import FuncAnimation\n"
+        "def save(self, *args, **kw):\n"
+        "    raise OSError(28, 'No space left on device')\n"
+        "FuncAnimation.save = save\n"
+        "from pdwctl.cli import main\n"
+        "sys.argv = ['pdwctl', *sys.argv[1:]]\n"
+        "main()\n"
+    )
     r = subprocess.run(
-        [sys.executable, "-m", "pdwctl", "animate", str(sim_file), "-o", str(out)],
+        [sys.executable, "-c", full_disk, "animate", str(sim_file), "-o", str(out)],
         capture_output=True,
         text=True,
     )
-    assert r.returncode == 8
+    assert r.returncode == 8, r.stderr
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith(f"{out}: could not write the animation ("), lines
 
