@@ -817,14 +817,18 @@ def emulate(
     flash_file: Annotated[
         Path | None, typer.Option("--flash", help="Keep the flash in this file (power cycles).")
     ] = None,
-    drop: Annotated[list[int] | None, typer.Option(help="Drop the reply to request K.")] = None,
-    corrupt: Annotated[
-        list[int] | None, typer.Option(help="Corrupt the reply to request K.")
+    drop: Annotated[
+        list[int] | None, typer.Option(min=1, help="Drop the reply to request K (from 1).")
     ] = None,
-    delay: Annotated[float, typer.Option(help="Delay every reply, s.")] = 0.0,
-    cut_after: Annotated[int | None, typer.Option(help="Cut the line after N bytes.")] = None,
+    corrupt: Annotated[
+        list[int] | None, typer.Option(min=1, help="Corrupt the reply to request K (from 1).")
+    ] = None,
+    delay: Annotated[float, typer.Option(min=0.0, max=60.0, help="Delay every reply, s.")] = 0.0,
+    cut_after: Annotated[
+        int | None, typer.Option(min=0, help="Cut the line after N bytes.")
+    ] = None,
     silent: Annotated[bool, typer.Option(help="Never answer.")] = False,
-    duration: Annotated[float | None, typer.Option(help="Stop after S seconds.")] = None,
+    duration: Annotated[float | None, typer.Option(min=0.001, help="Stop after S seconds.")] = None,
     experiment: Annotated[
         Path | None, typer.Option(help="The robot TELEMETRY walks (default: paper-flat).")
     ] = None,

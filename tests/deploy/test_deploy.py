@@ -573,3 +573,26 @@ def test_a_flash_file_that_cannot_be_the_flash_is_refused_before_the_link(
     assert f"--flash {flash}: " in result.stderr and says in result.stderr
     assert "Traceback" not in result.output
     assert not link.exists()
+
+
+@pytest.mark.parametrize(
+    "option",
+    [
+        ["--delay", "-1"],
+        ["--delay", "nan"],
+        ["--delay", "inf"],
+        ["--cut-after", "-5"],
+        ["--duration", "-3"],
+        ["--duration", "nan"],
+        ["--drop", "0"],
+        ["--corrupt", "-1"],
+    ],
+)
+def test_a_fault_option_out_of_range_is_a_usage_error_before_the_link(tmp_path, option):
+    """Before: a negative or NaN delay started an emulator whose first reply raised
+    (time.sleep refuses it); a negative duration or cut, or request 0, started one that did
+    nothing the option said."""
+    link = tmp_path / "tty"
+    result = CliRunner().invoke(app, ["emulate", "--link", str(link), *option])
+    assert result.exit_code == 2 and f"Invalid value for '{option[0]}'" in result.output
+    assert not link.exists()
