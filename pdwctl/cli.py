@@ -416,17 +416,35 @@ def learn_gait(
     from .learning.gait import learn_gait as learn
 
     _as_json[0] = as_json
-    exp = _overridden(experiment, {}, set_)
-    previous = app.resumed_learning(resume, exp, seeds) if resume is not None else None
-    first = previous.seed if previous else exp.learn_gait.seed if seed is None else seed
-    out = _output(exp, "learn-gait", output, first)  # after --resume's file is read
+    exp = _overridden(experiment, {"learn_gait.seed": seed}, set_)
+    previous, exp = _resumed(resume, exp, seeds, seed)
+    _check_seeds(exp.learn_gait.seed, seeds)
+    out = _output(exp, "learn-gait", output, exp.learn_gait.seed)  # after --resume's file
     one = partial(learn, exp, resume=previous)
     runs = _seeded_runs(  # no trial total: learn-gait stops at its first stable gait
-        None, first, seeds, one, partial(app.learn_many, exp, workers=workers)
+        None, exp.learn_gait.seed, seeds, one, partial(app.learn_many, exp, workers=workers)
     )
     best = next((r for r in runs if r.gait is not None), runs[0])
     app.write_trained(out, exp, best, app.learned_episode(exp, best), runs if seeds > 1 else None)
     _finish_learn_gait(runs, best, exp, experiment, out)
+
+
+def _resumed(
+    resume: Path | None, exp: config.Experiment, seeds: int, seed: int | None
+) -> tuple[Any, config.Experiment]:
+    """--resume's run (None without it), and the experiment with that run's seed, the one it
+    continues; a --seed that names another is refused."""
+    from . import config
+    from .run import resumed_learning
+
+    if resume is None:
+        return None, exp
+    previous = resumed_learning(resume, exp, seeds)
+    if seed is not None and seed != previous.seed:
+        raise config.ConfigError(
+            [f"--seed {seed}: {resume} continues seed {previous.seed}; drop --seed"]
+        )
+    return previous, config.apply_overrides(exp, {"learn_gait.seed": previous.seed})
 
 
 def _finish_learn_gait(
@@ -462,26 +480,30 @@ def _seeded_runs(
     seeds: int,
     one: Callable[[int, Any], Any],
     many: Callable[[list[int], Any], list[Any]],
-    floors: bool = False,
 ) -> list[Any]:
     """One seed with a trial bar (``one(seed, on_trial)``), or several on a pool with a seed
-    bar (``many(seeds, on_done)``): learn-gait's and train-fal's way to run. ``floors``: the
-    seeds draw training floors, so the last may not pass config.MAX_FLOOR_SEED."""
-    from . import config
-
-    max_seed = config.MAX_FLOOR_SEED if floors else None
-    if max_seed is not None and first + seeds - 1 > max_seed:
-        raise config.ConfigError(
-            [
-                f"--seed {first} --seeds {seeds}: the last seed, {first + seeds - 1}, is past "
-                f"{max_seed}, where training floors would meet held-out ones (docs/learning.md)"
-            ]
-        )
+    bar (``many(seeds, on_done)``): learn-gait's and train-fal's way to run."""
     if seeds == 1:
         with _trial_progress(trials) as on_trial:
             return [one(first, on_trial)]
     with _seed_progress(seeds) as on_done:
         return many(list(range(first, first + seeds)), on_done=on_done)
+
+
+def _check_seeds(first: int, seeds: int, floors: bool = False) -> None:
+    """ConfigError, before the run is announced, when ``--seeds`` runs past the last seed a
+    file can keep or, where the seeds draw training floors, past config.MAX_FLOOR_SEED."""
+    from . import config
+
+    last, top = first + seeds - 1, config.MAX_FLOOR_SEED if floors else config.MAX_SEED
+    if last > top:
+        meets = "where training floors would meet held-out ones (docs/learning.md)"
+        raise config.ConfigError(
+            [
+                f"--seed {first} --seeds {seeds}: the last seed, {last}, is past {top}, "
+                + (meets if floors else "the largest a result file keeps")
+            ]
+        )
 
 
 @contextmanager
@@ -521,15 +543,24 @@ def train_fal(
     from .learning import train_fal as tf
 
     exp = _overridden(experiment, {"fal.seed": seed}, set_)
+    _check_seeds(exp.fal.seed, seeds, floors=True)
     target = app.target_of(gait)
     out = _output(exp, "fal", output, exp.fal.seed)
     many = partial(app.fal_many, exp, target, workers=workers)
     one = partial(tf.train_fal, exp, target)
-    runs = _seeded_runs(exp.fal.trials, exp.fal.seed, seeds, one, many, floors=True)
+    runs = _seeded_runs(exp.fal.trials, exp.fal.seed, seeds, one, many)
     walk = tf.greedy_walk(exp, target, runs[0])  # over an uneven floor, for Figs. 9–10
     app.write_trained(out, exp, runs[0], walk, runs if seeds > 1 else None, target=target)
+    _finish_fal(exp, target, runs, out)
+
+
+def _finish_fal(exp: config.Experiment, target: Any, runs: list[Any], out: Path) -> None:
+    """After the file is written: the report, a warning if the policy breaks the gait on flat
+    floor, and exit 130 for an interrupted run."""
+    from .learning.train_fal import flat_floor_check
+
     _echo_fal(exp, runs, out)
-    _warn_if_it_breaks_the_gait(tf.flat_floor_check(exp, target, runs[0].w), exp)
+    _warn_if_it_breaks_the_gait(flat_floor_check(exp, target, runs[0].w), exp)
     if runs[0].interrupted:
         _interrupted(f"interrupted after {runs[0].trials} trials; the file holds that policy")
 
@@ -623,7 +654,8 @@ def _overridden(
     if parsed:
         exp = config.apply_overrides(exp, parsed, where)
     given = {k: v for k, v in over.items() if v is not None}
-    return config.apply_overrides(exp, given) if given else exp
+    options = {k: f"--{k.rsplit('.', 1)[-1]} {v}" for k, v in given.items()}  # fal.seed: --seed
+    return config.apply_overrides(exp, given, options) if given else exp
 
 
 def _evaluated(exp: config.Experiment, policy: tuple) -> tuple[dict, dict[str, Any], int]:

@@ -28,6 +28,7 @@ MAX_RECORD_SAMPLES = 2e7  # a recorded walk's worst case, ~5 GB: refused before 
 
 # train-fal's and evaluate's seeds pick disjoint floor streams (docs/learning.md) only below this
 MAX_FLOOR_SEED = 998
+MAX_SEED = 2**63 - 1  # a result file keeps every seed as a 64-bit integer
 
 
 class Strict(BaseModel):
@@ -150,7 +151,7 @@ class TerrainConfig(Strict):
     high: float = Field(
         0.02, description="'steps': highest height change; 'uniform': highest foothold, m."
     )
-    seed: int = Field(0, ge=0, description="Seed of the random floor's generator.")
+    seed: int = Field(0, ge=0, le=MAX_SEED, description="Seed of the random floor's generator.")
     heights: list[float] | None = Field(
         None, description="'list': heights of footholds 1, 2, ... in m; later ones at 0."
     )
@@ -365,7 +366,7 @@ class LearnGaitConfig(Strict):
     steps_per_trial: int = Field(40, ge=2, description="Step cap of one trial.")
     fixed_point: FixedPointConfig = Field(FixedPointConfig(), description="Gait detection.")
     episode_steps: int = Field(15, ge=1, description="Steps of the greedy episode kept.")
-    seed: int = Field(0, ge=0, description="Seed of the exploration.")
+    seed: int = Field(0, ge=0, le=MAX_SEED, description="Seed of the exploration.")
 
 
 class FALConfig(Strict):
@@ -421,7 +422,7 @@ class FALConfig(Strict):
         "judged on that floor.",
     )
     fixed_floor_seed: int = Field(
-        0, ge=0, description="'fixed': the seed of the one floor (a terrain seed)."
+        0, ge=0, le=MAX_SEED, description="'fixed': the seed of the one floor (a terrain seed)."
     )
     rule_bases: Literal["shared", "per_phase", "per_phase_and_step"] = Field(
         "shared",

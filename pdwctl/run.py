@@ -393,7 +393,9 @@ def _check_resume(path: Any, state: dict, exp: Experiment, seeds: int) -> None:
     from .config import apply_overrides, parse_experiment
 
     before = parse_experiment(state["config_yaml"], f"{path}:config_yaml")
-    same = apply_overrides(before, {"learn_gait.trials": exp.learn_gait.trials})
+    same = apply_overrides(  # the trial cap may be raised; the seed is the file's own
+        before, {"learn_gait.trials": exp.learn_gait.trials, "learn_gait.seed": exp.learn_gait.seed}
+    )
     if same != exp:
         a, b = same.model_dump(), exp.model_dump()
         differ = sorted(k for k in a if a[k] != b[k])

@@ -284,6 +284,33 @@ def test_a_resumed_run_announces_the_seed_it_continues(tmp_path):
     resumed = run("learn-gait", str(more), "--resume", str(part), "-o", str(out))
     assert resumed.exit_code in (0, 3), resumed.output  # 4 trials: a gait or not
     assert f"seed 4 -> {out}" in resumed.output  # not the experiment's seed 0
+    other = run("learn-gait", str(more), "--resume", str(part), "--seed", "5", "-o", str(out))
+    assert other.exit_code == 1 and "continues seed 4; drop --seed" in other.stderr
+
+
+def test_learn_gaits_seed_is_checked_as_the_experiments_and_kept_in_the_file(tmp_path):
+    """--seed -5 was an internal error after the run was announced, and a seed past 64 bits
+    one at the first write; the file's resolved experiment named the default seed, not the
+    one that ran."""
+    import h5py
+    import yaml
+
+    exp, _ = three_trials(tmp_path)
+    for bad, says in (("-5", "greater than or equal to 0"), (str(2**64), "less than or equal")):
+        result = run("learn-gait", str(exp), "--seed", bad, "-o", str(tmp_path / "x.h5"))
+        assert result.exit_code == 1, result.output
+        assert (
+            result.stderr.startswith(f"--seed {bad}: learn_gait.seed: ") and says in result.stderr
+        )
+        assert " -> " not in result.output
+    top = str(2**63 - 1)  # the largest: a second seed is past 64 bits
+    result = run("learn-gait", str(exp), "--seed", top, "--seeds", "2", "-o", str(tmp_path / "y"))
+    assert result.exit_code == 1 and "the largest a result file keeps" in result.stderr
+    assert " -> " not in result.output
+    out = tmp_path / "s4.h5"
+    assert run("learn-gait", str(exp), "--seed", "4", "-o", str(out)).exit_code == 3
+    with h5py.File(out, "r") as f:
+        assert yaml.safe_load(f.attrs["config_yaml"])["learn_gait"]["seed"] == 4
 
 
 def test_8_a_full_disk_keeps_the_old_file_and_leaves_no_part(tmp_path, monkeypatch):
@@ -500,3 +527,21 @@ def test_an_output_of_the_wrong_kind_is_exit_1_before_anything_is_written(
     assert says in result.stderr and "Traceback" not in result.output, result.output
     assert not image.exists()  # export's image waits until the header can be written too
     assert file.read_text() == "the user's" and list(folder.iterdir()) == []
+
+
+def test_train_fal_seeds_that_would_meet_the_held_out_floors_are_refused_first(tmp_path, gait_file):
+    out = tmp_path / "f.h5"
+    result = run(
+        "train-fal",
+        PAPER,
+        "--gait",
+        str(gait_file),
+        "--seed",
+        "997",
+        "--seeds",
+        "3",
+        "-o",
+        str(out),
+    )
+    assert result.exit_code == 1 and "the last seed, 999, is past 998" in result.stderr
+    assert " -> " not in result.output and not out.exists()
