@@ -788,6 +788,8 @@ def _image_or_export(path: Path) -> bytes:
 
     if not path.exists():
         raise config.ConfigError([f"{path}: no such file"])
+    if path.is_dir():
+        raise config.ConfigError([f"{path}: is a folder; give an image (.pdwc) or a result file"])
     with path.open("rb") as fh:
         is_image = fh.read(len(MAGIC)) == MAGIC
     return path.read_bytes() if is_image else export_image(path)[0]

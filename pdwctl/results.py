@@ -385,10 +385,12 @@ def open_result(path: str | Path, need: str | None = None) -> h5py.File:
     p = Path(path)
     if not p.exists():
         raise ResultFileError(f"{p}: no such result file")
+    if p.is_dir():
+        raise ResultFileError(f"{p}: is a folder, not a result file")
     try:
         f = h5py.File(p, "r")
-    except OSError as exc:
-        raise ResultFileError(f"{p}: not an HDF5 file ({exc})") from None
+    except OSError as exc:  # HDF5's messages can run over several lines: one line here
+        raise ResultFileError(f"{p}: not an HDF5 file ({' '.join(str(exc).split())})") from None
     if "format_version" not in f.attrs:
         f.close()
         raise ResultFileError(f"{p}: not a pdwctl result (no format_version attribute)")

@@ -545,3 +545,28 @@ def test_train_fal_seeds_that_would_meet_the_held_out_floors_are_refused_first(t
     )
     assert result.exit_code == 1 and "the last seed, 999, is past 998" in result.stderr
     assert " -> " not in result.output and not out.exists()
+
+
+@pytest.mark.parametrize(
+    "args, code",
+    [
+        ("plot D", 4),
+        ("export D -o c.pdwc", 4),
+        ("flash D --port P", 1),
+        ("deploy D --port P", 1),
+        ("train-fal EXP --gait D", 4),
+        ("evaluate EXP --policy D", 4),
+        ("learn-gait EXP --resume D", 4),
+        ("validate D", 1),
+    ],
+)
+def test_a_folder_given_as_an_input_file_is_one_line(tmp_path, args, code):
+    """flash and deploy ended in an internal error; the result readers printed HDF5's
+    message over two lines."""
+    folder = tmp_path / "a-folder"
+    folder.mkdir()
+    names = {"D": folder, "EXP": PAPER, "P": tmp_path / "tty"}
+    result = run(*(str(names.get(a, a)) for a in args.split()))
+    assert result.exit_code == code, result.output
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"{folder}: "), lines
