@@ -12,6 +12,7 @@ PdwctlError
 ├── RunsFailedError      some runs of a sweep or a reproduction failed
 ├── WriteError           a result that could not be written (disk full); the old file kept
 ├── FirmwareBuildError   the C firmware could not be built (no C compiler, or it failed)
+├── SchedulerError       --scheduler: no Dask scheduler answers at that address
 └── LinkError            the serial link (deploy, flash, monitor)
     ├── NoAnswerError
     ├── VerifyMismatchError
@@ -94,6 +95,12 @@ class FirmwareBuildError(PdwctlError):
     exit_code = 9
 
 
+class SchedulerError(PdwctlError):
+    """``--scheduler``: the address is not one, or no Dask scheduler answers there."""
+
+    exit_code = 16
+
+
 class LinkError(PdwctlError):
     """A serial-link failure; each kind has its own exit code and says what to check."""
 
@@ -151,6 +158,8 @@ EXIT_CODES: dict[int, str] = {
     DeviceRefusedError.exit_code: "the device refused a request",
     PortError.exit_code: "the port cannot be opened (no such device, a dangling link, permissions)",
     NoTelemetryError.exit_code: "monitor: the device sent no telemetry frame",
+    SchedulerError.exit_code: "sweep or reproduce --scheduler: not an address, or no Dask "
+    "scheduler answers there",
     INTERNAL: "an internal error (a bug in pdwctl): one line; rerun with -v for the traceback",
     INTERRUPTED: "interrupted (Ctrl-C); what was done is kept, and the message says how to resume",
 }

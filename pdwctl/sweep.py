@@ -378,5 +378,17 @@ def make_executor(workers: int, scheduler: str | None) -> tuple[Executor, Any]:
         raise MissingExtraError(
             "--scheduler needs dask.distributed: pip install 'pdwctl[cluster]'"
         ) from None
-    client = Client(scheduler)
+    from .errors import SchedulerError
+
+    try:
+        client = Client(scheduler)
+    except ValueError as exc:  # distributed's word for an address it cannot parse
+        raise SchedulerError(
+            f"--scheduler {scheduler}: not an address ({exc}); e.g. tcp://host:8786"
+        ) from None
+    except OSError as exc:  # nothing answered within distributed's connect timeout
+        raise SchedulerError(
+            f"--scheduler {scheduler}: no scheduler answers ({exc}); "
+            "is `dask scheduler` running there?"
+        ) from None
     return client.get_executor(), client

@@ -268,3 +268,25 @@ def test_pool_workers_do_not_outlive_a_killed_driver(tmp_path):
     while marked() and time.monotonic() < deadline:
         time.sleep(0.1)
     assert marked() == []
+
+
+@pytest.mark.parametrize(
+    "address, says", [("not an address", "not an address"), ("tcp://127.0.0.1:1", "no scheduler")]
+)
+def test_a_scheduler_that_is_not_there_is_exit_16_in_one_line(tmp_path, address, says):
+    """Both were internal errors (exit 70): distributed's ValueError and its connect timeout.
+    Each in its own process: a Client that failed on a bad address leaves distributed's
+    state broken for the next Client in that process (a CLI process makes one)."""
+    import os
+    import subprocess
+    import sys
+
+    spec = sweep_file(tmp_path, "simulate", {"seed": [0]})
+    out = tmp_path / "out"
+    env = {**os.environ, "DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT": "1s"}
+    cmd = [sys.executable, "-m", "pdwctl", "sweep", str(spec), "-o", str(out)]
+    result = subprocess.run([*cmd, "--scheduler", address], capture_output=True, text=True, env=env)
+    assert result.returncode == 16, result.stderr
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"--scheduler {address}: {says}"), lines
+    assert not (out / "summary.csv").exists()
