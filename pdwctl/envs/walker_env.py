@@ -126,6 +126,11 @@ class WalkerPhaseEnv(gym.Env):
                 "WalkerPhaseEnv.step() after the episode ended (or before reset()): call reset()"
             )
         a = np.asarray(action, dtype=np.float64)
+        if a.shape != self.action_space.shape or np.isnan(a).any():
+            raise ValueError(
+                f"action {action!r}: expected {self.action_space.shape[0]} numbers, none NaN "
+                "(out-of-range values are clipped)"
+            )
         if self.normalized:
             a = self.scale(np.clip(a, -1.0, 1.0))
         else:

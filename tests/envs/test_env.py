@@ -44,6 +44,18 @@ def test_registered_with_a_time_limit_and_refuses_a_step_after_the_end():
     env.step(flop)  # a reset starts a new episode
 
 
+@pytest.mark.parametrize("action", [np.full(6, np.nan), np.zeros(2), np.zeros((2, 6))])
+def test_an_action_of_the_wrong_shape_or_nan_is_refused_not_walked(action):
+    """A NaN action was walked and scored as a fall (-1, terminated): a diverged policy's
+    NaN looked like a learnable outcome. A wrong shape was NumPy's broadcast error."""
+    env = gym.make("pdwctl/WalkerPhaseEnv-v0", reward="gait")
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="expected 6 numbers, none NaN"):
+        env.unwrapped.step(action)
+    _, reward, *_ = env.unwrapped.step(np.zeros(6))  # the episode is still there to walk
+    assert np.isfinite(reward)
+
+
 def rollout(seed, reward="fal", n=30):
     env = gym.make("pdwctl/WalkerPhaseEnv-v0", reward=reward)
     obs, _ = env.reset(seed=seed)
