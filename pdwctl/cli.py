@@ -197,10 +197,10 @@ def _output(exp: config.Experiment, kind: str, given: Path | None, seed: int | N
     """The result file to write (``results/<experiment>-<kind>.h5`` unless given), checked
     before any work starts, so a long run never ends unable to write; and the line that says
     what is starting: the experiment, its seed, where the result goes."""
-    from . import results
+    from . import files
 
     out = given if given is not None else Path("results") / f"{exp.name}-{kind}.h5"
-    results.check_writable(out)
+    files.check_writable(out)
     seeded = "" if seed is None else f", seed {seed}"
     log.info(f"{kind}: experiment {exp.name}{seeded} -> {out}")
     _compile_notice()
@@ -325,10 +325,10 @@ def schema(
     ] = SCHEMA_PATH,
 ) -> None:
     """Write the experiment JSON schema (for editors and validation elsewhere)."""
-    from . import config
+    from . import config, files
 
-    output.parent.mkdir(parents=True, exist_ok=True)
-    output.write_text(config.json_schema(), encoding="utf-8")
+    files.check_writable(output)
+    files.atomic_write(output, config.json_schema().encode("utf-8"))
     typer.echo(f"wrote {output}")
 
 
@@ -727,17 +727,17 @@ def export(
 
 def _checked_outputs(image: Path, header: Path | None) -> None:
     """export's image and C header: both can be written, before either is."""
-    from . import results
+    from . import files
 
-    results.check_writable(image)
+    files.check_writable(image)
     if header is not None:
-        results.check_writable(header, "--c-header")
+        files.check_writable(header, "--c-header")
 
 
 def _atomic_write(path: Path, data: bytes) -> None:
-    from . import results
+    from . import files
 
-    results.atomic_write(path, data)
+    files.atomic_write(path, data)
 
 
 PortOpt = Annotated[str, typer.Option("--port", help="Device path or pyserial URL.")]
@@ -921,12 +921,12 @@ def monitor(
 ) -> None:
     """Record the device's TELEMETRY stream, and the image it runs, into HDF5 (kind
     telemetry). Exit 15 if the device sends no frame."""
-    from . import config, results
+    from . import config, files
     from .deploy.host import Host, open_port
     from .run import write_telemetry_file
 
     exp = config.load_experiment(experiment or config.bundled_experiment("paper-flat"))
-    results.check_writable(output)
+    files.check_writable(output)
     host = Host(open_port(port, baud, timeout), baud=baud, timeout=timeout, retries=retries)
     image = host.active_image()
     records, problems = _recorded(host, period, duration, wait)
@@ -974,7 +974,7 @@ def sweep(
     scheduler: SchedulerOpt = None,
 ) -> None:
     """Run every combination of a sweep's axes; skip runs already complete (resume)."""
-    from .results import check_folder
+    from .files import check_folder
     from .sweep import load_sweep, make_executor, run_sweep, runs_of
 
     spec = load_sweep(sweep_file)
@@ -1034,12 +1034,12 @@ def reproduce(
     scheduler: SchedulerOpt = None,
 ) -> None:
     """The paper's pipeline (learn-gait, train-fal, evaluate) and REPORT.md beside its claims."""
-    from . import results
+    from . import files
     from .reproduce import reproduce as run_all
     from .sweep import make_executor
 
     out = outdir or Path("results") / ("reproduction-quick" if quick else "reproduction")
-    results.check_folder(out)
+    files.check_folder(out)
     executor, client = make_executor(workers, scheduler)
     _compile_notice()
     try:

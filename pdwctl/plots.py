@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from . import results
+from . import files, results
 from .config import apply_overrides, parse_experiment
 
 
@@ -71,7 +71,7 @@ def plot_result(path: Path, outdir: Path) -> list[Path]:
     (Fig. 11 for train-fal), its evaluation's success rate against floor range."""
     plt = _pyplot()
     held = results.groups(path)
-    results.check_folder(outdir)  # before any figure is drawn
+    files.check_folder(outdir)  # before any figure is drawn
     has_traj, has_eval = "trajectory" in held, "evaluation" in held
     has_tele = "telemetry" in held
     has_learning = "learning" in held
@@ -340,9 +340,9 @@ def _learning_curve(path: Path, outdir: Path, plt: Any) -> Path | None:
 
 
 def _save(fig: Any, path: Path, plt: Any) -> Path:
-    """A figure written whole or not at all (``results.replacing``)."""
+    """A figure written whole or not at all (``files.replacing``)."""
     try:
-        with results.replacing(path, ".part.png") as tmp:
+        with files.replacing(path, ".part.png") as tmp:
             fig.savefig(tmp)
     finally:
         plt.close(fig)
@@ -383,7 +383,7 @@ def animate_result(path: Path, output: Path, fps: int = 25, on_frame: Any = None
     from matplotlib.animation import FuncAnimation, PillowWriter
 
     d = _read(path)
-    results.check_writable(output)  # before the frames are drawn
+    files.check_writable(output)  # before the frames are drawn
     exp = parse_experiment(d["config_yaml"], f"{path}:config_yaml")
     t = d["t"]
     frames = np.searchsorted(t, np.arange(t[0], t[-1], 1.0 / fps))
@@ -428,7 +428,7 @@ def animate_result(path: Path, output: Path, fps: int = 25, on_frame: Any = None
 
     anim = FuncAnimation(fig, draw, frames=frames, blit=False)
     try:
-        with results.replacing(output, ".part.gif") as tmp:
+        with files.replacing(output, ".part.gif") as tmp:
             anim.save(tmp, writer=PillowWriter(fps=fps), progress_callback=on_frame)
     except OSError as exc:
         import warnings

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from . import __version__, bundled, results
+from . import __version__, bundled, files, results
 from .errors import RunsFailedError
 from .sweep import Outcome, run_sweep
 
@@ -173,7 +173,7 @@ def _reproduce(outdir: Path, executor: Executor, quick: bool) -> Path:
     )
     text += _fresh_section(paper_evals, steps_1cm, bounds)
     text += _bounds_section(bounds, fixed, size)
-    results.atomic_write(report, text.encode("utf-8"))
+    files.atomic_write(report, text.encode("utf-8"))
     return report
 
 
@@ -319,11 +319,11 @@ def _fresh_section(paper: list[Path], steps_1cm: list[Path], bounds: dict) -> st
         "| search with foresight (greedy / depth first) | without foresight |",
         "| --- | --- | --- | --- | --- | --- | --- |",
     ]
-    for files, floor, trained in (
+    for evaluations, floor, trained in (
         (paper, PAPER_FLOOR, "`steps` −4/+2 cm, 100 trials"),
         (steps_1cm, STEPS_1CM, "`steps` ±1 cm, 100 trials"),
     ):
-        fal, open_loop, n = _per_seed(files, range_name(*floor))
+        fal, open_loop, n = _per_seed(evaluations, range_name(*floor))
         beat = sum(f >= o + 0.2 for f, o in zip(fal, open_loop, strict=True))
         b = bounds.get(floor, [])
         greedy, dfs, blind = (

@@ -28,7 +28,7 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import Field, ValidationError, field_validator
 
-from . import results
+from . import files, results
 from .config import ConfigError, Experiment, Strict, apply_overrides, dump_yaml, load_experiment
 from .pool import process_pool
 
@@ -351,7 +351,7 @@ def write_summary(outdir: Path, sweep: SweepFile, outcomes: list[Outcome]) -> No
     w = csv.DictWriter(text, fieldnames=fields)
     w.writeheader()
     w.writerows(rows)
-    results.atomic_write(outdir / "summary.csv", text.getvalue().encode("utf-8"))
+    files.atomic_write(outdir / "summary.csv", text.getvalue().encode("utf-8"))
     columns = {
         "run": [r["run"] for r in rows],
         "status": [r["status"] for r in rows],

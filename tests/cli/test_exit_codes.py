@@ -494,7 +494,7 @@ def walk_file(tmp_path_factory):
     return out
 
 
-WRONG_KIND = {  # the arguments (F a folder, f a file, G a gait, W a walk), what stderr says
+WRONG_KIND = {  # the arguments (F a folder, f a file, G a gait, W a walk, U under f), the error
     "export -o folder": ("export G -o F", "is a folder; -o wants a file path"),
     "export --c-header folder": ("export G -o I --c-header F", "is a folder; --c-header wants"),
     "animate -o folder": ("animate W -o F", "is a folder; -o wants a file path"),
@@ -503,6 +503,10 @@ WRONG_KIND = {  # the arguments (F a folder, f a file, G a gait, W a walk), what
     "reproduce -o file": ("reproduce --quick -o f", "is a file; -o wants a folder"),
     "emulate --link folder": ("emulate --link F --duration 1", "is a folder; it wants a new"),
     "emulate --link file": ("emulate --link f --duration 1", "is a file, not a link"),
+    "schema -o folder": ("schema -o F", "is a folder; -o wants a file path"),
+    "schema -o under a file": ("schema -o U", "file.txt is a file, not a folder"),
+    "learn-gait -o under a file": ("learn-gait EXP -o U", "file.txt is a file, not a folder"),
+    "plot -o under a file": ("plot G -o U", "file.txt is a file, not a folder"),
 }
 
 
@@ -521,6 +525,7 @@ def test_an_output_of_the_wrong_kind_is_exit_1_before_anything_is_written(
     sweep.write_text(f"name: s\nexperiment: {PAPER}\ncommand: simulate\naxes: {{seed: [0]}}\n")
     image = tmp_path / "c.pdwc"
     names = {"F": folder, "f": file, "G": gait_file, "W": walk_file, "S": sweep, "I": image}
+    names |= {"U": file / "x.h5", "EXP": PAPER}  # U: a path under a file
     args, says = WRONG_KIND[case]
     result = run(*(str(names.get(a, a)) for a in args.split()))
     assert result.exit_code == 1, result.output

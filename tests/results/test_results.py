@@ -12,7 +12,7 @@ import pytest
 from conftest import EXPERIMENTS
 from typer.testing import CliRunner
 
-from pdwctl import results
+from pdwctl import files, results
 from pdwctl.cli import app
 from pdwctl.config import parse_experiment
 
@@ -149,8 +149,6 @@ def test_atomic_writes_use_unique_temporary_names_and_leave_none(tmp_path, monke
     """export, --c-header, REPORT.md and the sweep summary shared one fixed temporary name."""
     import os
 
-    from pdwctl import results
-
     names = []
     real = os.replace
 
@@ -160,7 +158,7 @@ def test_atomic_writes_use_unique_temporary_names_and_leave_none(tmp_path, monke
 
     monkeypatch.setattr(os, "replace", spy)
     for _ in range(2):
-        results.atomic_write(tmp_path / "a.bin", b"x")
+        files.atomic_write(tmp_path / "a.bin", b"x")
     assert len(set(names)) == 2 and (tmp_path / "a.bin").read_bytes() == b"x"
 
     def refuse(src, dst):
@@ -168,7 +166,7 @@ def test_atomic_writes_use_unique_temporary_names_and_leave_none(tmp_path, monke
 
     monkeypatch.setattr(os, "replace", refuse)
     with pytest.raises(OSError):
-        results.atomic_write(tmp_path / "a.bin", b"y")
+        files.atomic_write(tmp_path / "a.bin", b"y")
     assert (tmp_path / "a.bin").read_bytes() == b"x"
     assert [p.name for p in tmp_path.iterdir()] == ["a.bin"]
 
@@ -238,8 +236,8 @@ def test_a_killed_writers_temporary_is_removed_by_the_next_write(tmp_path):
     target.write_bytes(b"old")
     code = (
         "import sys, time\n"
-        "from pdwctl import results\n"
-        f"with results.replacing({str(target)!r}) as tmp:\n"
+        "from pdwctl import files\n"
+        f"with files.replacing({str(target)!r}) as tmp:\n"
         "    tmp.write_bytes(b'half')\n"
         "    print(tmp, flush=True)\n"
         "    time.sleep(600)\n"
@@ -253,7 +251,7 @@ def test_a_killed_writers_temporary_is_removed_by_the_next_write(tmp_path):
     child.wait()
     assert left.exists() and target.read_bytes() == b"old"  # the kill left it
 
-    with results.replacing(target) as tmp:
+    with files.replacing(target) as tmp:
         tmp.write_bytes(b"new")
     assert target.read_bytes() == b"new"
     assert not left.exists()

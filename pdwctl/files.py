@@ -1,0 +1,127 @@
+"""Files written whole or not at all, and output paths checked before the work.
+
+Every file pdwctl writes (results, figures, GIFs, images, CSV, JSON) is created at a unique
+temporary name beside its target and renamed onto it when complete (``replacing``), so a
+failure or Ctrl-C leaves the old file and nothing else. Output paths are checked before any
+work starts (``check_writable``, ``check_folder``), so a long run never ends unable to write.
+Light on purpose (no h5py, no NumPy): `pdwctl schema` uses it at start-up.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import glob
+import os
+import tempfile
+from collections.abc import Iterator
+from pathlib import Path
+
+
+@contextlib.contextmanager
+def replacing(path: str | Path, suffix: str = ".part") -> Iterator[Path]:
+    """A unique temporary name beside ``path`` for the block to create its file at; renamed
+    onto ``path`` when the block ends without error, removed in every case: concurrent writers
+    never share a temporary file, and a failure (or Ctrl-C) leaves the old file and nothing
+    else.
+
+    The name is reserved by ``mkstemp`` and its placeholder removed before the block, so the
+    writer creates the file rather than truncating one: on ext4 a file truncated to zero has
+    its data written out when it is closed (auto_da_alloc's heuristic for rewrites in place),
+    15 ms for a 38 MB trajectory, 70 µs a compass step, for no safety that a new file needs.
+    The rename over an existing result keeps its own write-out (a power cut keeps one whole
+    file). The name carries this process's id, so no other writer can take it meanwhile."""
+    target = Path(path)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    remove_stale_temporaries(target, suffix)
+    fd, name = tempfile.mkstemp(
+        prefix=f".{target.name}.{os.getpid()}.", suffix=suffix, dir=target.parent
+    )
+    os.close(fd)
+    tmp = Path(name)
+    tmp.unlink()
+    try:
+        yield tmp
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
+        os.replace(tmp, target)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+def remove_stale_temporaries(target: Path, suffix: str = ".part") -> list[Path]:
+    """Remove the temporaries that a killed writer of ``target`` left (SIGKILL, power loss):
+    their names carry the writer's process id, and a live writer's are left alone."""
+    removed = []
+    prefix = f".{target.name}."
+    for tmp in target.parent.glob(f"{glob.escape(prefix)}*{glob.escape(suffix)}"):
+        pid = tmp.name[len(prefix) :].split(".", 1)[0]
+        if not pid.isdigit() or _alive(int(pid)):
+            continue
+        tmp.unlink(missing_ok=True)
+        removed.append(tmp)
+    return removed
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's process
+        return True
+    return True
+
+
+def check_writable(path: Path, option: str = "-o") -> None:
+    """OutputPathError unless a result can be written at ``path``: not a folder, not empty,
+    and its folder exists or can be made and takes a file (tried, then removed). ``option``
+    names the command-line option in the message."""
+    from .errors import OutputPathError
+
+    p = Path(path)
+    if str(path) in ("", ".") or p.name in ("", ".", ".."):
+        raise OutputPathError(f"{str(path)!r}: not a file name ({option} wants a file path)")
+    if p.is_dir():
+        raise OutputPathError(f"{p}: is a folder; {option} wants a file path")
+    _probe(p.parent, p)
+
+
+def check_folder(path: Path, option: str = "-o") -> None:
+    """OutputPathError unless results can be written into the folder ``path``: not a file, and
+    it, or the nearest folder above it that exists, takes a file (tried, then removed).
+    Nothing is made: a command refused later leaves no empty folder behind."""
+    from .errors import OutputPathError
+
+    p = Path(path)
+    if p.exists() and not p.is_dir():
+        raise OutputPathError(f"{p}: is a file; {option} wants a folder")
+    _probe(p, p, make=False)
+
+
+def _probe(folder: Path, named: Path, make: bool = True) -> None:
+    """Write a file in ``folder`` (then removed), having made it if ``make`` (else in the
+    nearest folder above it that exists); OutputPathError naming ``named``, the path the user
+    gave, when a file stands where a folder must, or the folder takes no file."""
+    from .errors import OutputPathError
+
+    there = folder
+    while not there.exists():
+        there = there.parent
+    if not there.is_dir():
+        raise OutputPathError(f"{named}: {there} is a file, not a folder")
+    try:
+        if make:
+            folder.mkdir(parents=True, exist_ok=True)
+            there = folder
+        fd, probe = tempfile.mkstemp(prefix=f".{named.name}.", suffix=".probe", dir=there)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise OutputPathError(f"{named}: cannot write a result here ({exc.strerror})") from None
+
+
+def atomic_write(path: str | Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` whole or not at all (``replacing``)."""
+    with replacing(path) as tmp:
+        tmp.write_bytes(data)
