@@ -777,6 +777,13 @@ def validation_problems(exc: ValidationError, marks: dict, source: str) -> list[
 def parse_experiment(text: str, source: str = "<string>") -> Experiment:
     """Validate an experiment's YAML text; raise ConfigError with one line per problem."""
     data, marks = read_yaml(text, source)
+    if isinstance(data, dict) and {"experiment", "command", "axes"} <= data.keys():
+        raise ConfigError(  # rather than a dozen missing and unknown fields
+            [
+                f"{source}: a sweep file (experiment, command, axes), not an experiment: "
+                f"`pdwctl sweep {source}` runs it"
+            ]
+        )
     try:
         return Experiment.model_validate(data)
     except ValidationError as exc:

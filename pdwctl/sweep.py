@@ -88,6 +88,13 @@ def load_sweep(path: Path) -> SweepFile:
     from .config import read_text, read_yaml, validation_problems
 
     data, marks = read_yaml(read_text(path, "the sweep"), str(path), "sweep")
+    if isinstance(data, dict) and "robot" in data and "axes" not in data:
+        raise ConfigError(  # rather than three missing fields and a dozen unknown ones
+            [
+                f"{path}: an experiment, not a sweep file: a sweep names an experiment, a "
+                "command and axes (README: Sweeps and the reproduction)"
+            ]
+        )
     try:
         return SweepFile.model_validate(data)
     except ValidationError as exc:

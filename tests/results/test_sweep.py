@@ -290,3 +290,17 @@ def test_a_scheduler_that_is_not_there_is_exit_16_in_one_line(tmp_path, address,
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith(f"--scheduler {address}: {says}"), lines
     assert not (out / "summary.csv").exists()
+
+
+def test_an_experiment_given_as_a_sweep_and_a_sweep_as_an_experiment_say_so(tmp_path):
+    """Each had printed a dozen lines of missing and unknown fields."""
+    spec = sweep_file(tmp_path, "simulate", {"seed": [0]})
+    runner = CliRunner()
+    for args, says in (
+        (["sweep", str(EXPERIMENTS / "paper-flat.yaml")], "an experiment, not a sweep file"),
+        (["validate", str(spec)], "a sweep file (experiment, command, axes), not an experiment"),
+        (["simulate", str(spec)], f"`pdwctl sweep {spec}` runs it"),
+    ):
+        result = runner.invoke(app, args)
+        lines = result.stderr.strip().splitlines()
+        assert result.exit_code == 1 and len(lines) == 1 and says in lines[0], result.output
