@@ -256,7 +256,7 @@ def write_simulation(
     """A ``simulation`` file: /trajectory and /events."""
     from . import results
 
-    with _result(out, "simulation", 0, exp, run_attrs) as f:
+    with _result(out, "simulation", exp.terrain.seed, exp, run_attrs) as f:  # its floor's
         results.write_trajectory(
             f, sim.expansion, sim.walk, sim.outcome, exp.simulation.compression
         )

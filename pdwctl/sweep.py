@@ -112,15 +112,35 @@ def axis_marks(path: Path, top: tuple[str, ...] = ()) -> dict[str, str]:
     return {key: f"{path}:{line}:{col}" for key, (line, col) in {**axes, **named}.items()}
 
 
+# The experiment field that a sweep's ``seed`` axis sets: the one each command's --seed sets.
+# find-gait draws nothing at random: there the axis only labels the runs.
+SEED_FIELD = {
+    "simulate": "terrain.seed",
+    "learn-gait": "learn_gait.seed",
+    "train-fal": "fal.seed",
+    "evaluate": "evaluate.seed",
+}
+
+
+def run_overrides(command: str, values: dict[str, Any]) -> dict[str, Any]:
+    """A run's axis values as experiment overrides, ``seed`` as its command's seed field."""
+    overrides = {k: v for k, v in values.items() if k != "seed"}
+    if "seed" in values and command in SEED_FIELD:
+        overrides[SEED_FIELD[command]] = values["seed"]
+    return overrides
+
+
 def checked_experiments(sweep_path: Path, sweep: SweepFile, exp: Experiment) -> dict[int, str]:
-    """Every run's resolved experiment as YAML, by run index; or, before any run starts,
-    ConfigError naming the axis (file:line:column), the field and the value."""
+    """Every run's resolved experiment as YAML (its seed included), by run index; or, before
+    any run starts, ConfigError naming the axis (file:line:column), the field and the value."""
     where = axis_marks(sweep_path)
+    if "seed" in sweep.axes and sweep.command in SEED_FIELD:  # its errors point at the axis
+        where[SEED_FIELD[sweep.command]] = where.get("seed", str(sweep_path))
     problems: list[str] = []
     resolved: dict[int, str] = {}
-    seen: dict[str, str] = {}  # runs that differ only in their seed share one resolution
+    seen: dict[str, str] = {}  # runs of the same values share one resolution
     for run in runs_of(sweep):
-        overrides = {k: v for k, v in run.values.items() if k != "seed"}
+        overrides = run_overrides(sweep.command, run.values)
         key = json.dumps(overrides, sort_keys=True, default=str)
         try:
             if key not in seen:
@@ -146,10 +166,13 @@ def task(
     from .config import parse_experiment
 
     exp = parse_experiment(exp_yaml, "sweep")
-    overrides = {k: v for k, v in values.items() if k != "seed"}
+    overrides = run_overrides(command, values)
     if overrides:
         exp = apply_overrides(exp, overrides)
-    seed = int(values.get("seed", 0))
+    seed = 0  # find-gait's: it draws nothing
+    if command in SEED_FIELD:  # the axis's value, or the experiment's own seed without one
+        section, name = SEED_FIELD[command].split(".")
+        seed = int(getattr(getattr(exp, section), name))
     out: dict[str, Any] = {"command": command, "seed": seed, "config_yaml": exp.to_yaml()}
     if command == "simulate":
         from .run import run_simulation
@@ -195,8 +218,6 @@ def task(
         from .learning.train_fal import target_from
 
         fal = results.read_fal(policy)
-        exp = apply_overrides(exp, {"evaluate.seed": seed})
-        out["config_yaml"] = exp.to_yaml()  # with the held-out floors' seed it used
         table = evaluate(exp, target_from(fal["gait"]), fal)
         out["table"] = table
         out["headline"] = {

@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
 from conftest import EXPERIMENTS
@@ -304,3 +305,31 @@ def test_an_experiment_given_as_a_sweep_and_a_sweep_as_an_experiment_say_so(tmp_
         result = runner.invoke(app, args)
         lines = result.stderr.strip().splitlines()
         assert result.exit_code == 1 and len(lines) == 1 and says in lines[0], result.output
+
+
+def test_the_seed_axis_sets_each_commands_own_seed_and_the_file_records_it(tmp_path):
+    """simulate's seed axis had been a label only: every run walked terrain.seed's floor (the
+    base's), so a sweep over seeds repeated one walk under different names; learn-gait's run
+    files named the base's seed in their resolved experiment."""
+    import h5py
+
+    spec = tmp_path / "s.yaml"
+    spec.write_text(
+        f"name: s\nexperiment: {EXPERIMENTS / 'paper-uneven.yaml'}\ncommand: simulate\n"
+        "axes: {seed: [3, 4], simulation.steps: [3]}\n"
+    )
+    out = tmp_path / "out"
+    assert CliRunner().invoke(app, ["sweep", str(spec), "-o", str(out)]).exit_code == 0
+    walks = []
+    for seed, run in zip((3, 4), sorted((out / "runs").glob("*.h5")), strict=True):
+        with h5py.File(run) as f:
+            assert f.attrs["seed"] == seed
+            assert yaml.safe_load(f.attrs["config_yaml"])["terrain"]["seed"] == seed
+            walks.append(f["trajectory/q"][()])
+    assert walks[0].shape != walks[1].shape or not np.array_equal(*walks)  # two floors
+    bad = sweep_file(tmp_path, "learn-gait", {"seed": [0, -1]})  # checked as learn_gait.seed
+    result = CliRunner().invoke(app, ["sweep", str(bad), "-o", str(tmp_path / "b")])
+    assert result.exit_code == 1, result.output
+    assert "learn_gait.seed: Input should be greater than or equal to 0 (value -1)" in result.stderr
+    assert result.stderr.startswith(f"{bad}:")  # the seed axis's place
+    assert not (tmp_path / "b" / "summary.csv").exists()
