@@ -424,9 +424,32 @@ def learn_gait(
     runs = _seeded_runs(  # no trial total: learn-gait stops at its first stable gait
         None, exp.learn_gait.seed, seeds, one, partial(app.learn_many, exp, workers=workers)
     )
-    best = next((r for r in runs if r.gait is not None), runs[0])
-    app.write_trained(out, exp, best, app.learned_episode(exp, best), runs if seeds > 1 else None)
+    best, many, gaits = _selected(exp, runs, workers)
+    app.write_trained(out, exp, best, app.learned_episode(exp, best), many, gaits=gaits)
     _finish_learn_gait(runs, best, exp, experiment, out)
+
+
+def _selected(
+    exp: config.Experiment, runs: list[Any], workers: int
+) -> tuple[Any, list[Any] | None, dict[str, Any] | None]:
+    """The run whose gait becomes /gait and, with several seeds, the runs for /seeds and
+    /gaits (learn_gait.select), with one line per distinct gait and its measures."""
+    from .run import chosen_gait
+
+    if len(runs) == 1:
+        return runs[0], None, None
+    log.info(f"measuring each distinct gait on validation floors ({exp.learn_gait.select})")
+    best, gaits = chosen_gait(exp, runs, workers)
+    for i, (group, m) in enumerate(zip(gaits["groups"], gaits["measures"], strict=True)):
+        mark = "*" if i == gaits["chosen"] else " "
+        _say(
+            f"{mark} gait of seeds {', '.join(str(r.seed) for r in group)}: step "
+            f"{group[0].gait.step_length:.3f} m, GSN {m['gait_sensitivity_norm']:.1f} s/m, "
+            f"step down {100 * m['largest_step_down']:.1f} cm, up "
+            f"{100 * m['largest_step_up']:.1f} cm, search with foresight "
+            f"{m['validation_walked']:.0f}/{exp.analyze.bound_floors} validation floors"
+        )
+    return best, runs, gaits
 
 
 def _resumed(
@@ -454,7 +477,7 @@ def _finish_learn_gait(
     exit 3 if no gait was found."""
     from .run import seed_rows, trials_lines
 
-    _say("\n".join(trials_lines(runs, seed_rows)))
+    _say("\n".join(trials_lines(runs, seed_rows, best)))
     _json_result(out)
     if best.interrupted:
         resume_with = f"pdwctl learn-gait {experiment} --resume {out} -o {out}"
@@ -560,7 +583,8 @@ def _finish_fal(exp: config.Experiment, target: Any, runs: list[Any], out: Path)
     from .learning.train_fal import flat_floor_check
 
     _echo_fal(exp, runs, out)
-    _warn_if_it_breaks_the_gait(flat_floor_check(exp, target, runs[0].w), exp)
+    flat = flat_floor_check(exp, target, runs[0].w, runs[0].policy)
+    _warn_if_it_breaks_the_gait(flat, exp)
     if runs[0].interrupted:
         _interrupted(f"interrupted after {runs[0].trials} trials; the file holds that policy")
 
@@ -631,7 +655,7 @@ def evaluate(
 
 
 def _overridden(
-    experiment: Path, over: dict[str, Any], sets: list[str] | None = None
+    experiment: Path | config.Experiment, over: dict[str, Any], sets: list[str] | None = None
 ) -> config.Experiment:
     """The experiment with ``--set FIELD=VALUE`` applied, then the command's own options
     (None: not given); validated again, each problem naming the option it came from."""
@@ -639,7 +663,11 @@ def _overridden(
 
     from . import config
 
-    exp = config.load_experiment(experiment)
+    exp = (
+        experiment
+        if isinstance(experiment, config.Experiment)
+        else config.load_experiment(experiment)
+    )
     parsed: dict[str, Any] = {}
     where: dict[str, str] = {}
     for item in sets or []:
@@ -696,6 +724,95 @@ def _echo_evaluation(table: dict, attrs: dict[str, Any], out: Path) -> None:
                 f"{r['mean_steps']:8.2f} ({lo:5.2f}–{hi:5.2f}) {r['speed']:7.3f} "
                 f"{r['cost_of_transport']:6.3f}  {fails}"
             )
+    _say(f"-> {out}")
+    _json_result(out)
+
+
+@app.command()
+@reported
+def analyze(
+    result: Annotated[
+        Path,
+        typer.Argument(
+            help="A learn-gait, find-gait or train-fal file: the gait (and policy) to measure.",
+            show_default=False,
+        ),
+    ],
+    output: OutOpt = None,
+    workers: PoolOpt = 2,
+    set_: SetOpt = None,
+    as_json: JsonOpt = False,
+) -> None:
+    """Robustness as the field measures it: gait sensitivity norm, largest single steps,
+    mean first-passage times, and the search and trial bounds; writes /robustness."""
+    from .run import analysis_experiment, read_policy, write_robustness_file
+
+    _as_json[0] = as_json
+    target, fal = read_policy(result)  # a bad file fails before the run is announced
+    exp = _overridden(analysis_experiment(result), {}, set_)
+    out = output if output is not None else Path("results") / f"{result.stem}-robustness.h5"
+    out = _output(exp, "robustness", out, exp.analyze.seed)
+    table, left = _analysed(exp, (target, fal), workers)
+    if not table["controllers"] and not table["bounds"]:
+        _interrupted("interrupted before any measure was complete; nothing was written")
+    write_robustness_file(out, exp, target, table, left, result.name)
+    _echo_robustness(out)
+    if left:
+        _interrupted(f"interrupted with {left} jobs left; the file holds the measures done")
+
+
+def _analysed(exp: config.Experiment, policy: tuple, workers: int) -> tuple[dict, int]:
+    """robustness.analyze with a bar; Ctrl-C stops it after the jobs in hand."""
+    from .robustness import analyze as measure
+
+    message = "stopping after the jobs in hand; Ctrl-C again to stop at once"
+    with graceful_interrupt(message) as stop, _bar(1, "analysing") as (bar, task):
+        return measure(
+            exp,
+            *policy,
+            workers,
+            lambda n: bar.update(task, total=n),
+            lambda _: bar.advance(task),
+            lambda: stop.requested,
+        )
+
+
+def _echo_robustness(out: Path) -> None:
+    """analyze's report: a line per controller, one per first-passage range, the bounds."""
+    from . import results
+    from .plots import range_label
+
+    rb = results.read_robustness(out)
+    a = rb["attrs"]
+    _say(
+        f"floors: {a['floors']}; first passage over {a['walks']} walks of at most "
+        f"{a['max_steps']} steps; single steps walked for {a['step_steps']} steps"
+    )
+    _say(f"{'controller':10s} {'GSN (s/m)':>10s} {'step down':>10s} {'step up':>8s}")
+    for cname, c in rb["controllers"].items():
+        _say(
+            f"{cname:10s} {c['gait_sensitivity_norm']:10.2f} "
+            f"{100 * c['largest_step_down']:8.2f}cm {100 * c['largest_step_up']:6.2f}cm"
+        )
+    _say("mean first-passage time, steps (95% CI):")
+    names = list(next(iter(rb["controllers"].values()), {}).get("first_passage", {}))
+    for name in names:
+        cells = []
+        for cname, c in rb["controllers"].items():
+            p = c["first_passage"].get(name)
+            if p is not None:
+                lo, hi = p["mean_ci"]
+                cells.append(f"{cname} {p['mean']:.1f} ({lo:.1f}–{hi:.1f})")
+        _say(f"  {range_label(name):24s} " + "; ".join(cells))
+    b = rb["bounds"]
+    if b:
+        n = b["floors"]
+        _say(
+            f"bounds on {n} {range_label(b['range'])} floors, {b['steps']} steps, "
+            f"{b['offsets']} offsets: search with foresight {b['greedy_walked']}/{n}, "
+            f"without {b['reactive_walked']}/{n}; trial bound (B = {b['trial_branch']}) "
+            f"{b['trial_walked']}/{n} within {b['trial_budget']} trials"
+        )
     _say(f"-> {out}")
     _json_result(out)
 

@@ -367,6 +367,13 @@ class LearnGaitConfig(Strict):
     fixed_point: FixedPointConfig = Field(FixedPointConfig(), description="Gait detection.")
     episode_steps: int = Field(15, ge=1, description="Steps of the greedy episode kept.")
     seed: int = Field(0, ge=0, le=MAX_SEED, description="Seed of the exploration.")
+    select: Literal["first", "robust"] = Field(
+        "first",
+        description="With several seeds, which certified gait becomes /gait: 'first', the "
+        "first seed's that found one (the paper's); 'robust', the one the search with "
+        "foresight walks best on validation floors (analyze.bound_range, "
+        "analyze.bound_floors), never the held-out ones; every distinct gait is kept in /gaits.",
+    )
 
 
 class FALConfig(Strict):
@@ -393,6 +400,20 @@ class FALConfig(Strict):
         [-0.4, 0.0, 0.4],
         min_length=1,
         description="Table III: swing-knee equilibrium offsets, rad.",
+    )
+    variant: Literal["paper", "focused"] = Field(
+        "paper",
+        description="'paper': the paper's FAL exactly (three outputs, ε-greedy, eq. 13-17); "
+        "'focused' (beyond the paper): whole-step joint offsets, greedy walks, the model "
+        "prior taken at the state reached, and the fall's cost backed up to the steps that "
+        "made it inevitable (docs/learning.md).",
+    )
+    branch: int = Field(
+        12,
+        ge=1,
+        le=10_000,
+        description="'focused': offsets the prior makes worth trying at a state (B); when all "
+        "of them have fallen there, the step before is blamed.",
     )
     beta: float = Field(0.2, gt=0.0, le=1.0, description="Learning rate β.")
     gamma: float = Field(0.95, ge=0.0, le=1.0, description="Discount γ.")
@@ -526,6 +547,61 @@ class EvaluateConfig(Strict):
         return self
 
 
+class AnalyzeConfig(Strict):
+    """Robustness of a gait or a policy, as the field measures it (pdwctl analyze)."""
+
+    ranges: list[tuple[Literal["steps", "uniform"], float, float]] = Field(
+        [("steps", -0.01, 0.01), ("steps", -0.02, 0.01), ("steps", -0.04, 0.02)],
+        min_length=1,
+        max_length=50,
+        description="Stochastic floor ranges [kind, low, high] (m) of the mean first-passage "
+        "time; named kind_low_high as in /evaluation.",
+    )
+    walks: int = Field(200, ge=1, le=100_000, description="Walks per floor range.")
+    max_steps: int = Field(
+        1000, ge=1, le=100_000, description="Step cap of a first-passage walk (censored)."
+    )
+    step_steps: int = Field(
+        20, ge=1, le=10_000, description="Steps walked in all for a single step up or down."
+    )
+    bound_range: tuple[Literal["steps", "uniform"], float, float] = Field(
+        ("steps", -0.04, 0.02),
+        description="Floor range [kind, low, high] (m) of the search and trial bounds.",
+    )
+    bound_floors: int = Field(
+        10, ge=0, le=10_000, description="Floors of the search and trial bounds (0: none)."
+    )
+    bound_steps: int = Field(20, ge=1, le=1000, description="Steps a bound's walk must reach.")
+    trial_budget: int = Field(
+        100, ge=1, le=100_000, description="Trials the trial bound may spend on a fixed floor."
+    )
+    trial_branch: int = Field(
+        12,
+        ge=1,
+        le=10_000,
+        description="Trial bound: offsets that may fall at a step before it backtracks (B).",
+    )
+    reactive_samples: int = Field(
+        6, ge=1, le=1000, description="Search without foresight: next footholds sampled."
+    )
+    floors: Literal["held_out", "validation"] = Field(
+        "held_out",
+        description="Which floors: 'held_out', evaluate's (seeds from 1e9, the report's); "
+        "'validation', the stream that choices are made on (seeds from 3e9).",
+    )
+    seed: int = Field(
+        0, ge=0, le=MAX_FLOOR_SEED, description="'held_out': seed of the floors (as evaluate's)."
+    )
+
+    @model_validator(mode="after")
+    def _floor_ranges(self) -> AnalyzeConfig:
+        for i, (kind, low, high) in enumerate([*self.ranges, self.bound_range]):
+            where = f"ranges[{i}]" if i < len(self.ranges) else "bound_range"
+            if low > high:
+                raise ValueError(f"{where} ({kind}): low ({low}) must not exceed high ({high})")
+        return self
+
+
 class JointCalibration(Strict):
     """MACCEPA calibration of one joint, as docs/protocol.md's CALIBRATION record carries it."""
 
@@ -570,6 +646,7 @@ class Experiment(Strict):
     learn_gait: LearnGaitConfig = Field(LearnGaitConfig(), description="Gait learning (stage 1).")
     fal: FALConfig = Field(FALConfig(), description="Fuzzy advantage learning (stage 2).")
     evaluate: EvaluateConfig = Field(EvaluateConfig(), description="Evaluation.")
+    analyze: AnalyzeConfig = Field(AnalyzeConfig(), description="Robustness analysis.")
     deploy: DeployConfig = Field(DeployConfig(), description="Controller image calibration.")
 
     @model_validator(mode="after")

@@ -106,6 +106,32 @@ def score(
     return Score(np.array(steps), fails, dist, dur, work, weight, required)
 
 
+def controllers(
+    exp: Experiment, target: TargetGait, fal: dict[str, np.ndarray] | None
+) -> dict[str, Any]:
+    """The controllers compared: open loop (the gait's actions), the feedback baseline and,
+    with a policy, FAL's greedy policy with its own rule bases and decision points."""
+    cfg = exp.evaluate
+    out: dict[str, Any] = {
+        "open_loop": target.actions,
+        "baseline": baseline_controller(target, cfg.baseline_rate_gain, cfg.baseline_angle_gain),
+    }
+    if fal is None:
+        return out
+    # the policy's own rule bases, decision points and partitions, as it was trained
+    trained = (
+        parse_experiment(fal["config_yaml"], "policy:config_yaml") if "config_yaml" in fal else exp
+    )
+    if fal.get("variant") == "focused":
+        from .learning.focused import policy_of
+
+        engine = Engine(exp.to_walker(), exp.to_settings())
+        out["fal"] = policy_of(fal, target, trained).controller(engine)
+    else:
+        out["fal"] = greedy_controller(fal["w"], fal["values"], fal["centres"], target, trained.fal)
+    return out
+
+
 def evaluate(
     exp: Experiment,
     target: TargetGait,
@@ -118,26 +144,13 @@ def evaluate(
     range left out whole, or in part: the controllers it has)."""
     cfg = exp.evaluate
     engine = Engine(exp.to_walker(), exp.to_settings())
-    controllers: dict[str, Any] = {
-        "open_loop": target.actions,
-        "baseline": baseline_controller(target, cfg.baseline_rate_gain, cfg.baseline_angle_gain),
-    }
-    if fal is not None:
-        # the policy's own rule bases and decision points, as it was trained
-        trained = (
-            parse_experiment(fal["config_yaml"], "policy:config_yaml").fal
-            if "config_yaml" in fal
-            else exp.fal
-        )
-        controllers["fal"] = greedy_controller(
-            fal["w"], fal["values"], fal["centres"], target, trained
-        )
+    compared = controllers(exp, target, fal)
     out: dict[str, dict[str, dict[str, Any]]] = {}
     for kind, low, high in cfg.ranges:
         name = range_name(kind, low, high)
         floors = held_out_floors(kind, low, high, cfg.seed, cfg.terrains)
         out[name] = {}
-        for cname, policy in controllers.items():
+        for cname, policy in compared.items():
             s = score(engine, policy, target, floors, cfg.steps)
             out[name][cname] = {**s.summary(), "steps": s.steps, "failure": s.failures}
             if on_done:

@@ -84,7 +84,9 @@ def plot_result(path: Path, outdir: Path) -> list[Path]:
         written.extend(_trajectory_plots(path, outdir, plt))
     elif has_learning:
         written.append(_learning_curve(path, outdir, plt))
-    if "gait" in held and "fal" not in held:
+    if "robustness" in held:
+        written.append(_robustness_plot(path, outdir, plt))
+    elif "gait" in held and "fal" not in held:
         written.append(_limit_cycle(path, outdir, plt))
     if "sweep" in held:
         written.extend(_sweep_plots(path, outdir, plt))
@@ -205,6 +207,56 @@ def _evaluation_plot(path: Path, outdir: Path, plt: Any) -> Path:
     )
     fig.tight_layout()
     return _save(fig, outdir / "success_by_floor.png", plt)
+
+
+def _robustness_plot(path: Path, outdir: Path, plt: Any) -> Path:
+    """Mean first-passage time (log scale, 95 % interval) against the floor range, one line
+    per controller; a range no walk fell on is drawn at the walks' cap with an arrow up."""
+    rb = results.read_robustness(path)
+    fig, ax = plt.subplots(figsize=(7.5, 4.2), dpi=120)
+    for cname, c in rb["controllers"].items():
+        names = list(c["first_passage"])
+        if not names:
+            continue
+        x = np.arange(len(names))
+        p = [c["first_passage"][n] for n in names]
+        cap = [float(q["attempted"]) for q in p]
+        mean = np.array([q["mean"] if np.isfinite(q["mean"]) else cap[i] for i, q in enumerate(p)])
+        lo = np.array([q["mean_ci"][0] for q in p])
+        hi = np.array(
+            [
+                q["mean_ci"][1] if np.isfinite(q["mean_ci"][1]) else m
+                for q, m in zip(p, mean, strict=True)
+            ]
+        )
+        line = ax.errorbar(x, mean, yerr=[mean - lo, hi - mean], marker="o", capsize=3, label=cname)
+        for i, q in enumerate(p):
+            if not np.isfinite(q["mean"]):
+                ax.annotate(
+                    "no fall",
+                    (x[i], mean[i]),
+                    textcoords="offset points",
+                    xytext=(4, 6),
+                    color=line[0].get_color(),
+                    fontsize=8,
+                )
+        ax.set_xticks(x, [range_label(n) for n in names])
+    from matplotlib.ticker import FuncFormatter, NullFormatter
+
+    ax.set_yscale("log")
+    ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+    ax.yaxis.set_minor_formatter(NullFormatter())
+    ax.set(xlabel="floor range", ylabel="mean first-passage time (steps)")
+    ax.grid(alpha=0.3, which="both")
+    _legend_outside(ax, frameon=True)
+    a = rb["attrs"]
+    ax.set_title(
+        f"Steps to a fall, {a['walks']} walks of up to {a['max_steps']} steps per range\n"
+        f"the gait of {a.get('source', '?')} — {caption(path)}",
+        fontsize=9,
+    )
+    fig.tight_layout()
+    return _save(fig, outdir / "first_passage.png", plt)
 
 
 def _trajectory_plots(path: Path, outdir: Path, plt: Any) -> list[Path]:

@@ -149,8 +149,26 @@ LAYOUT: tuple[tuple[str, str, tuple[str, ...]], ...] = (  # (path pattern, units
     (r"fal/actions/(k_hip)", "N m/rad", ("{0}",)),
     (r"fal/advantages/(phi_hip|k_hip|phi_knee)", "1", ("rule", "{0}_action")),
     (r"fal/greedy", "1", ("rule", "output")),
+    (r"fal/offsets", "rad, N m/rad, rad", ("offset", "output")),
+    (r"fal/advantages/joint", "1", ("rule", "offset")),
+    (r"fal/known", "1", ("rule",)),
     (r"evaluation/[^/]+/[^/]+/steps", "steps", ("floor",)),
     (r"evaluation/[^/]+/[^/]+/failure", "1", ("floor",)),
+    (r"gaits/fixed_point", SECTION_UNITS, ("gait", "section")),
+    (r"gaits/state", SECTION_UNITS, ("gait", "phase", "section")),
+    (r"gaits/actions", ACT_UNITS, ("gait", "phase", "actuator")),
+    (r"gaits/(largest_step_down|largest_step_up|step_length)", "m", ("gait",)),
+    (r"gaits/gait_sensitivity_norm", "s/m", ("gait",)),
+    (r"gaits/validation_mean_steps", "steps", ("gait",)),
+    (r"gaits/(seeds|first_seed|max_multiplier|validation_walked|chosen_mask)", "1", ("gait",)),
+    (r"robustness/[^/]+/fixed_point", SECTION_UNITS, ("section",)),
+    (r"robustness/[^/]+/multipliers", "1", ("multiplier",)),
+    (r"robustness/[^/]+/step_time_response", "s/m", ("step_after",)),
+    (r"robustness/[^/]+/first_passage/[^/]+/steps", "steps", ("walk",)),
+    (r"robustness/[^/]+/first_passage/[^/]+/fell", "1", ("walk",)),
+    (r"robustness/bounds/(greedy_steps|reactive_steps|trial_steps)", "steps", ("floor",)),
+    (r"robustness/bounds/trials", "trial", ("floor",)),
+    (r"robustness/bounds/trial_walked", "1", ("floor",)),
     (r"telemetry/(phase|stance_leg|switches)", "1", ("t",)),
     (r"telemetry/phi", "rad", ("t", "phi")),
     (r"telemetry/image", "1", ("image_byte",)),
@@ -564,6 +582,50 @@ def write_seed_table(f: h5py.File, rows: list[dict[str, Any]], stats: dict[str, 
         g.attrs[key] = value
 
 
+def write_gaits(f: h5py.File, table: dict[str, Any], select: str) -> None:
+    """``/gaits``: every distinct gait of a multi-seed learn-gait run, its seeds and its
+    robustness measures on validation floors, and which one /gait holds."""
+    g = f.create_group("gaits")
+    g.attrs["select"] = select
+    g.attrs["metric"] = table["metric"]
+    g.attrs["chosen"] = table["chosen"]
+    groups, measures = table["groups"], table["measures"]
+    text = h5py.string_dtype("utf-8")
+    g.create_dataset(
+        "seeds",
+        data=np.array([", ".join(str(r.seed) for r in runs) for runs in groups], dtype=text),
+    )
+    g.create_dataset("first_seed", data=np.array([runs[0].seed for runs in groups], dtype=np.int64))
+    gaits = [runs[0].gait for runs in groups]
+    g.create_dataset("fixed_point", data=np.array([x.fixed_point for x in gaits]).reshape(-1, 4))
+    g.create_dataset("state", data=np.array([x.state for x in gaits]).reshape(-1, 3, 4))
+    g.create_dataset("actions", data=np.array([x.actions for x in gaits]).reshape(-1, 3, 6))
+    g.create_dataset("step_length", data=np.array([x.step_length for x in gaits], dtype=float))
+    g.create_dataset(
+        "max_multiplier", data=np.array([np.max(np.abs(x.multipliers)) for x in gaits], dtype=float)
+    )
+    for key in (
+        "gait_sensitivity_norm",
+        "largest_step_down",
+        "largest_step_up",
+        "validation_walked",
+        "validation_mean_steps",
+    ):
+        g.create_dataset(key, data=np.array([m[key] for m in measures], dtype=float))
+    g.create_dataset("chosen_mask", data=np.arange(len(groups)) == table["chosen"])
+
+
+def read_gaits(path: str | Path) -> dict[str, Any]:
+    """``/gaits`` as arrays, with its attributes ``select``, ``metric`` and ``chosen``."""
+    with _reading(path, "gaits") as f:
+        g = f["gaits"]
+        out: dict[str, Any] = {k: plain(v) for k, v in g.attrs.items()}
+        for name, ds in g.items():
+            if isinstance(ds, h5py.Dataset) and name != "gait":
+                out[name] = ds.asstr()[()] if ds.dtype.kind == "O" else ds[()]
+        return out
+
+
 def _array(f: h5py.File, name: str, shape: tuple[int | None, ...], finite: bool = True) -> Any:
     """Dataset ``name`` of an open result, checked: present, of ``shape`` (None: any length),
     finite where numbers must be; ResultFileError naming the file and the dataset if not."""
@@ -613,9 +675,56 @@ def write_fal(
         gait.create_dataset(key, data=value)
 
 
+def write_focused(f: h5py.File, policy: Any, values: list[np.ndarray]) -> None:
+    """``/fal`` of a ``fal.variant: focused`` policy (docs/results.md): its joint offsets,
+    the (R, A) advantages, which rules are known, and the target gait as ``/gait``."""
+    g = f.create_group("fal")
+    g.attrs["variant"] = "focused"
+    g.attrs["branch"] = int(policy.branch)
+    g.attrs["per_step"] = bool(policy.per_step)
+    g.create_dataset("centres", data=np.asarray(policy.centres, dtype=float))
+    for name, v in zip(("phi_hip", "k_hip", "phi_knee"), values, strict=True):
+        g.create_dataset(f"actions/{name}", data=np.asarray(v, dtype=float))
+    g.create_dataset("offsets", data=np.asarray(policy.offsets, dtype=float))
+    g.create_dataset("advantages/joint", data=np.asarray(policy.w, dtype=float))
+    g.create_dataset("known", data=np.asarray(policy.known, dtype=bool))
+    gait = f.create_group("gait")
+    for key in ("state", "actions", "fixed_point"):
+        gait.create_dataset(key, data=getattr(policy.target, key))
+
+
+def _read_focused(f: h5py.File, path: str | Path) -> dict[str, Any]:
+    offsets = _array(f, "fal/offsets", (None, 3))
+    w = _array(f, "fal/advantages/joint", (None, offsets.shape[0]))
+    known = _array(f, "fal/known", (w.shape[0],))
+    if w.shape[0] == 0 or w.shape[0] % 81:
+        raise ResultFileError(f"{path}: /fal/advantages/joint has {w.shape[0]} rows, not 81·n")
+    return {
+        "variant": "focused",
+        "centres": _array(f, "fal/centres", (4, 3)),
+        "values": [
+            _array(f, f"fal/actions/{n}", (None,)) for n in ("phi_hip", "k_hip", "phi_knee")
+        ],
+        "offsets": offsets,
+        "w": [w],
+        "known": known.astype(bool),
+        "branch": int(f["fal"].attrs["branch"]),
+        "per_step": bool(f["fal"].attrs["per_step"]),
+        "gait": {
+            "state": _array(f, "gait/state", (3, 4)),
+            "actions": _array(f, "gait/actions", (3, 6)),
+            "fixed_point": _array(f, "gait/fixed_point", (4,)),
+        },
+        "config_yaml": str(f.attrs["config_yaml"]),
+    }
+
+
 def read_fal(path: str | Path) -> dict[str, Any]:
-    """A policy file's ``/fal`` and its ``/gait``."""
-    with open_result(path, need="fal") as f:
+    """A policy file's ``/fal`` and its ``/gait`` (with ``variant`` 'focused': that
+    learner's joint table, offsets and known rules)."""
+    with _reading(path, need="fal") as f:
+        if plain(f["fal"].attrs.get("variant", "paper")) == "focused":
+            return _read_focused(f, path)
         names = ("phi_hip", "k_hip", "phi_knee")
         values = [_array(f, f"fal/actions/{n}", (None,)) for n in names]
         w = [
@@ -671,6 +780,77 @@ def write_evaluation(f: h5py.File, table: dict[str, Any], attrs: dict[str, Any])
             g.create_dataset("steps", data=np.asarray(res["steps"], dtype=np.int32))
             text = [str(x) for x in res["failure"]]
             g.create_dataset("failure", data=np.array(text, dtype=h5py.string_dtype("utf-8")))
+
+
+def write_robustness(f: h5py.File, table: dict[str, Any], attrs: dict[str, Any]) -> None:
+    """``/robustness`` (docs/results.md): per controller its gait sensitivity norm, largest
+    single steps and first-passage times; the search and trial bounds of the gait."""
+    rb = f.create_group("robustness")
+    for key, value in attrs.items():
+        rb.attrs[key] = value
+    for cname, res in table["controllers"].items():
+        g = rb.create_group(cname)
+        sen = res["sensitivity"]
+        g.attrs["closed_loop_gait"] = sen is not None
+        g.attrs["gait_sensitivity_norm"] = np.nan if sen is None else sen.norm
+        g.attrs["stable"] = sen is not None and sen.stable
+        g.attrs["step_time"] = np.nan if sen is None else sen.step_time
+        g.attrs["largest_step_down"] = res["step_down"]
+        g.attrs["largest_step_up"] = res["step_up"]
+        g.create_dataset("fixed_point", data=np.full(4, np.nan) if sen is None else sen.fixed_point)
+        g.create_dataset(
+            "multipliers",
+            data=np.full(4, np.nan, dtype=complex) if sen is None else sen.multipliers,
+        )
+        g.create_dataset(
+            "step_time_response", data=np.full(30, np.nan) if sen is None else sen.response(30)
+        )
+        for rng_name, (fp, steps, fell) in res["passage"].items():
+            p = g.create_group(f"first_passage/{rng_name}")
+            p.attrs["mean"] = fp.mean
+            p.attrs["mean_ci"] = np.array(fp.ci, dtype=float)
+            for key in ("walks", "falls", "attempted", "max_steps"):
+                p.attrs[key] = getattr(fp, key)
+            p.create_dataset("steps", data=np.asarray(steps, dtype=np.int32))
+            p.create_dataset("fell", data=np.asarray(fell, dtype=bool))
+    bounds = table.get("bounds")
+    if bounds:
+        b = rb.create_group("bounds")
+        for key, value in table["bounds_attrs"].items():
+            b.attrs[key] = value
+        b.attrs["greedy_walked"] = sum(x["greedy"].walked for x in bounds)
+        b.attrs["reactive_walked"] = sum(x["reactive"].walked for x in bounds)
+        b.attrs["trial_walked"] = sum(x["trial"].walked for x in bounds)
+        b.create_dataset("greedy_steps", data=np.array([x["greedy"].deepest for x in bounds]))
+        b.create_dataset("reactive_steps", data=np.array([x["reactive"].deepest for x in bounds]))
+        b.create_dataset("trial_walked", data=np.array([x["trial"].walked for x in bounds]))
+        b.create_dataset("trials", data=np.array([x["trial"].trials for x in bounds]))
+        b.create_dataset("trial_steps", data=np.array([x["trial"].deepest for x in bounds]))
+
+
+def read_robustness(path: str | Path) -> dict[str, Any]:
+    """``/robustness`` as plain values: attributes, per controller its attributes and
+    first-passage ranges, and the bounds' attributes (None where not measured)."""
+    with _reading(path, "robustness") as f:
+        rb = f["robustness"]
+        out: dict[str, Any] = {"attrs": {k: plain(v) for k, v in rb.attrs.items()}}
+        out["controllers"] = {}
+        order = {"open_loop": 0, "baseline": 1, "fal": 2}
+        for cname in sorted(rb, key=lambda c: (order.get(c, 3), c)):
+            g = rb[cname]
+            if cname == "bounds" or not isinstance(g, h5py.Group):
+                continue
+            entry = {k: plain(v) for k, v in g.attrs.items()}
+            passages = g.get("first_passage")
+            entry["first_passage"] = (
+                {}
+                if passages is None
+                else {r: {k: plain(v) for k, v in p.attrs.items()} for r, p in passages.items()}
+            )
+            out["controllers"][cname] = entry
+        b = rb.get("bounds")
+        out["bounds"] = None if b is None else {k: plain(v) for k, v in b.attrs.items()}
+        return out
 
 
 def write_telemetry(

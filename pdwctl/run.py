@@ -101,8 +101,9 @@ def summary_line(o: dict[str, Any]) -> str:
     return f"{o['steps']} steps, {o['distance']:.3f} m in {o['duration']:.3f} s, {tail}"
 
 
-def trials_lines(runs: list[Any], rows_of: Callable[..., Any]) -> list[str]:
-    """The terminal report of a learn-gait run (one or many seeds)."""
+def trials_lines(runs: list[Any], rows_of: Callable[..., Any], chosen: Any = None) -> list[str]:
+    """The terminal report of a learn-gait run (one or many seeds); the gait described is
+    ``chosen``'s (learn_gait.select), else the first seed's that found one."""
     rows, stats = rows_of(runs)
     lines = []
     for r in rows:
@@ -119,8 +120,10 @@ def trials_lines(runs: list[Any], rows_of: Callable[..., Any]) -> list[str]:
             f"{stats['median']:.0f}, sd {stats['std']:.0f}, range {stats['min']:.0f}–"
             f"{stats['max']:.0f}, {stats['failures']} without a gait (the paper: about 2,000)"
         )
-    best = next((r for r in runs if r.gait is not None), None)
-    if best is not None:
+    best = chosen if chosen is not None else next((r for r in runs if r.gait is not None), None)
+    if best is not None and best.gait is not None:
+        if len(rows) > 1:
+            lines.append(f"/gait holds seed {best.seed}'s gait:")
         lines.extend(gait_lines(best.gait))
     return lines
 
@@ -295,6 +298,7 @@ def write_trained(
     runs: list | None = None,
     run_attrs: RunAttrs = None,
     target: Any = None,
+    gaits: dict[str, Any] | None = None,
 ) -> None:
     """A learned result: learn-gait's ``gait`` file (no ``target``: /gait when found,
     /learning) or train-fal's ``fal`` file (/fal with the target /gait, /learning); either
@@ -312,6 +316,8 @@ def write_trained(
             results.write_learning(f, run)
             if runs is not None:
                 results.write_seed_table(f, *seed_rows(runs))
+            if gaits is not None:
+                results.write_gaits(f, gaits, exp.learn_gait.select)
         else:
             gait = {
                 "state": target.state,
@@ -320,7 +326,10 @@ def write_trained(
             }
             cfg = exp.fal
             centres = np.array(cfg.centres, dtype=float)
-            results.write_fal(f, centres, cfg.output_values(), run.w, gait)
+            if run.policy is not None:  # fal.variant 'focused'
+                results.write_focused(f, run.policy, cfg.output_values())
+            else:
+                results.write_fal(f, centres, cfg.output_values(), run.w, gait)
             results.write_fal_learning(f, run, runs)
         _write_walk(f, exp, walk)
 
@@ -453,3 +462,123 @@ def target_of(path: Any) -> Any:
     from .learning.train_fal import target_from
 
     return target_from(results.read_gait(path))
+
+
+def analysis_experiment(path: Any) -> Experiment:
+    """The experiment a result file ran (its config_yaml): what analyze measures under."""
+    from . import results
+    from .config import parse_experiment
+
+    text = results.root_attrs(path).get("config_yaml")
+    if not isinstance(text, str | bytes) or not text:
+        raise ConfigError([f"{path}: holds no experiment (config_yaml) to analyse under"])
+    return parse_experiment(
+        text.decode() if isinstance(text, bytes) else text, f"{path}:config_yaml"
+    )
+
+
+def robustness_attrs(exp: Experiment, left: int, source: str) -> dict[str, Any]:
+    """/robustness's attributes: the file measured, which floors, the caps, the indicator."""
+    from .evaluate import range_name
+
+    cfg = exp.analyze
+    return {
+        "source": source,
+        "floors": cfg.floors,
+        "floor_seed": cfg.seed,
+        "walks": cfg.walks,
+        "max_steps": cfg.max_steps,
+        "step_steps": cfg.step_steps,
+        "gait_indicator": "step_time",
+        "ranges": ", ".join(range_name(*r) for r in cfg.ranges),
+        "interrupted": left > 0,
+    }
+
+
+def bounds_attrs(exp: Experiment) -> dict[str, Any]:
+    """/robustness/bounds's attributes: the floors and the searches' settings."""
+    from .evaluate import range_name
+
+    cfg = exp.analyze
+    return {
+        "range": range_name(*cfg.bound_range),
+        "floors": cfg.bound_floors,
+        "steps": cfg.bound_steps,
+        "trial_budget": cfg.trial_budget,
+        "trial_branch": cfg.trial_branch,
+        "reactive_samples": cfg.reactive_samples,
+        "offsets": len(exp.fal.phi_hip) * len(exp.fal.k_hip) * len(exp.fal.phi_knee),
+    }
+
+
+def write_robustness_file(
+    out: Any,
+    exp: Experiment,
+    target: Any,
+    table: dict,
+    left: int,
+    source: str,
+    run_attrs: RunAttrs = None,
+) -> None:
+    """A ``robustness`` file: /robustness, and the gait it measured as /gait."""
+    from . import results
+
+    with _result(out, "robustness", exp.analyze.seed, exp, run_attrs) as f:
+        results.write_robustness(
+            f, {**table, "bounds_attrs": bounds_attrs(exp)}, robustness_attrs(exp, left, source)
+        )
+        gait = f.create_group("gait")
+        for key in ("state", "actions", "fixed_point"):
+            gait.create_dataset(key, data=getattr(target, key))
+
+
+def distinct_gaits(runs: list[Any]) -> list[list[Any]]:
+    """The runs that found a gait, grouped by gait (the same actions and a fixed point within
+    1e-6), in seed order of each group's first run."""
+    groups: list[list[Any]] = []
+    for r in runs:
+        if r.gait is None:
+            continue
+        for g in groups:
+            a = g[0].gait
+            if np.array_equal(a.actions, r.gait.actions) and np.allclose(
+                a.fixed_point, r.gait.fixed_point, rtol=0.0, atol=1e-6
+            ):
+                g.append(r)
+                break
+        else:
+            groups.append([r])
+    return groups
+
+
+def _measure_gait(args: tuple[Experiment, Any]) -> dict[str, float]:
+    from .learning.train_fal import TargetGait
+    from .robustness import gait_measures
+
+    exp, g = args
+    return gait_measures(exp, TargetGait(g.state, g.actions, g.fixed_point))
+
+
+def chosen_gait(exp: Experiment, runs: list[Any], workers: int) -> tuple[Any, dict[str, Any]]:
+    """learn_gait.select over a multi-seed run: the run whose gait becomes /gait, and /gaits:
+    every distinct gait with its seeds and its robustness measures (validation floors)."""
+    from .robustness import SELECT_METRIC, robustness_key
+
+    groups = distinct_gaits(runs)
+    first = next((r for r in runs if r.gait is not None), runs[0])
+    if not groups:
+        return first, {"groups": [], "measures": [], "chosen": -1, "metric": SELECT_METRIC}
+    todo = [(exp, g[0].gait) for g in groups]
+    if workers > 1 and len(todo) > 1:
+        from .pool import process_pool
+
+        with process_pool(min(workers, len(todo))) as pool:
+            measures = list(pool.map(_measure_gait, todo))
+    else:
+        measures = [_measure_gait(t) for t in todo]
+    if exp.learn_gait.select == "robust":  # ties keep the earlier seed's gait
+        chosen = max(range(len(groups)), key=lambda i: (robustness_key(measures[i]), -i))
+    else:
+        chosen = 0
+    table = {"groups": groups, "measures": measures, "chosen": chosen, "metric": SELECT_METRIC}
+    return groups[chosen][0], table

@@ -11,6 +11,15 @@ walk is beyond FAL's action set around that gait, whatever it learns.
 ``greedy_per_output`` knows the floor too, but chooses each output on its own with the other
 two at zero, as FAL's three independent learners and eq. 17 see the offsets.
 
+``trial_bound`` is the ideal model-free learner of one fixed floor, the bound on what any
+trial learner over these offsets needs: every trial walks the real floor from the fixed
+point, replaying the offsets chosen so far; beyond them it takes, step by step, the best
+untried offset by a one-step model prior (the distance to the target after one simulated
+step from the state reached, on a floor assumed flat ahead: the kind of knowledge eq. 17
+uses). A fall teaches it only where it fell: the next trial takes the next offset there, and
+after ``branch`` offsets have fallen at a step it backtracks one step. Prior simulations are
+model knowledge and are not counted; trials on the real floor are.
+
 ``without_foresight`` is the reactive counterpart: it knows the robot's whole state and the
 floor's distribution but not the floor ahead; at each step it takes the offset whose step
 succeeds on most of ``samples`` next footholds drawn from that distribution (ties: nearest
@@ -36,6 +45,13 @@ class SearchResult:
     deepest: int  # most steps any branch reached
 
 
+@dataclass(frozen=True)
+class TrialResult:
+    walked: bool  # a trial walked the step count within the trial budget
+    trials: int  # trials used: the one that walked, or every trial of the budget
+    deepest: int  # most steps any trial reached
+
+
 class StepSearch:
     """Whole-step offsets over FAL's action set on known footholds."""
 
@@ -59,9 +75,56 @@ class StepSearch:
 
     def children(self, section: np.ndarray, heights: np.ndarray) -> list[np.ndarray]:
         """Every offset's next section that did not fail, nearest the target's first."""
-        goal = self.target.fixed_point
         kids = [s for s in (self.step(section, heights, u) for u in self.offsets) if s is not None]
-        return sorted(kids, key=lambda s: float(np.sum(((s - goal) / self.widths) ** 2)))
+        return sorted(kids, key=self.distance)
+
+    def distance(self, s: np.ndarray | None) -> float:
+        """Squared distance of a section to the target's, scaled by the partition widths."""
+        if s is None:
+            return np.inf
+        return float(np.sum(((s - self.target.fixed_point) / self.widths) ** 2))
+
+    def prior(self, section: np.ndarray, heights: np.ndarray) -> list[int]:
+        """The offsets' indices by the one-step prior from ``section`` with footholds (k−1, k)
+        ``heights`` known and the next assumed level with k: nearest the target first."""
+        flat_ahead = np.r_[heights[:2], heights[1]]
+        d = [self.distance(self.step(section, flat_ahead, u)) for u in self.offsets]
+        return sorted(range(len(self.offsets)), key=lambda j: d[j])
+
+    def trial_bound(
+        self, heights: np.ndarray, steps: int, trials: int = 100, branch: int = 12
+    ) -> TrialResult:
+        """The ideal model-free learner on the fixed floor ``heights``: trials to walk it."""
+        goal = self.target.fixed_point
+        plan: list[int] = []  # the offset chosen at each step so far
+        ranking: list[list[int]] = []  # per step: the prior's order, for the plan before it
+        fallen: list[set[int]] = []  # per step: offsets that fell there after that plan
+        deepest = 0
+        for trial in range(1, trials + 1):
+            s, k = goal, 0
+            while k < steps:
+                if k == len(plan):
+                    if k == len(ranking):
+                        ranking.append(self.prior(s, heights[k : k + 2]))
+                        fallen.append(set())
+                    plan.append(next(j for j in ranking[k] if j not in fallen[k]))
+                s1 = self.step(s, heights[k : k + 3], self.offsets[plan[k]])
+                if s1 is None:
+                    break
+                s, k = s1, k + 1
+            deepest = max(deepest, k)
+            if k >= steps:
+                return TrialResult(True, trial, deepest)
+            fallen[k].add(plan[k])
+            del plan[k:], ranking[k + 1 :], fallen[k + 1 :]
+            while len(fallen[k]) >= min(branch, len(self.offsets)):  # backtrack a step
+                del ranking[k:], fallen[k:]
+                k -= 1
+                if k < 0:
+                    return TrialResult(False, trial, deepest)  # every choice tried
+                fallen[k].add(plan[k])
+                del plan[k:]
+        return TrialResult(False, trials, deepest)
 
     def greedy(self, heights: np.ndarray, steps: int) -> SearchResult:
         s, n = self.target.fixed_point.copy(), 0

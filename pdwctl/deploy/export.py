@@ -46,6 +46,13 @@ def controller_from(path: str | Path, deploy: DeployConfig | None = None) -> Con
     has_fal = "fal" in results.groups(path)
     cal = deploy or exp.deploy
     joints = tuple(joint(j) for j in (cal.hip0, cal.hip1, cal.knee0, cal.knee1))
+    if has_fal and exp.fal.variant != "paper":
+        raise ImageError(
+            f"{path}: the policy was trained with fal.variant {exp.fal.variant!r}: its rules "
+            "choose one of the joint offsets, where the image (docs/protocol.md, format 1.0) "
+            "holds the paper's one base of 81 rules with three outputs; export a "
+            "fal.variant 'paper' policy, or the gait file for open loop"
+        )
     if has_fal and (exp.fal.rule_bases != "shared" or exp.fal.decisions != "every_event"):
         raise ImageError(
             f"{path}: the policy was trained with fal.rule_bases {exp.fal.rule_bases!r} and "

@@ -81,6 +81,7 @@ class FALRun:
     # fal.keep 'best': (trial, greedy mean steps on the validation floors); 0 is eq. 17's start
     validation: list[tuple[int, float]] = field(default_factory=list)
     kept_at: int | None = None  # the trial whose advantages w holds (None: the last)
+    policy: Any = None  # fal.variant 'focused': its FocusedPolicy (w is [policy.w])
 
     @property
     def trials(self) -> int:
@@ -338,7 +339,12 @@ def train_fal(
     seed: int,
     on_trial: OnTrial | None = None,
 ) -> FALRun:
-    """Eq. 17, then trials on fresh floors; ``learned_at`` by the configured criterion."""
+    """Eq. 17, then trials on fresh floors; ``learned_at`` by the configured criterion.
+    ``fal.variant: focused`` is learning/focused.py's learner."""
+    if exp.fal.variant == "focused":
+        from .focused import train_focused
+
+        return train_focused(exp, target, seed, on_trial)
     walker = FALWalker(exp, target, seed)
     walker.initialise()
     run = FALRun(seed=seed, w=[lr.w_ for lr in walker.fal.learners])
@@ -400,8 +406,11 @@ def greedy_walk(exp: Experiment, target: TargetGait, run: FALRun) -> Any:
     from ..walker.simulate import simulate
 
     walker = FALWalker(exp, target, run.seed)
-    values = [lr.values for lr in walker.fal.learners]
-    policy = greedy_controller(run.w, values, walker.centres, target, exp.fal)
+    if run.policy is not None:  # fal.variant 'focused'
+        policy = run.policy.controller(walker.engine)
+    else:
+        values = [lr.values for lr in walker.fal.learners]
+        policy = greedy_controller(run.w, values, walker.centres, target, exp.fal)
     return simulate(
         walker.engine,
         policy,
@@ -411,7 +420,9 @@ def greedy_walk(exp: Experiment, target: TargetGait, run: FALRun) -> Any:
     )
 
 
-def flat_floor_check(exp: Experiment, target: TargetGait, w: list[np.ndarray]) -> Any:
+def flat_floor_check(
+    exp: Experiment, target: TargetGait, w: list[np.ndarray], policy: Any = None
+) -> Any:
     """The trained policy's walk on flat floor from the target gait, where the open-loop gait
     walks for ever: a policy that falls here has learned offsets that break the gait it was
     meant to correct (seen when every training trial ends in a fall within a step or two)."""
@@ -419,8 +430,12 @@ def flat_floor_check(exp: Experiment, target: TargetGait, w: list[np.ndarray]) -
 
     cfg = exp.fal
     engine = Engine(exp.to_walker(), exp.to_settings())
-    values = cfg.output_values()
-    policy = greedy_controller(w, values, np.array(cfg.centres, dtype=float), target, cfg)
+    if policy is not None:  # fal.variant 'focused': its FocusedPolicy
+        controller = policy.controller(engine)
+    else:
+        values = cfg.output_values()
+        centres = np.array(cfg.centres, dtype=float)
+        controller = greedy_controller(w, values, centres, target, cfg)
     return simulate(
-        engine, policy, target.fixed_point, Terrain(), cfg.steps_per_trial, record=False
+        engine, controller, target.fixed_point, Terrain(), cfg.steps_per_trial, record=False
     )

@@ -24,8 +24,9 @@ import pytest
 from conftest import ROOT
 
 README = ROOT / "README.md"
-# minutes: learn-gait over 10 seeds, and the blocks that train and evaluate on its result
-SLOW = ("--seeds 10", "--seeds 5", "fal-moderate")
+# minutes: learn-gait over 10 seeds, the blocks that train and evaluate on its result, and
+# analyze (a minute on 2 cores; tests/learning/test_robustness.py runs it small)
+SLOW = ("--seeds 10", "--seeds 5", "fal-moderate", "pdwctl analyze")
 VARIABLE = re.compile(r"CRC-32 [0-9a-f]{8}")
 
 

@@ -1,0 +1,307 @@
+"""``fal.variant: focused``: a fuzzy advantage learner that spends its trials where walks fall.
+
+Beyond the paper. FAL's frame is kept: fuzzy rules over the state error (Table II's
+partitions, 81 product rules), Table III's offsets, an advantage critic, and eq. 17's kind
+of model prior. What changes is how trials are spent, taken from the ideal model-free
+learner that bounds them (``StepSearch.trial_bound``):
+
+- **Joint whole-step offsets.** At each heel strike the learner chooses one of the
+  7 × 7 × 3 = 147 offset vectors U (swing-hip φ̄, swing-hip k, swing-knee φ̄) and holds it for
+  the step, where FAL combines three outputs chosen on their own. Each rule i has an
+  advantage w_i(a) for every offset; Q(s, a) = Σ_i α_i(s) w_i(a), and the walk takes
+  argmax_a Q: every walk is greedy and deterministic.
+- **The prior at the state reached** (eq. 17's kind of knowledge). When a state activates a
+  rule that has no values yet, the learner simulates one step from that very state with each
+  offset, on a floor assumed level ahead, and ranks the offsets by the distance to the
+  target gait's section state (scaled by the partition widths). The rule's values are that
+  ranking: the best ``fal.branch`` (B) offsets get −(r + 1)/(B + 1) for rank r, the rest
+  less than a fall's −1. Rows of rules no state has reached stay empty (``known``).
+- **Credit where the walk fell, and before it.** A fall at step k sets Q(s_k, a_k) to −2,
+  below every offset not yet tried (a normalised update of the active rules' values for
+  that offset), so the next walk takes the next offset there: it explores only where the
+  last walk fell. When no offset better than a fall (−1) is left at s_k, s_k is as bad as a
+  fall: max_a Q(s_k, a) is backed up to the offset taken at step k − 1, and so on back, so
+  the steps that made the fall inevitable are blamed (the ideal learner's backtracking, as
+  an undiscounted Bellman backup of the critic: the fall is the task's only cost).
+- With ``fal.rule_bases: per_phase_and_step`` each step of a trial has its own 81 rules
+  (a step counter, for one fixed floor learned over and over); a base's values are forgotten
+  when an earlier step's offset changes, since the states it was ranked at are no longer
+  reached. With ``shared`` one base serves every step and every floor.
+
+The learner has no random draws: the seed picks only the training floors (fresh floors).
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..walker import hybrid as hy
+from ..walker.simulate import Engine, section_of
+from ..walker.terrain import Terrain
+from .fuzzy import N_RULES, truth_values
+
+FALL = -1.0  # a fall's value: an offset at or below it is not worth trying
+FALLEN = -2.0  # an offset that fell where it was taken: below every offset not yet tried
+LEVEL = np.zeros(3)  # footholds (k − 1, k, k + 1) of the prior's step: level ahead
+
+
+def joint_offsets(cfg: Any) -> np.ndarray:
+    """Every offset vector U = (φ̄ hip, k hip, φ̄ knee) of Table III, (147, 3) by default."""
+    return np.array(list(itertools.product(cfg.phi_hip, cfg.k_hip, cfg.phi_knee)), dtype=float)
+
+
+def apply_joint(base: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """A = A_p^d + U (eq. 15): swing-hip φ̄ and k, swing-knee φ̄; stiffness kept ≥ 0."""
+    a = base.copy()
+    a[4] += u[0]
+    a[1] = max(0.0, a[1] + u[1])
+    a[5] += u[2]
+    return a
+
+
+def prior_values(distances: np.ndarray, branch: int) -> np.ndarray:
+    """The prior's values of the offsets from their one-step distances (∞: the step fell):
+    the best ``branch`` by rank in (−1, 0), the others below a fall's −1, in rank order."""
+    n = distances.size
+    order = np.argsort(distances, kind="stable")
+    values = np.empty(n)
+    ranks = np.arange(n)
+    values[order] = np.where(
+        ranks < branch, -(ranks + 1) / (branch + 1), FALL - (ranks + 1) / (n + 1)
+    )
+    return values
+
+
+@dataclass
+class FocusedPolicy:
+    """The learned values: w (R, A) over R = 81 × blocks rules and A offsets, which rows are
+    known, and what acting needs (target gait, centres, widths, offsets, B)."""
+
+    w: np.ndarray
+    known: np.ndarray
+    offsets: np.ndarray
+    centres: np.ndarray
+    widths: np.ndarray
+    target: Any
+    branch: int
+    per_step: bool
+
+    @property
+    def blocks(self) -> int:
+        return self.w.shape[0] // N_RULES
+
+    def rows(self, step: int) -> slice:
+        b = min(step, self.blocks - 1) if self.per_step else 0
+        return slice(b * N_RULES, (b + 1) * N_RULES)
+
+    def values(self, engine: Engine, step: int, section: np.ndarray) -> np.ndarray:
+        """Q(s, ·) at a heel strike, first giving the prior to active rules without values."""
+        rows = self.rows(step)
+        alpha = truth_values(self.target.fixed_point - section, self.centres)
+        active = alpha > 0.0
+        unknown = active & ~self.known[rows]
+        if unknown.any():
+            d = np.array(
+                [self.distance(one_step(engine, self.target, section, u)) for u in self.offsets]
+            )
+            self.w[rows][unknown] = prior_values(d, self.branch)
+            self.known[rows][unknown] = True
+        return alpha @ self.w[rows]
+
+    def distance(self, s: np.ndarray | None) -> float:
+        if s is None:
+            return np.inf
+        return float(np.sum(((s - self.target.fixed_point) / self.widths) ** 2))
+
+    def controller(self, engine: Engine) -> Any:
+        """The greedy policy as simulate's (step, phase, y, par) -> action: U chosen at each
+        heel strike (the prior filling rules no trial reached) and held for the step."""
+        held = {"u": np.zeros(3)}
+
+        def policy(step: int, phase: int, y: np.ndarray, par: np.ndarray) -> np.ndarray:
+            if phase == 1:
+                q = self.values(engine, step, section_of(y))
+                held["u"] = self.offsets[int(np.argmax(q))]
+            return apply_joint(self.target.actions[phase - 1], held["u"])
+
+        return policy
+
+
+def one_step(
+    engine: Engine, target: Any, section: np.ndarray, u: np.ndarray, heights: np.ndarray = LEVEL
+) -> np.ndarray | None:
+    """The section after one compiled step from ``section`` with offsets u in all three
+    phases on footholds ``heights`` (k − 1, k, k + 1), or None if it fails."""
+    y, par = engine.start(section, heights[1])
+    actions = np.array([apply_joint(target.actions[p], u) for p in range(3)])
+    res = engine.step(y, 0.0, par, actions, np.asarray(heights, dtype=float))
+    return section_of(res.y) if res.code == hy.OK else None
+
+
+@dataclass
+class Walked:
+    steps: int
+    sections: list[np.ndarray] = field(default_factory=list)  # at each decision
+    actions: list[int] = field(default_factory=list)  # the offset index taken
+    fell: bool = False
+
+
+class FocusedLearner:
+    """``fal.variant: focused`` on one target gait (see the module docstring)."""
+
+    def __init__(self, exp: Any, target: Any) -> None:
+        cfg = exp.fal
+        self.cfg = cfg
+        self.engine = Engine(exp.to_walker(), exp.to_settings())
+        per_step = cfg.rule_bases == "per_phase_and_step"
+        blocks = cfg.steps_per_trial if per_step else 1
+        offsets = joint_offsets(cfg)
+        self.policy = FocusedPolicy(
+            w=np.zeros((blocks * N_RULES, len(offsets))),
+            known=np.zeros(blocks * N_RULES, dtype=bool),
+            offsets=offsets,
+            centres=np.array(cfg.centres, dtype=float),
+            widths=cfg.widths(),
+            target=target,
+            branch=cfg.branch,
+            per_step=per_step,
+        )
+
+    def walk(self, heights: np.ndarray) -> Walked:
+        """One greedy walk over footholds ``heights`` (up to fal.steps_per_trial steps)."""
+        pol, cap = self.policy, self.cfg.steps_per_trial
+        s, out = pol.target.fixed_point.copy(), Walked(0)
+        while out.steps < cap:
+            k = out.steps
+            a = int(np.argmax(pol.values(self.engine, k, s)))
+            out.sections.append(s)
+            out.actions.append(a)
+            s1 = one_step(self.engine, pol.target, s, pol.offsets[a], heights[k : k + 3])
+            if s1 is None:
+                out.fell = True
+                break
+            s, out.steps = s1, k + 1
+        return out
+
+    def learn_td(self, walked: Walked, sections_after: np.ndarray | None = None) -> None:
+        """Fresh floors: each step's offset moves by β toward what followed it, the best value
+        at the next heel strike or a fall's −2; the walk's steps from last to first."""
+        pol, beta = self.policy, self.cfg.beta
+        n = len(walked.actions)
+        for j in range(n - 1, -1, -1):
+            s, a = walked.sections[j], walked.actions[j]
+            if j == n - 1 and walked.fell:
+                target = FALLEN
+            elif j + 1 < n:
+                nxt = walked.sections[j + 1]
+                r1 = pol.rows(j + 1)
+                a1 = truth_values(pol.target.fixed_point - nxt, pol.centres)
+                target = float(np.max(a1 @ pol.w[r1]))
+            else:
+                continue  # the cap: nothing known after it
+            rows = pol.rows(j)
+            alpha = truth_values(pol.target.fixed_point - s, pol.centres)
+            q = float(alpha @ pol.w[rows, a])
+            pol.w[rows, a] += beta * alpha * (target - q) / float(alpha @ alpha)
+
+    def learn(self, walked: Walked) -> None:
+        """After a fall: the fall's value at its step, backed up while a state has no offset
+        left that is better than a fall; per-step bases after the earliest step changed are
+        forgotten."""
+        if not walked.fell:
+            return
+        pol = self.policy
+        target, j = FALLEN, walked.steps
+        while True:
+            s, a = walked.sections[j], walked.actions[j]
+            rows = pol.rows(j)
+            alpha = truth_values(pol.target.fixed_point - s, pol.centres)
+            q = float(alpha @ pol.w[rows, a])
+            pol.w[rows, a] += alpha * (target - q) / float(alpha @ alpha)
+            if j == 0:
+                break
+            v = float(np.max(alpha @ pol.w[rows]))
+            if v > FALL:  # s_j still has an offset better than a fall
+                break
+            target, j = v, j - 1  # s_j is as bad as a fall: blame the step that led there
+        if pol.per_step:
+            later = slice((j + 1) * N_RULES, None)
+            pol.known[later] = False
+            pol.w[later] = 0.0
+
+    def trial(self, terrain: Terrain) -> tuple[float, int]:
+        """One learning walk over ``terrain``: (return, steps), the return +1 a step and −1
+        for a fall (the learner itself uses only the fall)."""
+        walked = self.walk(terrain.footholds(self.cfg.steps_per_trial))
+        self.learn(walked)
+        return float(walked.steps - walked.fell), walked.steps
+
+
+def train_focused(exp: Any, target: Any, seed: int, on_trial: Any = None) -> Any:
+    """train-fal with ``fal.variant: focused``: trials on the fixed floor (exact backups of
+    each fall) or on fresh floors (each step's offset moved by β toward what followed it);
+    ``learned_at`` by the same criterion as the paper's variant."""
+    from .train import run_trials
+    from .train_fal import FALRun, training_seed
+
+    cfg = exp.fal
+    learner = FocusedLearner(exp, target)
+    pol = learner.policy
+    run = FALRun(seed=seed, w=[pol.w])
+    run.policy = pol
+
+    def floor(i: int) -> Terrain:
+        fixed = cfg.floors == "fixed"
+        return Terrain(
+            kind=cfg.kind,
+            low=cfg.low,
+            high=cfg.high,
+            seed=cfg.fixed_floor_seed if fixed else training_seed(seed, i),
+        )
+
+    def trial(i: int) -> tuple[float, int, bool]:
+        walked = learner.walk(floor(i).footholds(cfg.steps_per_trial))
+        if cfg.floors == "fixed":
+            learner.learn(walked)
+        else:
+            learner.learn_td(walked)
+        ret = float(walked.steps - walked.fell)
+        run.returns.append(ret)
+        run.steps.append(walked.steps)
+        run.success.append(walked.steps >= cfg.steps_per_trial)
+        window = run.success[-cfg.learned_window :]
+        if (
+            run.learned_at is None
+            and len(window) == cfg.learned_window
+            and np.mean(window) >= cfg.learned_success
+        ):
+            run.learned_at = i + 1
+        return ret, walked.steps, run.success[-1]
+
+    def snapshot() -> tuple[np.ndarray, np.ndarray]:
+        return pol.w.copy(), pol.known.copy()
+
+    def restore(saved: tuple[np.ndarray, np.ndarray]) -> None:
+        pol.w[...], pol.known[...] = saved
+
+    run.interrupted = run_trials(0, cfg.trials, trial, snapshot, restore, lambda i: False, on_trial)
+    return run
+
+
+def policy_of(fal: dict[str, Any], target: Any, exp: Any) -> FocusedPolicy:
+    """A stored focused policy (``results.read_fal``) ready to act."""
+    cfg = exp.fal
+    return FocusedPolicy(
+        w=np.array(fal["w"][0], dtype=float),
+        known=np.array(fal["known"], dtype=bool),
+        offsets=np.asarray(fal["offsets"], dtype=float),
+        centres=np.asarray(fal["centres"], dtype=float),
+        widths=cfg.widths(),
+        target=target,
+        branch=int(fal["branch"]),
+        per_step=bool(fal["per_step"]),
+    )
