@@ -17,7 +17,7 @@ robot:
 actuators: {hip_damping: 0.1, knee_damping: 0.1}
 contact: {friction: 0.8, scuff: fail, knee_cap: hold}
 terrain: {kind: uniform, low: -0.01, high: 0.01, seed: 1}
-fal: {kind: uniform, low: -0.01, high: 0.01, trials: 400}
+fal: {variant: paper, kind: uniform, low: -0.01, high: 0.01, trials: 400}
 simulation: {steps: 15}
 initial:
   theta1: 0.345

@@ -18,6 +18,8 @@ robot:
 actuators: {hip_damping: 0.1, knee_damping: 0.1}
 contact: {friction: 0.8, scuff: fail, knee_cap: hold}
 terrain: {kind: steps, low: -0.04, high: 0.02, seed: 1}
+# the paper's FAL, exactly (the reproduction's paper rows); the default variant is 'focused'
+fal: {variant: paper}
 simulation: {steps: 15}
 initial:
   theta1: 0.345

@@ -402,7 +402,7 @@ class FALConfig(Strict):
         description="Table III: swing-knee equilibrium offsets, rad.",
     )
     variant: Literal["paper", "focused"] = Field(
-        "paper",
+        "focused",
         description="'paper': the paper's FAL exactly (three outputs, ε-greedy, eq. 13-17); "
         "'focused' (beyond the paper): whole-step joint offsets, greedy walks, the model "
         "prior taken at the state reached, and the fall's cost backed up to the steps that "

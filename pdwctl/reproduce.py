@@ -13,6 +13,7 @@ import time
 from collections.abc import Callable
 from concurrent.futures import Executor
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import yaml
@@ -30,6 +31,8 @@ FULL = {
     "moderate_trials": 400,
     "bound_floors": 20,  # per range, for the search bounds (a depth-first search takes seconds)
     "fixed_floors": 10,
+    "through_seeds": 5,  # train-fal seeds of each stage-2 row through the two target gaits
+    "analyze": {},  # analyze's own defaults: 200 walks of 1,000 steps, 10 bound floors
 }
 QUICK = {
     "gait_seeds": 3,
@@ -40,6 +43,15 @@ QUICK = {
     "moderate_trials": 100,
     "bound_floors": 2,
     "fixed_floors": 1,
+    "through_seeds": 1,
+    "analyze": {
+        "walks": 10,
+        "max_steps": 50,
+        "bound_floors": 2,
+        "step_steps": 8,
+        "trial_budget": 20,
+        "ranges": [["steps", -0.04, 0.02]],
+    },
 }
 # the search bounds' floor ranges; the fixed-floor claim takes its floors from the second
 BOUND_RANGES = (
@@ -135,8 +147,9 @@ def _reproduce(outdir: Path, executor: Executor, quick: bool) -> Path:
     outdir.mkdir(parents=True, exist_ok=True)
     exp = yaml.safe_load(bundled.experiment("paper-flat").read_text(encoding="utf-8"))
     exp["learn_gait"] = {"trials": size["gait_trials"]}
-    exp["fal"] = {"trials": size["fal_trials"]}
+    exp["fal"] = {"trials": size["fal_trials"], "variant": "paper"}  # the paper's rows
     exp["evaluate"] = {"terrains": size["floors"]}
+    exp["analyze"] = size["analyze"]
     base = outdir / "experiment.yaml"
     base.write_text(yaml.safe_dump(exp, sort_keys=False))
     gait_files = _stage(
@@ -166,11 +179,13 @@ def _reproduce(outdir: Path, executor: Executor, quick: bool) -> Path:
     moderate = _moderate(outdir, executor, size, target)
     bounds = _bounds(base, executor, size, target)
     fixed = _fixed(outdir, base, executor, size, target, bounds)
+    through = _through_gaits(outdir, base, executor, size, found, target)
     figures = _figures(outdir, target, fal_files, eval_file)
     report = outdir / "REPORT.md"
     text = _report(
         gait_files, target, fal_files, eval_file, moderate, figures, time.monotonic() - t0, quick
     )
+    text += _gaits_section(through, size)
     text += _fresh_section(paper_evals, steps_1cm, bounds)
     text += _bounds_section(bounds, fixed, size)
     files.atomic_write(report, text.encode("utf-8"))
@@ -393,6 +408,313 @@ def _bounds_section(bounds: dict, fixed: list[Path], size: dict) -> str:
             + " |"
         )
     return "\n".join(lines) + "\n"
+
+
+# --- Stage 2 through the target gait (issue 30): the first gait and the robust one, each with
+# its robustness, the paper's FAL and the focused variant on fixed and fresh floors
+
+
+def measure_task(exp_yaml: str, gait_file: str) -> dict[str, float]:
+    """A gait's measures on validation floors, for learn_gait.select 'robust' (a pool task)."""
+    from .config import parse_experiment
+    from .learning.train_fal import target_from
+    from .robustness import gait_measures
+
+    exp = parse_experiment(exp_yaml, "reproduce")
+    return gait_measures(exp, target_from(results.read_gait(gait_file)))
+
+
+def robustness_task(exp_yaml: str, gait_file: str, policy_file: str | None, job: tuple) -> tuple:
+    """One job of robustness.jobs (a pool task)."""
+    from .config import parse_experiment
+    from .learning.train_fal import target_from
+    from .robustness import run_job
+
+    exp = parse_experiment(exp_yaml, "reproduce")
+    fal = results.read_fal(policy_file) if policy_file else None
+    target = target_from(fal["gait"] if fal else results.read_gait(gait_file))
+    return run_job(exp, target, fal, job)
+
+
+def _distinct(found: list[Path]) -> list[list[Path]]:
+    """The gait files grouped by gait (the same actions, fixed points within 1e-6)."""
+    groups: list[list[Path]] = []
+    for f in found:
+        g = results.read_gait(f)
+        for group in groups:
+            h = results.read_gait(group[0])
+            if np.array_equal(g["actions"], h["actions"]) and np.allclose(
+                g["fixed_point"], h["fixed_point"], rtol=0.0, atol=1e-6
+            ):
+                group.append(f)
+                break
+        else:
+            groups.append([f])
+    return groups
+
+
+def _analyze(executor: Executor, exp_yaml: str, gait: Path, out: Path) -> dict:
+    """pdwctl analyze of a gait file through the executor; /robustness written to ``out``."""
+    from .config import parse_experiment
+    from .learning.train_fal import target_from
+    from .robustness import assemble, jobs
+    from .run import write_robustness_file
+
+    exp = parse_experiment(exp_yaml, "reproduce")
+    names = ["open_loop", "baseline"]
+    todo = jobs(exp, names)
+    futures = [executor.submit(robustness_task, exp_yaml, str(gait), None, j) for j in todo]
+    done = dict(f.result() for f in futures)
+    table = assemble(exp, names, done)
+    target = target_from(results.read_gait(gait))
+    out.parent.mkdir(parents=True, exist_ok=True)
+    write_robustness_file(out, exp, target, table, 0, gait.name)
+    return table
+
+
+def _passage(executor: Executor, base: Path, gait: Path, policy: Path, floor: tuple) -> Any:
+    """The policy's mean first-passage time on ``floor`` (analyze's walks and cap)."""
+    from .config import apply_overrides, parse_experiment
+    from .evaluate import range_name
+    from .robustness import PASSAGE_CHUNK, first_passage
+
+    exp = apply_overrides(
+        parse_experiment(base.read_text(encoding="utf-8"), str(base)),
+        {"analyze.ranges": [list(floor)]},
+    )
+    exp_yaml, cfg, name = exp.to_yaml(), exp.analyze, range_name(*floor)
+    parts = [
+        executor.submit(
+            robustness_task,
+            exp_yaml,
+            str(gait),
+            str(policy),
+            ("passage", "fal", name, lo, min(cfg.walks, lo + PASSAGE_CHUNK)),
+        )
+        for lo in range(0, cfg.walks, PASSAGE_CHUNK)
+    ]
+    got = [f.result()[1] for f in parts]
+    steps, fell = np.concatenate([g[0] for g in got]), np.concatenate([g[1] for g in got])
+    return first_passage(steps, fell, cfg.max_steps)
+
+
+def _through_gaits(
+    outdir: Path, base: Path, executor: Executor, size: dict, found: list[Path], first: Path
+) -> dict:
+    """learn_gait.select 'robust' over the seeds' gaits, then for the first and the robust
+    gait: analyze, the fixed floors (trial bound, focused, paper) and fresh floors (focused
+    and paper on the paper's floor and ±1 cm, with the first-passage time on the first)."""
+    from .config import parse_experiment
+    from .robustness import robustness_key
+
+    exp_yaml = base.read_text(encoding="utf-8")
+    groups = _distinct(found)
+    _tell(f"robust gait: measuring {len(groups)} distinct gaits on validation floors")
+    measures = [
+        f.result() for f in [executor.submit(measure_task, exp_yaml, str(g[0])) for g in groups]
+    ]
+    chosen = max(range(len(groups)), key=lambda i: (robustness_key(measures[i]), -i))
+    robust = groups[chosen][0]
+    out: dict[str, Any] = {"groups": groups, "measures": measures, "chosen": chosen, "gaits": {}}
+    resolved = parse_experiment(exp_yaml, str(base)).analyze
+    out["validation_floors"], out["trial_budget"] = resolved.bound_floors, resolved.trial_budget
+    for label, gait in (("first", first), ("robust", robust)):
+        _tell(f"analyze: the {label} gait ({gait.stem})")
+        table = _analyze(executor, exp_yaml, gait, outdir / "analyze" / f"{label}-robustness.h5")
+        entry: dict[str, Any] = {"file": gait, "analyze": table}
+        entry["fixed"] = _fixed_through(outdir, base, executor, size, gait, label, table)
+        entry["fresh"] = _fresh_through(outdir, base, executor, size, gait, label)
+        out["gaits"][label] = entry
+    return out
+
+
+def _fixed_through(
+    outdir: Path, base: Path, executor: Executor, size: dict, gait: Path, label: str, table: dict
+) -> dict:
+    """On the analyze bound floors that the greedy search with foresight walks (at most
+    size['fixed_floors']): the trial bound, and train-fal of both variants on each floor."""
+    from .evaluate import held_out_seed
+
+    exp = yaml.safe_load(base.read_text(encoding="utf-8"))
+    seed0 = int(exp.get("analyze", {}).get("seed", 0))
+    bounds = table["bounds"] or []
+    walkable = [k for k, b in enumerate(bounds) if b["greedy"].walked][: size["fixed_floors"]]
+    floors = [held_out_seed(seed0, k) for k in walkable]
+    out: dict[str, Any] = {"floors": floors, "trial": [bounds[k]["trial"] for k in walkable]}
+    if not floors:
+        return out
+    for variant, extra in (
+        ("focused", {"rule_bases": "per_phase_and_step"}),
+        ("paper", {}),
+    ):
+        e = yaml.safe_load(base.read_text(encoding="utf-8"))
+        e["fal"] = {**e.get("fal", {}), "variant": variant, "floors": "fixed", **extra}
+        path = outdir / f"experiment-{label}-fixed-{variant}.yaml"
+        path.write_text(yaml.safe_dump(e, sort_keys=False))
+        axes = {"fal.fixed_floor_seed": floors, "seed": list(range(size["through_seeds"]))}
+        folder = f"{label}-gait/fixed-{variant}/train-fal"
+        out[variant] = _stage(outdir, "train-fal", path, executor, axes, folder, gait=str(gait))
+    return out
+
+
+def _fresh_through(
+    outdir: Path, base: Path, executor: Executor, size: dict, gait: Path, label: str
+) -> dict:
+    """Both variants trained on fresh floors of the paper's range and of `steps` ±1 cm,
+    each seed evaluated on held-out floors of that range; the first-passage time of each
+    paper-range policy."""
+    from .evaluate import range_name
+
+    out: dict[str, Any] = {}
+    for variant in ("focused", "paper"):
+        for floor in (PAPER_FLOOR, STEPS_1CM):
+            e = yaml.safe_load(base.read_text(encoding="utf-8"))
+            e["fal"] = {
+                **e.get("fal", {}),
+                "variant": variant,
+                "kind": floor[0],
+                "low": floor[1],
+                "high": floor[2],
+            }
+            name = f"{label}-gait-fresh-{variant}-{range_name(*floor)}"
+            evals = _train_and_evaluate(
+                outdir, executor, {**size, "fal_seeds": size["through_seeds"]}, gait, e, name, floor
+            )
+            policies = sorted((outdir / name / "train-fal" / "runs").glob("*.h5"))
+            passage = (
+                [
+                    _passage(executor, outdir / f"experiment-{name}.yaml", gait, p, floor)
+                    for p in policies
+                ]
+                if floor == PAPER_FLOOR
+                else []
+            )
+            out[variant, floor] = {"evals": evals, "passage": passage}
+    return out
+
+
+def _gaits_section(through: dict, size: dict) -> str:
+    """REPORT.md's stage 2 through the target gait: both gaits, both variants, every bound."""
+    from .evaluate import range_name
+    from .plots import range_label
+
+    lines = [
+        "",
+        "## Stage 2 through the target gait: the paper's first gait and the robust one",
+        "",
+        "`learn_gait.select: robust` over the seeds' distinct gaits, each measured on "
+        f"{through['validation_floors']} validation floors (never held-out ones): "
+        "walks of the greedy search with foresight, then its mean steps, then the largest "
+        "single step down.",
+        "",
+        "| gait of seeds | step | GSN (s/m) | step down / up | search with foresight, validation |",
+        "| --- | --- | --- | --- | --- |",
+    ]
+    for i, (group, m) in enumerate(zip(through["groups"], through["measures"], strict=True)):
+        g = results.read_gait_figures(group[0])
+        seeds = ", ".join(str(results.root_attrs(f)["seed"]) for f in group)
+        mark = " (**robust**)" if i == through["chosen"] else ""
+        lines.append(
+            f"| seeds {seeds}{mark} | {g['step_length']:.3f} m | "
+            f"{m['gait_sensitivity_norm']:.1f} | "
+            f"{100 * m['largest_step_down']:.1f} / {100 * m['largest_step_up']:.1f} cm | "
+            f"{m['validation_walked']:.0f} |"
+        )
+    for label, entry in through["gaits"].items():
+        a = entry["analyze"]
+        seed = results.root_attrs(entry["file"])["seed"]
+        lines += ["", f"### The {label} gait (learn-gait seed {seed})", ""]
+        lines += [
+            "| controller | GSN (s/m) | step down / up | mean first-passage time, steps "
+            "(95 % CI) |",
+            "| --- | --- | --- | --- |",
+        ]
+        for cname, c in a["controllers"].items():
+            sen = c["sensitivity"]
+            gsn = f"{sen.norm:.1f}" if sen is not None else "—"
+            mfpt = "; ".join(
+                f"{range_label(r)} {fp.mean:.1f} ({fp.ci[0]:.1f}–{fp.ci[1]:.1f})"
+                for r, (fp, _, _) in c["passage"].items()
+            )
+            lines.append(
+                f"| {cname} | {gsn} | {100 * c['step_down']:.1f} / {100 * c['step_up']:.1f} cm "
+                f"| {mfpt} |"
+            )
+        b = a["bounds"] or []
+        n = len(b)
+        budget = through["trial_budget"]
+        lines += [
+            "",
+            f"Bounds on the first {n} held-out `steps` −4/+2 cm floors: search with foresight "
+            f"{sum(x['greedy'].walked for x in b)}/{n}, without foresight "
+            f"{sum(x['reactive'].walked for x in b)}/{n}, trial bound (ideal model-free "
+            f"learner, B = 12, {budget} trials) {sum(x['trial'].walked for x in b)}/{n}.",
+        ]
+        fx = entry["fixed"]
+        if fx["floors"]:
+            lines += [
+                "",
+                f"**Fixed floors** (the paper's claim): the floors among those that the search "
+                f"with foresight walks; {size['through_seeds']} seeds, {size['fal_trials']} "
+                "trials each; a seed counts when its greedy walk walks the floor's 20 steps. "
+                "The focused variant has one rule base per step of the floor; it draws nothing "
+                "at random, so its seeds agree.",
+                "",
+                "| floor seed | trial bound | focused: seeds walking | paper: seeds walking |",
+                "| --- | --- | --- | --- |",
+            ]
+            k = size["through_seeds"]
+            need = -(-4 * k // 5)
+            tallies = {"focused": 0, "paper": 0}
+            for i, (floor, tb) in enumerate(zip(fx["floors"], fx["trial"], strict=True)):
+                cells = []
+                for variant in ("focused", "paper"):
+                    runs = fx[variant][i * k : (i + 1) * k]
+                    walked = sum(_walked(f) for f in runs)
+                    tallies[variant] += walked >= need
+                    cells.append(f"{walked}/{len(runs)}")
+                bound = f"{tb.trials} trials" if tb.walked else f"not in {tb.trials}"
+                lines.append(f"| {floor} | {bound} | {cells[0]} | {cells[1]} |")
+            nf = len(fx["floors"])
+            lines += [
+                "",
+                f"Learned on at least {need} of {k} seeds: focused "
+                f"{tallies['focused']}/{nf}, paper {tallies['paper']}/{nf}; the trial bound "
+                f"walks {sum(t.walked for t in fx['trial'])}/{nf} within {budget} trials.",
+            ]
+        lines += [
+            "",
+            f"**Fresh floors**: each seed's policy ({size['fal_trials']} trials) on "
+            f"{size['floors']} held-out floors of the range it was trained on, beside open "
+            "loop on the same floors; the mean first-passage time over analyze's walks.",
+            "",
+            "| variant | floor | success per seed | open loop | seeds ≥ open loop + 20 points "
+            "| mean first-passage time per seed (open loop) |",
+            "| --- | --- | --- | --- | --- | --- |",
+        ]
+        ol_mfpt = a["controllers"]["open_loop"]["passage"].get(range_name(*PAPER_FLOOR))
+        for (variant, floor), res in entry["fresh"].items():
+            fal, open_loop, _ = _per_seed(res["evals"], range_name(*floor))
+            beat = sum(f >= o + 0.2 for f, o in zip(fal, open_loop, strict=True))
+            mfpt = (
+                ", ".join(f"{fp.mean:.1f}" for fp in res["passage"])
+                + (f" ({ol_mfpt[0].mean:.1f})" if ol_mfpt else "")
+                if res["passage"]
+                else "—"
+            )
+            lines.append(
+                f"| {variant} | {range_label(range_name(*floor))} | "
+                + ", ".join(f"{r:.0%}" for r in fal)
+                + f" | {np.mean(open_loop):.0%} | {beat}/{len(fal)} | {mfpt} |"
+            )
+    return "\n".join(lines) + "\n"
+
+
+def _walked(policy: Path) -> bool:
+    """Whether a fixed-floor policy's greedy walk (its /trajectory) walks its steps."""
+    walk = results.read_trajectory(policy, data=False)
+    cfg = yaml.safe_load(walk["config_yaml"])["fal"]
+    return int(walk["attrs"]["steps"]) >= cfg["steps_per_trial"]
 
 
 def _has(path: Path, group: str) -> bool:

@@ -187,7 +187,7 @@ class FocusedLearner:
             s, out.steps = s1, k + 1
         return out
 
-    def learn_td(self, walked: Walked, sections_after: np.ndarray | None = None) -> None:
+    def learn_td(self, walked: Walked) -> None:
         """Fresh floors: each step's offset moves by β toward what followed it, the best value
         at the next heel strike or a fall's −2; the walk's steps from last to first."""
         pol, beta = self.policy, self.cfg.beta
@@ -234,10 +234,14 @@ class FocusedLearner:
             pol.w[later] = 0.0
 
     def trial(self, terrain: Terrain) -> tuple[float, int]:
-        """One learning walk over ``terrain``: (return, steps), the return +1 a step and −1
-        for a fall (the learner itself uses only the fall)."""
+        """One learning walk over ``terrain`` and what it teaches (exact backups of a fall on
+        the fixed floor, ``learn_td`` on fresh floors): (return, steps), the return +1 a
+        step and −1 for a fall."""
         walked = self.walk(terrain.footholds(self.cfg.steps_per_trial))
-        self.learn(walked)
+        if self.cfg.floors == "fixed":
+            self.learn(walked)
+        else:
+            self.learn_td(walked)
         return float(walked.steps - walked.fell), walked.steps
 
 
@@ -264,15 +268,10 @@ def train_focused(exp: Any, target: Any, seed: int, on_trial: Any = None) -> Any
         )
 
     def trial(i: int) -> tuple[float, int, bool]:
-        walked = learner.walk(floor(i).footholds(cfg.steps_per_trial))
-        if cfg.floors == "fixed":
-            learner.learn(walked)
-        else:
-            learner.learn_td(walked)
-        ret = float(walked.steps - walked.fell)
+        ret, steps = learner.trial(floor(i))
         run.returns.append(ret)
-        run.steps.append(walked.steps)
-        run.success.append(walked.steps >= cfg.steps_per_trial)
+        run.steps.append(steps)
+        run.success.append(steps >= cfg.steps_per_trial)
         window = run.success[-cfg.learned_window :]
         if (
             run.learned_at is None
@@ -280,7 +279,7 @@ def train_focused(exp: Any, target: Any, seed: int, on_trial: Any = None) -> Any
             and np.mean(window) >= cfg.learned_success
         ):
             run.learned_at = i + 1
-        return ret, walked.steps, run.success[-1]
+        return ret, steps, run.success[-1]
 
     def snapshot() -> tuple[np.ndarray, np.ndarray]:
         return pol.w.copy(), pol.known.copy()

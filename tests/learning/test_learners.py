@@ -66,6 +66,11 @@ def _run_fal(exp: Experiment, seed: int, on_trial=None, resume=None) -> Any:
     return train_fal(exp, _target(), seed, on_trial)
 
 
+def _focused_exp(n: int) -> Experiment:
+    over = {"fal.trials": n, "fal.steps_per_trial": 8, "fal.variant": "focused"}
+    return apply_overrides(experiment("fal-moderate"), over)
+
+
 def _owner(module: str, name: str) -> Any:
     import importlib
 
@@ -87,6 +92,14 @@ LEARNERS = [
         _run_fal,
         lambda r: list(r.w),
         ("pdwctl.learning.train_fal", "FALWalker"),
+        resumes=False,
+    ),
+    Learner(
+        "train-fal focused",
+        _focused_exp,
+        _run_fal,
+        lambda r: [r.policy.w, r.policy.known],
+        ("pdwctl.learning.focused", "FocusedLearner"),
         resumes=False,
     ),
 ]
