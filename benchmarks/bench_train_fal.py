@@ -1,6 +1,7 @@
 """Wall time of train-fal, eq. 17 included, on one core: 100 trials of the paper's experiment
 (fresh `steps` −4/+2 cm floors) and of fresh `steps` ±1 cm floors, where trials walk further,
-each with `fal.keep` 'best' (the default, validations included) and 'last'; beside it, the
+each variant: the paper's with `fal.keep` 'best' (the default, validations included) and
+'last', and the focused one, on fresh floors and on one fixed floor; beside it, the
 compiled step of the target gait on flat floor (`Engine.step`, the experiment's tolerances).
 "per step" is the whole run's wall time over the training steps walked, eq. 17 included.
 
@@ -34,14 +35,24 @@ def main() -> None:
     FALWalker(base, target, 0).initialise()
     init = time.perf_counter() - t0
     print(f"compiled step of the target gait: {step * 1e6:.0f} µs; eq. 17 alone: {init:.2f} s")
-    print("| floors | keep | wall time per 100 trials (mean of seeds) | steps walked | per step |")
+    print(
+        "| floors | variant | wall time per 100 trials (mean of seeds) | steps walked | per step |"
+    )
     print("| --- | --- | --- | --- | --- |")
-    for label, floor in (
-        ("steps −4/+2 cm", {}),
-        ("steps ±1 cm", {"fal.low": -0.01, "fal.high": 0.01}),
+    fixed = {"fal.floors": "fixed", "fal.fixed_floor_seed": 1_000_000_000}
+    per_step_bases = {**fixed, "fal.rule_bases": "per_phase_and_step"}
+    for label, floor, variants in (
+        ("steps −4/+2 cm", {}, ("best", "last", "focused")),
+        ("steps ±1 cm", {"fal.low": -0.01, "fal.high": 0.01}, ("best", "last", "focused")),
+        ("one fixed steps −4/+2 cm floor", per_step_bases, ("focused",)),
     ):
-        for keep in ("best", "last"):
-            exp = apply_overrides(base, {**floor, "fal.keep": keep})
+        for keep in variants:
+            choice = (
+                {"fal.variant": "focused"}
+                if keep == "focused"
+                else {"fal.variant": "paper", "fal.keep": keep}
+            )
+            exp = apply_overrides(base, {**floor, **choice})
             times, steps = [], []
             for seed in range(args.seeds):
                 t0 = time.perf_counter()
@@ -49,8 +60,9 @@ def main() -> None:
                 times.append(time.perf_counter() - t0)
                 steps.append(int(np.sum(run.steps)))
             per_step = np.sum(times) / np.sum(steps)
+            name = "focused" if keep == "focused" else f"paper, keep {keep}"
             print(
-                f"| {label} | {keep} | {np.mean(times):.2f} s (range {min(times):.2f}–"
+                f"| {label} | {name} | {np.mean(times):.2f} s (range {min(times):.2f}–"
                 f"{max(times):.2f}) | {np.mean(steps):.0f} | "
                 f"{per_step * 1e6:.0f} µs ({per_step / step:.1f}×) |",
                 flush=True,

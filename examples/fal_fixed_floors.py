@@ -1,10 +1,11 @@
 """The paper's claim on fixed floors: is one `steps` −4/+2 cm floor learned within 100 trials?
 
-For a target gait, takes the first ``--floors`` held-out floors (seeds 1,000,000,000 + i, in
-order) that the greedy search with foresight over FAL's 147 offsets walks, and on each one
-prints the trial bound (the ideal model-free learner, pdwctl/search.py) beside each FAL
-variant over ``--seeds`` seeds: how many seeds' greedy walk walks the 20 steps after 100
-trials, and the trial at which the "learned" criterion was met. Run:
+For a target gait, takes the first ``--floors`` held-out floors (seeds 1,000,000,000 + i,
+in order; with ``--validation`` the examples' floors, 2,000,000,000 + i) that the greedy
+search with foresight over FAL's 147 offsets walks, and on each one prints the trial bound
+(the ideal model-free learner, pdwctl/search.py) beside each FAL variant over ``--seeds``
+seeds: how many seeds' greedy walk walks the 20 steps after 100 trials, and the trial at
+which the "learned" criterion was met. Run:
 
     pdwctl learn-gait paper-flat --seeds 10 --set learn_gait.select=robust -o results/robust.h5
     python examples/fal_fixed_floors.py results/robust.h5 --floors 10 --seeds 5
@@ -31,7 +32,17 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=5)
     ap.add_argument("--trials", type=int, default=100)
     ap.add_argument("--branch", type=int, default=12, help="B of the trial bound and 'focused'")
-    ap.add_argument("--variants", default="focused,paper")
+    ap.add_argument(
+        "--variants",
+        default="focused,paper",
+        help="comma-separated: focused (one rule base per step), focused-shared, paper",
+    )
+    ap.add_argument(
+        "--validation",
+        action="store_true",
+        help="the examples' floors (seeds 2,000,000,000 + i), to choose settings on; "
+        "without it the held-out ones the claim is judged on",
+    )
     args = ap.parse_args()
 
     base = load_experiment("paper-fixed-floor")
@@ -40,7 +51,7 @@ def main() -> None:
     cap = base.fal.steps_per_trial
     floors, i = [], 0
     while len(floors) < args.floors and i < 20 * args.floors:
-        seed = held_out_seed(0, i)
+        seed = 2_000_000_000 + i if args.validation else held_out_seed(0, i)
         h = Terrain(kind="steps", low=-0.04, high=0.02, seed=seed).footholds(cap + 1)
         if search.greedy(h, cap).walked:
             floors.append((seed, h))
@@ -59,12 +70,12 @@ def main() -> None:
         cells = []
         for v in variants:
             over = {
-                "fal.variant": v,
+                "fal.variant": v.split("-")[0],
                 "fal.fixed_floor_seed": seed,
                 "fal.trials": args.trials,
                 "fal.branch": args.branch,
             }
-            if v == "paper":
+            if v in ("paper", "focused-shared"):
                 over["fal.rule_bases"] = "shared"
             exp = apply_overrides(base, over)
             walked, learned = 0, []

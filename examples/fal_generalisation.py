@@ -4,7 +4,8 @@ held-out floors: those are reproduce's.
 
 Validation floors here are seeds 2,000,000,700 + j, j < --floors, of each range. Each
 setting is a JSON object of experiment overrides; "init_only": true judges eq. 17's start
-without any trial. Run:
+without any trial (the paper's variant); '{"fal.variant": "focused"}' is the default
+learner (paper-uneven pins the paper's). Run:
 
     pdwctl learn-gait paper-flat --seed 0 -o results/paper-flat-learn-gait.h5
     python examples/fal_generalisation.py results/paper-flat-learn-gait.h5 \
@@ -44,13 +45,18 @@ def one(job: tuple[str, dict, int, int]) -> list[float]:
     target = target_from(results.read_gait(gait))
     exp = apply_overrides(load_experiment("paper-uneven"), setting)
     walker = FALWalker(exp, target, seed)
+    run = None
     if init_only:
         walker.initialise()
         w = [lr.w_ for lr in walker.fal.learners]
     else:
-        w = train_fal(exp, target, seed).w
-    values = [lr.values for lr in walker.fal.learners]
-    policy = greedy_controller(w, values, walker.centres, target, exp.fal)
+        run = train_fal(exp, target, seed)
+        w = run.w
+    if run is not None and run.policy is not None:  # fal.variant 'focused'
+        policy = run.policy.controller(walker.engine)
+    else:
+        values = [lr.values for lr in walker.fal.learners]
+        policy = greedy_controller(w, values, walker.centres, target, exp.fal)
     rates = []
     for kind, low, high in RANGES:
         walked = [

@@ -21,8 +21,7 @@ import numpy as np
 
 from pdwctl import results
 from pdwctl.config import apply_overrides, load_experiment
-from pdwctl.learning.train_fal import FALWalker, greedy_controller, target_from, train_fal
-from pdwctl.walker.simulate import simulate
+from pdwctl.learning.train_fal import greedy_walk, target_from, train_fal
 
 VALIDATION_SEED_BASE = 2_000_000_000
 
@@ -34,10 +33,7 @@ def one(job: tuple[str, dict, int, int]) -> tuple[int, int | None]:
     fixed = {"fal.floors": "fixed", "fal.fixed_floor_seed": VALIDATION_SEED_BASE + k}
     exp = apply_overrides(load_experiment("paper-uneven"), {**fixed, **over})
     run = train_fal(exp, target, seed)
-    walker = FALWalker(exp, target, seed)
-    values = [lr.values for lr in walker.fal.learners]
-    policy = greedy_controller(run.w, values, walker.centres, target, exp.fal)
-    walk = simulate(walker.engine, policy, target.fixed_point, walker.floor(0), 20, record=False)
+    walk = greedy_walk(exp, target, run)  # either variant's greedy policy, on that floor
     return walk.steps, run.learned_at
 
 

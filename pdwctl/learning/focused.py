@@ -43,6 +43,7 @@ from ..walker import hybrid as hy
 from ..walker.simulate import Engine, section_of
 from ..walker.terrain import Terrain
 from .fuzzy import N_RULES, truth_values
+from .train_fal import FALRun, apply_offsets, trial_floor
 
 FALL = -1.0  # a fall's value: an offset at or below it is not worth trying
 FALLEN = -2.0  # an offset that fell where it was taken: below every offset not yet tried
@@ -52,15 +53,6 @@ LEVEL = np.zeros(3)  # footholds (k − 1, k, k + 1) of the prior's step: level 
 def joint_offsets(cfg: Any) -> np.ndarray:
     """Every offset vector U = (φ̄ hip, k hip, φ̄ knee) of Table III, (147, 3) by default."""
     return np.array(list(itertools.product(cfg.phi_hip, cfg.k_hip, cfg.phi_knee)), dtype=float)
-
-
-def apply_joint(base: np.ndarray, u: np.ndarray) -> np.ndarray:
-    """A = A_p^d + U (eq. 15): swing-hip φ̄ and k, swing-knee φ̄; stiffness kept ≥ 0."""
-    a = base.copy()
-    a[4] += u[0]
-    a[1] = max(0.0, a[1] + u[1])
-    a[5] += u[2]
-    return a
 
 
 def prior_values(distances: np.ndarray, branch: int) -> np.ndarray:
@@ -126,7 +118,7 @@ class FocusedPolicy:
             if phase == 1:
                 q = self.values(engine, step, section_of(y))
                 held["u"] = self.offsets[int(np.argmax(q))]
-            return apply_joint(self.target.actions[phase - 1], held["u"])
+            return apply_offsets(self.target.actions[phase - 1], held["u"])
 
         return policy
 
@@ -137,7 +129,7 @@ def one_step(
     """The section after one compiled step from ``section`` with offsets u in all three
     phases on footholds ``heights`` (k − 1, k, k + 1), or None if it fails."""
     y, par = engine.start(section, heights[1])
-    actions = np.array([apply_joint(target.actions[p], u) for p in range(3)])
+    actions = np.array([apply_offsets(target.actions[p], u) for p in range(3)])
     res = engine.step(y, 0.0, par, actions, np.asarray(heights, dtype=float))
     return section_of(res.y) if res.code == hy.OK else None
 
@@ -250,7 +242,6 @@ def train_focused(exp: Any, target: Any, seed: int, on_trial: Any = None) -> Any
     each fall) or on fresh floors (each step's offset moved by β toward what followed it);
     ``learned_at`` by the same criterion as the paper's variant."""
     from .train import run_trials
-    from .train_fal import FALRun, training_seed
 
     cfg = exp.fal
     learner = FocusedLearner(exp, target)
@@ -258,28 +249,9 @@ def train_focused(exp: Any, target: Any, seed: int, on_trial: Any = None) -> Any
     run = FALRun(seed=seed, w=[pol.w])
     run.policy = pol
 
-    def floor(i: int) -> Terrain:
-        fixed = cfg.floors == "fixed"
-        return Terrain(
-            kind=cfg.kind,
-            low=cfg.low,
-            high=cfg.high,
-            seed=cfg.fixed_floor_seed if fixed else training_seed(seed, i),
-        )
-
     def trial(i: int) -> tuple[float, int, bool]:
-        ret, steps = learner.trial(floor(i))
-        run.returns.append(ret)
-        run.steps.append(steps)
-        run.success.append(steps >= cfg.steps_per_trial)
-        window = run.success[-cfg.learned_window :]
-        if (
-            run.learned_at is None
-            and len(window) == cfg.learned_window
-            and np.mean(window) >= cfg.learned_success
-        ):
-            run.learned_at = i + 1
-        return ret, steps, run.success[-1]
+        ret, steps = learner.trial(trial_floor(cfg, seed, i))
+        return ret, steps, run.record(i, ret, steps, cfg)
 
     def snapshot() -> tuple[np.ndarray, np.ndarray]:
         return pol.w.copy(), pol.known.copy()

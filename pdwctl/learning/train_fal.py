@@ -42,6 +42,13 @@ def validation_seed(k: int) -> int:
     return VALIDATION_FLOOR_BASE + k
 
 
+def trial_floor(cfg: Any, seed: int, trial: int) -> Terrain:
+    """The floor of training trial ``trial`` of seed ``seed`` (an ``exp.fal``'s): a fresh one
+    per trial, or the one fixed floor."""
+    floor_seed = cfg.fixed_floor_seed if cfg.floors == "fixed" else training_seed(seed, trial)
+    return Terrain(kind=cfg.kind, low=cfg.low, high=cfg.high, seed=floor_seed)
+
+
 @dataclass(frozen=True)
 class TargetGait:
     state: np.ndarray  # (3, 4) θ_p^d
@@ -86,6 +93,22 @@ class FALRun:
     @property
     def trials(self) -> int:
         return len(self.returns)
+
+    def record(self, i: int, ret: float, steps: int, cfg: Any) -> bool:
+        """Keep trial i's outcome; ``learned_at`` is the first trial that completes a window
+        of ``cfg.learned_window`` trials with ``cfg.learned_success`` of them walking the
+        step cap. Returns whether trial i walked it."""
+        self.returns.append(ret)
+        self.steps.append(steps)
+        self.success.append(steps >= cfg.steps_per_trial)
+        window = self.success[-cfg.learned_window :]
+        if (
+            self.learned_at is None
+            and len(window) == cfg.learned_window
+            and np.mean(window) >= cfg.learned_success
+        ):
+            self.learned_at = i + 1
+        return self.success[-1]
 
 
 class FALWalker:
@@ -176,9 +199,7 @@ class FALWalker:
 
     def floor(self, trial: int) -> Terrain:
         """The floor of a training trial: fresh per trial, or the one fixed floor."""
-        cfg = self.cfg
-        seed = cfg.fixed_floor_seed if cfg.floors == "fixed" else training_seed(self.seed, trial)
-        return Terrain(kind=cfg.kind, low=cfg.low, high=cfg.high, seed=seed)
+        return trial_floor(self.cfg, self.seed, trial)
 
     def validation_floors(self) -> list[Terrain]:
         """The floors fal.keep 'best' judges on: the fixed floor itself, or fresh ones of the
@@ -358,17 +379,7 @@ def train_fal(
 
     def trial(i: int) -> tuple[float, int, bool]:
         ret, steps = walker.trial(walker.floor(i))
-        run.returns.append(ret)
-        run.steps.append(steps)
-        run.success.append(steps >= cfg.steps_per_trial)
-        window = run.success[-cfg.learned_window :]
-        if (
-            run.learned_at is None
-            and len(window) == cfg.learned_window
-            and np.mean(window) >= cfg.learned_success
-        ):
-            run.learned_at = i + 1
-        return ret, steps, run.success[-1]
+        return ret, steps, run.record(i, ret, steps, cfg)
 
     def after(i: int) -> bool:
         nonlocal best

@@ -84,7 +84,7 @@ def test_one_ctrl_c_in_train_fal_keeps_the_trials_done(tmp_path):
     )
     assert made.exit_code == 0, made.output
     data = yaml.safe_load((EXPERIMENTS / "paper-uneven.yaml").read_text())
-    data["fal"] = {"trials": 100000, "low": -0.005, "high": 0.005}
+    data["fal"] = {"variant": "paper", "trials": 100000, "low": -0.005, "high": 0.005}
     exp = tmp_path / "exp.yaml"
     exp.write_text(yaml.safe_dump(data))
     out = tmp_path / "fal.h5"

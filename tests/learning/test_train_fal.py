@@ -26,7 +26,7 @@ def short_experiment(tmp_path, trials=15):
     import yaml
 
     data = yaml.safe_load((EXPERIMENTS / "paper-uneven.yaml").read_text())
-    data["fal"] = {"trials": trials, "steps_per_trial": 6}
+    data["fal"] = {"variant": "paper", "trials": trials, "steps_per_trial": 6}
     data["evaluate"] = {
         "terrains": 8,
         "steps": 6,
@@ -251,7 +251,7 @@ def test_a_policy_with_per_phase_rules_is_not_exported_as_the_papers(tmp_path, g
     import yaml
 
     data = yaml.safe_load((EXPERIMENTS / "paper-uneven.yaml").read_text())
-    data["fal"] = {"trials": 2, "steps_per_trial": 4, "rule_bases": "per_phase"}
+    data["fal"] = {"variant": "paper", "trials": 2, "steps_per_trial": 4, "rule_bases": "per_phase"}
     exp = tmp_path / "exp.yaml"
     exp.write_text(yaml.safe_dump(data))
     policy = tmp_path / "fal.h5"
@@ -264,7 +264,7 @@ def test_a_policy_with_per_phase_rules_is_not_exported_as_the_papers(tmp_path, g
     ev = tmp_path / "ev.h5"
     data["evaluate"] = {"terrains": 2, "steps": 4, "ranges": [["steps", -0.005, 0.005]]}
     plain = tmp_path / "plain.yaml"  # evaluated under another experiment: the policy's own rules
-    data["fal"] = {"trials": 2}
+    data["fal"] = {"variant": "paper", "trials": 2}
     plain.write_text(yaml.safe_dump(data))
     result = CliRunner().invoke(
         app, ["evaluate", str(plain), "--policy", str(policy), "-o", str(ev)]

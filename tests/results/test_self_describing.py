@@ -32,8 +32,8 @@ def every_kind(tmp_path_factory) -> dict[str, str]:
     cli("find-gait", paper, "-o", f["gait"])
     small = tmp / "small.yaml"
     small.write_text(
-        (EXPERIMENTS / "paper-uneven.yaml").read_text()
-        + "\nfal: {trials: 12, steps_per_trial: 5, validation_floors: 2}\n"
+        (EXPERIMENTS / "paper-uneven.yaml").read_text().replace("fal: {variant: paper}\n", "")
+        + "\nfal: {variant: paper, trials: 12, steps_per_trial: 5, validation_floors: 2}\n"
         + "evaluate: {terrains: 3, steps: 4, ranges: [[flat, 0, 0], [steps, -0.005, 0.005]]}\n"
     )
     cli("learn-gait", "compass-gait", "--seeds", "2", "-o", f["learned"])
