@@ -64,6 +64,8 @@ learn_gait:
   trials: 10000
 fal:
   trials: 100
+  variant: paper
   floors: fixed
 evaluate:
   terrains: 200
+analyze: {}

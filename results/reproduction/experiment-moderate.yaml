@@ -35,6 +35,7 @@ terrain:
   high: 0.01
   seed: 1
 fal:
+  variant: paper
   kind: uniform
   low: -0.01
   high: 0.01

@@ -64,9 +64,11 @@ learn_gait:
   trials: 10000
 fal:
   trials: 100
+  variant: paper
 evaluate:
   terrains: 200
   ranges:
   - - steps
     - -0.04
     - 0.02
+analyze: {}

@@ -64,6 +64,7 @@ learn_gait:
   trials: 10000
 fal:
   trials: 100
+  variant: paper
   kind: steps
   low: -0.01
   high: 0.01
@@ -73,3 +74,4 @@ evaluate:
   - - steps
     - -0.01
     - 0.01
+analyze: {}

@@ -64,5 +64,7 @@ learn_gait:
   trials: 10000
 fal:
   trials: 100
+  variant: paper
 evaluate:
   terrains: 200
+analyze: {}

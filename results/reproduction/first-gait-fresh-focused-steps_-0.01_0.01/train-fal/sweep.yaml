@@ -1,0 +1,11 @@
+axes:
+  seed:
+  - 0
+  - 1
+  - 2
+  - 3
+  - 4
+command: train-fal
+experiment: ../../experiment-first-gait-fresh-focused-steps_-0.01_0.01.yaml
+gait: ../../learn-gait/runs/0000_seed=0.h5
+name: train-fal
