@@ -34,7 +34,7 @@ The learner has no random draws: the seed picks only the training floors (fresh 
 from __future__ import annotations
 
 import itertools
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -111,12 +111,17 @@ class FocusedPolicy:
 
     def controller(self, engine: Engine) -> Any:
         """The greedy policy as simulate's (step, phase, y, par) -> action: U chosen at each
-        heel strike (the prior filling rules no trial reached) and held for the step."""
+        heel strike and held for the step. Rules no trial reached get their prior when a
+        walk first reaches them, in a working copy that every walk starts afresh from these
+        values: a walk never depends on the walks before it, and the policy never changes."""
         held = {"u": np.zeros(3)}
+        work = replace(self, w=self.w.copy(), known=self.known.copy())
 
         def policy(step: int, phase: int, y: np.ndarray, par: np.ndarray) -> np.ndarray:
             if phase == 1:
-                q = self.values(engine, step, section_of(y))
+                if step == 0:  # a new walk
+                    work.w[...], work.known[...] = self.w, self.known
+                q = work.values(engine, step, section_of(y))
                 held["u"] = self.offsets[int(np.argmax(q))]
             return apply_offsets(self.target.actions[phase - 1], held["u"])
 

@@ -56,6 +56,31 @@ def test_it_learns_a_fixed_floor_that_open_loop_and_its_first_walk_fall_on(setti
     assert walk.steps == 10
 
 
+def test_a_walk_of_the_policy_never_depends_on_the_walks_before_it(setting):
+    """Rules no trial reached take their prior when a walk reaches them, in a copy: the
+    stored policy is not changed, and a floor walks the same after other floors."""
+    exp, target = setting
+    learner = FocusedLearner(exp, target)
+    learner.trial(FLOOR)
+    pol = learner.policy
+    w, known = pol.w.copy(), pol.known.copy()
+    floors = [Terrain(kind="steps", low=-0.01, high=0.01, seed=2_000_000_100 + k) for k in range(4)]
+
+    def walk(floor):
+        return simulate(
+            learner.engine, pol.controller(learner.engine), target.fixed_point, floor, 10
+        )
+
+    alone = walk(floors[-1])
+    ctrl = pol.controller(learner.engine)
+    for floor in floors:  # one controller, several walks in a row
+        last = simulate(learner.engine, ctrl, target.fixed_point, floor, 10)
+    assert last.steps == alone.steps
+    np.testing.assert_array_equal(last.post_heel, alone.post_heel)
+    np.testing.assert_array_equal(pol.w, w)
+    np.testing.assert_array_equal(pol.known, known)
+
+
 def test_a_wall_exhausts_each_step_then_blames_the_step_before(setting):
     exp, target = setting
     exp = apply_overrides(exp, {"fal.branch": 3})
