@@ -311,11 +311,11 @@ def test_monitor_records_the_q10_policy_walking(tmp_path, walking_policy, emulat
         )
         out = tmp_path / "tele.h5"
         # the first TELEMETRY after a deploy simulates the walk before frames flow; the record
-        # is measured by the device's clock, so that start costs no recorded time
-        result = CliRunner().invoke(
-            app,
-            ["monitor", "--port", str(link), "--duration", "6", "--period", "10", "-o", str(out)],
-        )
+        # is measured by the device's clock, so that start costs no recorded time. --wait is a
+        # bound on a hang, not a speed: on a loaded machine the C firmware's first frame came
+        # after the default 5 s (twice in 2 loaded suites)
+        args = ["--duration", "6", "--period", "10", "--wait", "120", "-o", str(out)]
+        result = CliRunner().invoke(app, ["monitor", "--port", str(link), *args])
         assert result.exit_code == 0, result.output
         assert "600 telemetry frames, 6 s" in result.stdout
     finally:
