@@ -504,6 +504,13 @@ class FALConfig(Strict):
         return self
 
 
+def check_floor_ranges(ranges: dict[str, tuple[str, float, float]]) -> None:
+    """ValueError for the first floor range [kind, low, high] with low > high, by its name."""
+    for where, (kind, low, high) in ranges.items():
+        if low > high:
+            raise ValueError(f"{where} ({kind}): low ({low}) must not exceed high ({high})")
+
+
 class EvaluateConfig(Strict):
     """Monte Carlo evaluation on held-out floors (seeds disjoint from training)."""
 
@@ -541,9 +548,7 @@ class EvaluateConfig(Strict):
 
     @model_validator(mode="after")
     def _floor_ranges(self) -> EvaluateConfig:
-        for i, (kind, low, high) in enumerate(self.ranges):
-            if low > high:
-                raise ValueError(f"ranges[{i}] ({kind}): low ({low}) must not exceed high ({high})")
+        check_floor_ranges({f"ranges[{i}]": r for i, r in enumerate(self.ranges)})
         return self
 
 
@@ -595,10 +600,8 @@ class AnalyzeConfig(Strict):
 
     @model_validator(mode="after")
     def _floor_ranges(self) -> AnalyzeConfig:
-        for i, (kind, low, high) in enumerate([*self.ranges, self.bound_range]):
-            where = f"ranges[{i}]" if i < len(self.ranges) else "bound_range"
-            if low > high:
-                raise ValueError(f"{where} ({kind}): low ({low}) must not exceed high ({high})")
+        ranges = {f"ranges[{i}]": r for i, r in enumerate(self.ranges)}
+        check_floor_ranges({**ranges, "bound_range": self.bound_range})
         return self
 
 

@@ -438,18 +438,16 @@ def robustness_task(exp_yaml: str, gait_file: str, policy_file: str | None, job:
 
 def _distinct(found: list[Path]) -> list[list[Path]]:
     """The gait files grouped by gait (the same actions, fixed points within 1e-6)."""
+    from .robustness import same_gait
+
     groups: list[list[Path]] = []
     for f in found:
         g = results.read_gait(f)
-        for group in groups:
-            h = results.read_gait(group[0])
-            if np.array_equal(g["actions"], h["actions"]) and np.allclose(
-                g["fixed_point"], h["fixed_point"], rtol=0.0, atol=1e-6
-            ):
-                group.append(f)
-                break
-        else:
+        group = next((x for x in groups if same_gait(results.read_gait(x[0]), g)), None)
+        if group is None:
             groups.append([f])
+        else:
+            group.append(f)
     return groups
 
 

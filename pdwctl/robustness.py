@@ -31,6 +31,7 @@ from typing import Any
 
 import numpy as np
 
+from .evaluate import range_name
 from .walker import hybrid as hy
 from .walker.simulate import Engine, Stepper, simulate
 from .walker.terrain import Terrain
@@ -80,7 +81,7 @@ def walk_heights(
 
 
 def settle(
-    engine: Engine, controller: Controller, start: np.ndarray, steps: int = 300, tol: float = 1e-10
+    engine: Engine, controller: Controller, start: np.ndarray, tol: float = 1e-10
 ) -> np.ndarray | None:
     """The controller's flat-floor fixed point: Newton's method on P(s) − s from ``start``
     (for open loop the gait's own fixed point), None where it finds none."""
@@ -305,8 +306,6 @@ def analysis_floor(exp: Any, kind: str, low: float, high: float, i: int) -> Terr
 def jobs(exp: Any, controller_names: Sequence[str]) -> list[tuple]:
     """The analysis as independent jobs: per controller its linearisation and single steps,
     per controller and floor range its first-passage walks, per bound floor its bounds."""
-    from .evaluate import range_name
-
     cfg = exp.analyze
     # the longest jobs first, so that two workers finish together
     out: list[tuple] = [("bounds", k) for k in range(cfg.bound_floors)]
@@ -337,7 +336,7 @@ def run_job(exp: Any, target: Any, fal: dict[str, Any] | None, job: tuple) -> tu
         return job, {"sensitivity": sen, "step_down": down, "step_up": up}
     if job[0] == "passage":
         _, cname, name, lo, hi = job
-        kind, low, high = next(r for r in cfg.ranges if _name(r) == name)
+        kind, low, high = next(r for r in cfg.ranges if range_name(*r) == name)
         c = controllers(exp, target, fal)[cname]
         floors = [analysis_floor(exp, kind, low, high, i) for i in range(lo, hi)]
         return job, passage_walks(engine, c, start, floors, cfg.max_steps)
@@ -357,12 +356,6 @@ def run_job(exp: Any, target: Any, fal: dict[str, Any] | None, job: tuple) -> tu
     return job, {"greedy": greedy, "reactive": reactive, "trial": trial}
 
 
-def _name(r: tuple[str, float, float]) -> str:
-    from .evaluate import range_name
-
-    return range_name(*r)
-
-
 def assemble(exp: Any, names: Sequence[str], done: dict[tuple, Any]) -> dict[str, Any]:
     """The jobs' results as docs/results.md's /robustness: per controller, then the bounds.
     A controller or range whose jobs are not all done is left out."""
@@ -374,7 +367,7 @@ def assemble(exp: Any, names: Sequence[str], done: dict[tuple, Any]) -> dict[str
             continue
         entry: dict[str, Any] = {**g, "passage": {}}
         for r in cfg.ranges:
-            name = _name(r)
+            name = range_name(*r)
             parts = [
                 done.get(("passage", c, name, lo, min(cfg.walks, lo + PASSAGE_CHUNK)))
                 for lo in range(0, cfg.walks, PASSAGE_CHUNK)
@@ -481,3 +474,12 @@ def gait_measures(exp: Any, target: Any) -> dict[str, float]:
 def robustness_key(m: dict[str, float]) -> tuple[float, float, float]:
     """learn_gait.select 'robust' takes the gait with the largest key (SELECT_METRIC)."""
     return (m["validation_walked"], m["validation_mean_steps"], m["largest_step_down"])
+
+
+def same_gait(a: dict[str, np.ndarray], b: dict[str, np.ndarray]) -> bool:
+    """Two certified gaits are one when their actions agree and their fixed points lie within
+    1e-6 (Newton's tolerance): learn-gait seeds that settle onto the same gait."""
+    return bool(
+        np.array_equal(a["actions"], b["actions"])
+        and np.allclose(a["fixed_point"], b["fixed_point"], rtol=0.0, atol=1e-6)
+    )

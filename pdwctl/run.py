@@ -535,19 +535,20 @@ def write_robustness_file(
 def distinct_gaits(runs: list[Any]) -> list[list[Any]]:
     """The runs that found a gait, grouped by gait (the same actions and a fixed point within
     1e-6), in seed order of each group's first run."""
+    from .robustness import same_gait
+
+    def key(g: Any) -> dict[str, np.ndarray]:
+        return {"actions": g.actions, "fixed_point": g.fixed_point}
+
     groups: list[list[Any]] = []
     for r in runs:
         if r.gait is None:
             continue
-        for g in groups:
-            a = g[0].gait
-            if np.array_equal(a.actions, r.gait.actions) and np.allclose(
-                a.fixed_point, r.gait.fixed_point, rtol=0.0, atol=1e-6
-            ):
-                g.append(r)
-                break
-        else:
+        group = next((g for g in groups if same_gait(key(g[0].gait), key(r.gait))), None)
+        if group is None:
             groups.append([r])
+        else:
+            group.append(r)
     return groups
 
 
