@@ -241,9 +241,10 @@ def _robustness_plot(path: Path, outdir: Path, plt: Any) -> Path:
                     fontsize=8,
                 )
         ax.set_xticks(x, [range_label(n) for n in names])
-    from matplotlib.ticker import FuncFormatter, NullFormatter
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
     ax.set_yscale("log")
+    ax.yaxis.set_major_locator(LogLocator(base=10, subs=(1.0, 2.0, 5.0)))  # 2, 5, 10, 20, …
     ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
     ax.yaxis.set_minor_formatter(NullFormatter())
     ax.set(xlabel="floor range", ylabel="mean first-passage time (steps)")
