@@ -415,6 +415,20 @@ class FALConfig(Strict):
         description="'focused': offsets the prior makes worth trying at a state (B); when all "
         "of them have fallen there, the step before is blamed.",
     )
+    inputs: Literal["state", "state_and_foothold"] = Field(
+        "state",
+        description="The rules' inputs: 'state', Table II's four state errors (the paper); "
+        "'state_and_foothold' (beyond the paper, 'focused' only), also the next foothold's "
+        "rise h_{k+1} − h_k at each heel strike, as a range sensor on the robot would measure "
+        "it, over the partition rise_centres; the prior then takes the step on the floor seen.",
+    )
+    rise_centres: list[float] = Field(
+        [-0.04, -0.03, -0.02, -0.01, 0.0, 0.01, 0.02],
+        min_length=2,
+        max_length=21,
+        description="'state_and_foothold': centres of the rise's strong triangular partition, "
+        "increasing, m (rises beyond the outer centres saturate); 81 rules per centre.",
+    )
     beta: float = Field(0.2, gt=0.0, le=1.0, description="Learning rate β.")
     gamma: float = Field(0.95, ge=0.0, le=1.0, description="Discount γ.")
     lam: float = Field(0.5, ge=0.0, le=1.0, description="Trace decay λ.")
@@ -501,6 +515,10 @@ class FALConfig(Strict):
     def _floor_range(self) -> FALConfig:
         if self.low > self.high:
             raise ValueError(f"low ({self.low}) must not exceed high ({self.high})")
+        if np.any(np.diff(self.rise_centres) <= 0) or not np.all(np.isfinite(self.rise_centres)):
+            raise ValueError(f"rise_centres ({self.rise_centres}) must be finite and increasing")
+        if self.inputs == "state_and_foothold" and self.variant != "focused":
+            raise ValueError("inputs 'state_and_foothold' needs variant 'focused'")
         return self
 
 

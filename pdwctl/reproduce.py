@@ -32,6 +32,7 @@ FULL = {
     "bound_floors": 20,  # per range, for the search bounds (a depth-first search takes seconds)
     "fixed_floors": 10,
     "through_seeds": 5,  # train-fal seeds of each stage-2 row through the two target gaits
+    "perceptive_floors": 50,  # held-out floors of the perceptive option (0: left out)
     "analyze": {},  # analyze's own defaults: 200 walks of 1,000 steps, 10 bound floors
 }
 QUICK = {
@@ -44,6 +45,7 @@ QUICK = {
     "bound_floors": 2,
     "fixed_floors": 1,
     "through_seeds": 1,
+    "perceptive_floors": 0,
     "analyze": {
         "walks": 10,
         "max_steps": 50,
@@ -62,6 +64,8 @@ BOUND_RANGES = (
 )
 PAPER_FLOOR = ("steps", -0.04, 0.02)
 STEPS_1CM = ("steps", -0.01, 0.01)
+FRESH_FLOORS = (PAPER_FLOOR, STEPS_1CM)  # the fresh-floor rows through the target gaits
+PERCEPTIVE = {"variant": "focused", "inputs": "state_and_foothold"}  # fal.inputs, beyond
 MODERATE_RANGE = ("uniform", -0.01, 0.01)
 MODERATE = "uniform_-0.01_0.01"
 
@@ -560,34 +564,36 @@ def _fresh_through(
 ) -> dict:
     """Both variants trained on fresh floors of the paper's range and of `steps` ±1 cm,
     each seed evaluated on held-out floors of that range; the first-passage time of each
-    paper-range policy."""
+    paper-range policy. Around the robust gait also the perceptive option on the paper's
+    range, on size['perceptive_floors'] floors (its prior takes 147 step simulations at
+    every heel strike, too slow for the first-passage walks)."""
     from .evaluate import range_name
 
+    rows = [(v, {"variant": v}, floor) for v in ("focused", "paper") for floor in FRESH_FLOORS]
+    if label == "robust" and size["perceptive_floors"]:
+        rows.append(("perceptive", PERCEPTIVE, PAPER_FLOOR))
     out: dict[str, Any] = {}
-    for variant in ("focused", "paper"):
-        for floor in (PAPER_FLOOR, STEPS_1CM):
-            e = yaml.safe_load(base.read_text(encoding="utf-8"))
-            e["fal"] = {
-                **e.get("fal", {}),
-                "variant": variant,
-                "kind": floor[0],
-                "low": floor[1],
-                "high": floor[2],
-            }
-            name = f"{label}-gait-fresh-{variant}-{range_name(*floor)}"
-            evals = _train_and_evaluate(
-                outdir, executor, {**size, "fal_seeds": size["through_seeds"]}, gait, e, name, floor
-            )
-            policies = sorted((outdir / name / "train-fal" / "runs").glob("*.h5"))
-            passage = (
-                [
-                    _passage(executor, outdir / f"experiment-{name}.yaml", gait, p, floor)
-                    for p in policies
-                ]
-                if floor == PAPER_FLOOR
-                else []
-            )
-            out[variant, floor] = {"evals": evals, "passage": passage}
+    for variant, fal, floor in rows:
+        e = yaml.safe_load(base.read_text(encoding="utf-8"))
+        e["fal"] = {**e.get("fal", {}), **fal, "kind": floor[0], "low": floor[1], "high": floor[2]}
+        name = f"{label}-gait-fresh-{variant}-{range_name(*floor)}"
+        perceptive = variant == "perceptive"
+        run_size = {
+            **size,
+            "fal_seeds": size["through_seeds"],
+            "floors": size["perceptive_floors"] if perceptive else size["floors"],
+        }
+        evals = _train_and_evaluate(outdir, executor, run_size, gait, e, name, floor)
+        policies = sorted((outdir / name / "train-fal" / "runs").glob("*.h5"))
+        passage = (
+            [
+                _passage(executor, outdir / f"experiment-{name}.yaml", gait, p, floor)
+                for p in policies
+            ]
+            if floor == PAPER_FLOOR and not perceptive
+            else []
+        )
+        out[variant, floor] = {"evals": evals, "passage": passage}
     return out
 
 
@@ -684,7 +690,15 @@ def _gaits_section(through: dict, size: dict) -> str:
             "",
             f"**Fresh floors**: each seed's policy ({size['fal_trials']} trials) on "
             f"{size['floors']} held-out floors of the range it was trained on, beside open "
-            "loop on the same floors; the mean first-passage time over analyze's walks.",
+            "loop on the same floors; the mean first-passage time over analyze's walks."
+            + (
+                f" The perceptive option (`fal.inputs: state_and_foothold`, beyond the paper: "
+                f"the next foothold's rise as one more input, the prior taken on the floor "
+                f"seen) on {size['perceptive_floors']} held-out floors; its bound is the "
+                "search with foresight above."
+                if any(v == "perceptive" for v, _ in entry["fresh"])
+                else ""
+            ),
             "",
             "| variant | floor | success per seed | open loop | seeds ≥ open loop + 20 points "
             "| mean first-passage time per seed (open loop) |",
@@ -700,8 +714,9 @@ def _gaits_section(through: dict, size: dict) -> str:
                 if res["passage"]
                 else "—"
             )
+            shown = "focused, perceptive" if variant == "perceptive" else variant
             lines.append(
-                f"| {variant} | {range_label(range_name(*floor))} | "
+                f"| {shown} | {range_label(range_name(*floor))} | "
                 + ", ".join(f"{r:.0%}" for r in fal)
                 + f" | {np.mean(open_loop):.0%} | {beat}/{len(fal)} | {mfpt} |"
             )

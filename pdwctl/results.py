@@ -688,6 +688,8 @@ def write_focused(f: h5py.File, policy: Any, values: list[np.ndarray]) -> None:
     g.create_dataset("offsets", data=np.asarray(policy.offsets, dtype=float))
     g.create_dataset("advantages/joint", data=np.asarray(policy.w, dtype=float))
     g.create_dataset("known", data=np.asarray(policy.known, dtype=bool))
+    if policy.rise_centres is not None:
+        g.create_dataset("rise_centres", data=np.asarray(policy.rise_centres, dtype=float))
     gait = f.create_group("gait")
     for key in ("state", "actions", "fixed_point"):
         gait.create_dataset(key, data=getattr(policy.target, key))
@@ -697,8 +699,14 @@ def _read_focused(f: h5py.File, path: str | Path) -> dict[str, Any]:
     offsets = _array(f, "fal/offsets", (None, 3))
     w = _array(f, "fal/advantages/joint", (None, offsets.shape[0]))
     known = _array(f, "fal/known", (w.shape[0],))
-    if w.shape[0] == 0 or w.shape[0] % 81:
-        raise ResultFileError(f"{path}: /fal/advantages/joint has {w.shape[0]} rows, not 81·n")
+    rise = _array(f, "fal/rise_centres", (None,)) if "rise_centres" in f["fal"] else None
+    base = 81 * (1 if rise is None else rise.size)
+    if w.shape[0] == 0 or w.shape[0] % base:
+        raise ResultFileError(
+            f"{path}: /fal/advantages/joint has {w.shape[0]} rows, not a multiple of {base}"
+        )
+    if rise is not None and (rise.size < 2 or not np.all(np.diff(rise) > 0)):
+        raise ResultFileError(f"{path}: /fal/rise_centres must be 2 or more increasing values")
     return {
         "variant": "focused",
         "centres": _array(f, "fal/centres", (4, 3)),
@@ -708,6 +716,7 @@ def _read_focused(f: h5py.File, path: str | Path) -> dict[str, Any]:
         "offsets": offsets,
         "w": [w],
         "known": known.astype(bool),
+        "rise_centres": rise,
         "branch": int(f["fal"].attrs["branch"]),
         "per_step": bool(f["fal"].attrs["per_step"]),
         "gait": {

@@ -41,7 +41,7 @@ Controller = Any  # (3, 6) per-phase actions (open loop) or a policy (step, phas
 
 def _action(controller: Controller, st: Stepper) -> np.ndarray:
     if callable(controller):
-        return controller(st.step, st.phase, st.y, st.par)
+        return controller(st.step, st.phase, st.y, st.sensed())
     return controller[st.phase - 1]
 
 

@@ -40,9 +40,10 @@ from typing import Any
 import numpy as np
 
 from ..walker import hybrid as hy
+from ..walker import model as m
 from ..walker.simulate import Engine, section_of
 from ..walker.terrain import Terrain
-from .fuzzy import N_RULES, truth_values
+from .fuzzy import N_RULES, strong_memberships, truth_values
 from .train_fal import FALRun, apply_offsets, trial_floor
 
 FALL = -1.0  # a fall's value: an offset at or below it is not worth trying
@@ -81,28 +82,58 @@ class FocusedPolicy:
     target: Any
     branch: int
     per_step: bool
+    rise_centres: np.ndarray | None = None  # fal.inputs 'state_and_foothold': the rise's sets
+
+    @property
+    def base_rules(self) -> int:
+        """Rules of one base: 81 over the state errors, times the rise's sets if perceptive."""
+        return N_RULES * (1 if self.rise_centres is None else self.rise_centres.size)
 
     @property
     def blocks(self) -> int:
-        return self.w.shape[0] // N_RULES
+        return self.w.shape[0] // self.base_rules
 
     def rows(self, step: int) -> slice:
         b = min(step, self.blocks - 1) if self.per_step else 0
-        return slice(b * N_RULES, (b + 1) * N_RULES)
+        return slice(b * self.base_rules, (b + 1) * self.base_rules)
 
-    def values(self, engine: Engine, step: int, section: np.ndarray) -> np.ndarray:
-        """Q(s, ·) at a heel strike, first giving the prior to active rules without values."""
-        rows = self.rows(step)
+    def alpha(self, section: np.ndarray, heights: np.ndarray) -> np.ndarray:
+        """The rules' truth values at a heel strike with footholds (k − 1, k, k + 1)."""
         alpha = truth_values(self.target.fixed_point - section, self.centres)
-        active = alpha > 0.0
-        unknown = active & ~self.known[rows]
+        if self.rise_centres is None:
+            return alpha
+        rise = strong_memberships(float(heights[2] - heights[1]), self.rise_centres)
+        return np.outer(rise, alpha).ravel()
+
+    def values(
+        self, engine: Engine, step: int, section: np.ndarray, heights: np.ndarray = LEVEL
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(Q(s, ·), α, the prior's share of Q) at a heel strike on footholds ``heights``
+        (k − 1, k, k + 1). Blind (``rise_centres`` None): active rules without values first
+        get the prior, one step on a floor assumed level ahead, and Q = α·w. Perceptive: the
+        prior is taken at every heel strike on the floor seen and the rules learn
+        corrections to it, Q = prior + α·w."""
+        rows = self.rows(step)
+        alpha = self.alpha(section, heights)
+        if self.rise_centres is not None:
+            prior = prior_values(self.distances(engine, section, heights), self.branch)
+            return prior + alpha @ self.w[rows], alpha, prior
+        unknown = (alpha > 0.0) & ~self.known[rows]
         if unknown.any():
-            d = np.array(
-                [self.distance(one_step(engine, self.target, section, u)) for u in self.offsets]
+            self.w[rows][unknown] = prior_values(
+                self.distances(engine, section, LEVEL), self.branch
             )
-            self.w[rows][unknown] = prior_values(d, self.branch)
             self.known[rows][unknown] = True
-        return alpha @ self.w[rows]
+        return alpha @ self.w[rows], alpha, np.zeros(len(self.offsets))  # all of it in w
+
+    def distances(self, engine: Engine, section: np.ndarray, heights: np.ndarray) -> np.ndarray:
+        """Every offset's one-step distance to the target from ``section`` (∞: it fell)."""
+        return np.array(
+            [
+                self.distance(one_step(engine, self.target, section, u, heights))
+                for u in self.offsets
+            ]
+        )
 
     def distance(self, s: np.ndarray | None) -> float:
         if s is None:
@@ -121,7 +152,8 @@ class FocusedPolicy:
             if phase == 1:
                 if step == 0:  # a new walk
                     work.w[...], work.known[...] = self.w, self.known
-                q = work.values(engine, step, section_of(y))
+                heights = par[[m.P_HSW, m.P_HK, m.P_HNEXT]]  # Stepper.sensed's footholds
+                q, _, _ = work.values(engine, step, section_of(y), heights)
                 held["u"] = self.offsets[int(np.argmax(q))]
             return apply_offsets(self.target.actions[phase - 1], held["u"])
 
@@ -143,6 +175,8 @@ def one_step(
 class Walked:
     steps: int
     sections: list[np.ndarray] = field(default_factory=list)  # at each decision
+    alphas: list[np.ndarray] = field(default_factory=list)  # the rules' truth values there
+    priors: list[np.ndarray] = field(default_factory=list)  # the prior's share of Q there
     actions: list[int] = field(default_factory=list)  # the offset index taken
     fell: bool = False
 
@@ -157,15 +191,18 @@ class FocusedLearner:
         per_step = cfg.rule_bases == "per_phase_and_step"
         blocks = cfg.steps_per_trial if per_step else 1
         offsets = joint_offsets(cfg)
+        rise = np.array(cfg.rise_centres) if cfg.inputs == "state_and_foothold" else None
+        rules = blocks * N_RULES * (1 if rise is None else rise.size)
         self.policy = FocusedPolicy(
-            w=np.zeros((blocks * N_RULES, len(offsets))),
-            known=np.zeros(blocks * N_RULES, dtype=bool),
+            w=np.zeros((rules, len(offsets))),
+            known=np.zeros(rules, dtype=bool),
             offsets=offsets,
             centres=np.array(cfg.centres, dtype=float),
             widths=cfg.widths(),
             target=target,
             branch=cfg.branch,
             per_step=per_step,
+            rise_centres=rise,
         )
 
     def walk(self, heights: np.ndarray) -> Walked:
@@ -174,8 +211,11 @@ class FocusedLearner:
         s, out = pol.target.fixed_point.copy(), Walked(0)
         while out.steps < cap:
             k = out.steps
-            a = int(np.argmax(pol.values(self.engine, k, s)))
+            q, alpha, prior = pol.values(self.engine, k, s, heights[k : k + 3])
+            a = int(np.argmax(q))
             out.sections.append(s)
+            out.alphas.append(alpha)
+            out.priors.append(prior)
             out.actions.append(a)
             s1 = one_step(self.engine, pol.target, s, pol.offsets[a], heights[k : k + 3])
             if s1 is None:
@@ -184,25 +224,26 @@ class FocusedLearner:
             s, out.steps = s1, k + 1
         return out
 
+    def q(self, walked: Walked, j: int) -> np.ndarray:
+        """Q(s_j, ·) of a walk's decision j with the values as they are now."""
+        return walked.priors[j] + walked.alphas[j] @ self.policy.w[self.policy.rows(j)]
+
     def learn_td(self, walked: Walked) -> None:
         """Fresh floors: each step's offset moves by β toward what followed it, the best value
         at the next heel strike or a fall's −2; the walk's steps from last to first."""
         pol, beta = self.policy, self.cfg.beta
         n = len(walked.actions)
         for j in range(n - 1, -1, -1):
-            s, a = walked.sections[j], walked.actions[j]
+            a = walked.actions[j]
             if j == n - 1 and walked.fell:
                 target = FALLEN
             elif j + 1 < n:
-                nxt = walked.sections[j + 1]
-                r1 = pol.rows(j + 1)
-                a1 = truth_values(pol.target.fixed_point - nxt, pol.centres)
-                target = float(np.max(a1 @ pol.w[r1]))
+                target = float(np.max(self.q(walked, j + 1)))
             else:
                 continue  # the cap: nothing known after it
             rows = pol.rows(j)
-            alpha = truth_values(pol.target.fixed_point - s, pol.centres)
-            q = float(alpha @ pol.w[rows, a])
+            alpha = walked.alphas[j]
+            q = float(self.q(walked, j)[a])
             pol.w[rows, a] += beta * alpha * (target - q) / float(alpha @ alpha)
 
     def learn(self, walked: Walked) -> None:
@@ -214,19 +255,18 @@ class FocusedLearner:
         pol = self.policy
         target, j = FALLEN, walked.steps
         while True:
-            s, a = walked.sections[j], walked.actions[j]
+            a, alpha = walked.actions[j], walked.alphas[j]
             rows = pol.rows(j)
-            alpha = truth_values(pol.target.fixed_point - s, pol.centres)
-            q = float(alpha @ pol.w[rows, a])
+            q = float(self.q(walked, j)[a])
             pol.w[rows, a] += alpha * (target - q) / float(alpha @ alpha)
             if j == 0:
                 break
-            v = float(np.max(alpha @ pol.w[rows]))
+            v = float(np.max(self.q(walked, j)))
             if v > FALL:  # s_j still has an offset better than a fall
                 break
             target, j = v, j - 1  # s_j is as bad as a fall: blame the step that led there
         if pol.per_step:
-            later = slice((j + 1) * N_RULES, None)
+            later = slice((j + 1) * pol.base_rules, None)
             pol.known[later] = False
             pol.w[later] = 0.0
 
@@ -280,4 +320,5 @@ def policy_of(fal: dict[str, Any], target: Any, exp: Any) -> FocusedPolicy:
         target=target,
         branch=int(fal["branch"]),
         per_step=bool(fal["per_step"]),
+        rise_centres=None if fal.get("rise_centres") is None else np.asarray(fal["rise_centres"]),
     )

@@ -29,6 +29,18 @@ def memberships(x: float, centres: np.ndarray) -> np.ndarray:
     return mu
 
 
+def strong_memberships(x: float, centres: np.ndarray) -> np.ndarray:
+    """Degrees of one input in a strong triangular partition of any number of sets (centres
+    increasing), clamped to the outer centres: at most two are non-zero, and they sum to 1."""
+    c = np.asarray(centres, dtype=float)
+    v = min(max(x, c[0]), c[-1])
+    j = min(int(np.searchsorted(c, v, side="right")) - 1, c.size - 2)
+    t = (v - c[j]) / (c[j + 1] - c[j])
+    mu = np.zeros(c.size)
+    mu[j], mu[j + 1] = 1.0 - t, t
+    return mu
+
+
 def truth_values(x: np.ndarray, centres: np.ndarray) -> np.ndarray:
     """α (81,): the truth value of every rule for the input vector x (4,)."""
     alpha = np.ones(1)

@@ -101,12 +101,18 @@ def _set_actions(par: np.ndarray, a: np.ndarray) -> None:
 
 
 @compiled
-def set_phase_inputs(par: np.ndarray, phase: int, heights: np.ndarray, action: np.ndarray) -> None:
-    """What is in force during a phase: the ground under its swing foot, knee and next
-    foothold (from ``heights`` = h_{k−1}, h_k, h_{k+1}) and its action."""
+def set_phase_heights(par: np.ndarray, phase: int, heights: np.ndarray) -> None:
+    """The ground in force during a phase (see ``set_phase_inputs``)."""
     par[m.P_HSW] = heights[phase - 1]
     par[m.P_HK] = heights[1]
     par[m.P_HNEXT] = heights[2]
+
+
+@compiled
+def set_phase_inputs(par: np.ndarray, phase: int, heights: np.ndarray, action: np.ndarray) -> None:
+    """What is in force during a phase: the ground under its swing foot, knee and next
+    foothold (from ``heights`` = h_{k−1}, h_k, h_{k+1}) and its action."""
+    set_phase_heights(par, phase, heights)
     _set_actions(par, action)
 
 

@@ -210,6 +210,14 @@ class Stepper:
         rec[0][:n], rec[1][:n], rec[2][:n] = t[:n], y[:n], p[:n]
         self._rec = rec
 
+    def sensed(self) -> np.ndarray:
+        """The parameter vector a policy is given before the coming phase: the one in force,
+        with that phase's ground under the swing foot, under the knee and at the next
+        foothold (P_HSW, P_HK, P_HNEXT) already set, as ``advance`` will set them. A policy
+        with a range sensor reads the next foothold's height there."""
+        hy.set_phase_heights(self.par, self.phase, self.heights[self.step : self.step + 3])
+        return self.par
+
     def advance(self, action: np.ndarray) -> int:
         """Run the current phase with ``action`` [k1, k3, k4, φ̄1, φ̄3, φ̄4]."""
         eng = self.engine
@@ -334,7 +342,7 @@ def simulate(
     fixed = None if callable(actions) else np.asarray(actions, dtype=float)
     while st.step < n_steps:
         step = st.step
-        a = fixed[st.phase - 1] if fixed is not None else actions(step, st.phase, st.y, st.par)
+        a = fixed[st.phase - 1] if fixed is not None else actions(step, st.phase, st.y, st.sensed())
         if st.advance(a) != hy.OK:
             if on_step:
                 on_step(step, st.failure)

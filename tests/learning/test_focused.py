@@ -123,3 +123,38 @@ def test_train_fal_writes_a_focused_policy_that_evaluate_reads_and_export_refuse
     assert set(results.read_evaluation(ev)[0]["flat"]) == {"open_loop", "baseline", "fal"}
     res = CliRunner().invoke(app, ["export", str(out), "-o", str(tmp_path / "x.pdwc")])
     assert res.exit_code == 6 and "fal.variant 'focused'" in res.output
+
+
+def test_the_perceptive_option_before_any_trial_is_the_search_with_foresight(setting):
+    """fal.inputs 'state_and_foothold': with no corrections learned, Q is the prior taken at
+    the state reached on the floor seen, so its walk is the greedy search with foresight's,
+    step for step; through simulate the policy sees the same footholds (Stepper.sensed)."""
+    from pdwctl.search import StepSearch
+
+    exp, target = setting
+    exp = apply_overrides(exp, {"fal.inputs": "state_and_foothold", "fal.steps_per_trial": 6})
+    learner = FocusedLearner(exp, target)
+    h = FLOOR.footholds(7)
+    walked = learner.walk(h)
+    search, s, greedy = StepSearch(exp, target), target.fixed_point, []
+    for k in range(6):  # the greedy search's sections, step by step
+        greedy.append(s)
+        kids = search.children(s, h[k : k + 3])
+        if not kids:
+            break
+        s = kids[0]
+    np.testing.assert_allclose(np.array(walked.sections), np.array(greedy), atol=1e-9)
+    assert learner.policy.w.shape == (7 * 6 * 81, 147)  # a base per rise set and step
+    walk = simulate(
+        learner.engine, learner.policy.controller(learner.engine), target.fixed_point, FLOOR, 6
+    )
+    assert walk.steps == walked.steps
+    n = len(walked.sections)
+    np.testing.assert_allclose(np.array(walk.post_heel[:n]), np.array(walked.sections), atol=1e-9)
+
+
+def test_the_perceptive_option_is_refused_for_the_papers_variant():
+    from pdwctl.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="state_and_foothold"):  # paper-uneven pins 'paper'
+        apply_overrides(experiment("paper-uneven"), {"fal.inputs": "state_and_foothold"})
