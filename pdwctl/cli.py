@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING, Annotated, Any, NoReturn, TypeVar
 
 import typer
 
+from . import interrupt
 from .bundled import SCHEMA_PATH
 from .errors import NoGaitError, PdwctlError, RunsFailedError
 from .interrupt import graceful_interrupt
@@ -163,13 +164,13 @@ def reported(fn: F) -> F:
             raise typer.Exit(exc.exit_code) from None
         except KeyboardInterrupt:
             typer.echo("pdwctl: interrupted; nothing was written", err=True)
-            raise typer.Exit(130) from None
+            raise typer.Exit(interrupt.exit_status()) from None
         except SystemError as exc:
             # Ctrl-C inside compiled code surfaces as a SystemError whose context is the
             # KeyboardInterrupt: the same interruption, no traceback
             if isinstance(exc.__context__ or exc.__cause__, KeyboardInterrupt):
                 typer.echo("pdwctl: interrupted; nothing was written", err=True)
-                raise typer.Exit(130) from None
+                raise typer.Exit(interrupt.exit_status()) from None
             _internal(exc)
         except (typer.Exit, typer.Abort, typer.TyperException):  # typer's own exits
             raise
@@ -492,9 +493,9 @@ def _finish_learn_gait(
 
 
 def _interrupted(message: str) -> None:
-    """Say what an interrupted command kept, and exit 130."""
+    """Say what an interrupted command kept, and exit 128 + the signal (130 for Ctrl-C)."""
     typer.echo(message, err=True)
-    raise typer.Exit(130)
+    raise typer.Exit(interrupt.exit_status())
 
 
 def _seeded_runs(
@@ -1080,6 +1081,8 @@ def _echo_monitor(
             f"(no frame for {wait:g} s)"
         )
     typer.echo(f"{len(records)} telemetry frames, {span:g} s -> {output}")
+    if any(p.startswith("interrupted") for p in problems):  # the record is kept, but cut short
+        raise typer.Exit(interrupt.exit_status())
 
 
 @app.command()
@@ -1139,7 +1142,7 @@ def _echo_sweep(counts: dict[str, int], out: Path) -> None:
     if counts["failed"]:
         raise typer.Exit(RunsFailedError.exit_code)
     if counts["interrupted"]:
-        raise typer.Exit(130)
+        raise typer.Exit(interrupt.exit_status())
 
 
 @app.command()
@@ -1293,6 +1296,7 @@ def animate(
 
 
 def main() -> None:
+    interrupt.terminate_as_interrupt()
     app()
 
 

@@ -26,6 +26,8 @@ from __future__ import annotations
 
 USAGE = 2  # click's own code for a command line it cannot parse
 INTERRUPTED = 130  # Ctrl-C: stopped cleanly, what was done is kept
+HUNG_UP = 129  # SIGHUP: as Ctrl-C
+TERMINATED = 143  # SIGTERM: as Ctrl-C
 INTERNAL = 70  # a bug in pdwctl (BSD's EX_SOFTWARE): one line, -v for the traceback
 
 
@@ -161,5 +163,7 @@ EXIT_CODES: dict[int, str] = {
     SchedulerError.exit_code: "sweep or reproduce --scheduler: not an address, or no Dask "
     "scheduler answers there",
     INTERNAL: "an internal error (a bug in pdwctl): one line; rerun with -v for the traceback",
+    HUNG_UP: "hung up (SIGHUP: the terminal or session closed); as for 130",
     INTERRUPTED: "interrupted (Ctrl-C); what was done is kept, and the message says how to resume",
+    TERMINATED: "terminated (SIGTERM); as for 130",
 }

@@ -1,8 +1,13 @@
-"""Ctrl-C for long computations that spend their time in compiled code.
+"""Ctrl-C, SIGTERM and SIGHUP for long computations that spend their time in compiled code.
 
 A SIGINT raised inside a numba function surfaces as a SystemError, not KeyboardInterrupt,
 so long loops install a handler that only records the request; they check it between units
-of work (trials) and stop cleanly, keeping what they have.
+of work (trials) and stop cleanly, keeping what they have. SIGTERM (``kill``, a batch
+system's end of allotted time) and SIGHUP (a closed terminal or SSH session) are the same
+request: every command keeps what SIGINT keeps. The exit status names the signal, 128 + its
+number by the shell's convention: 130 for SIGINT, 143 for SIGTERM, 129 for SIGHUP
+(``exit_status``). Outside the long loops (``terminate_as_interrupt``) SIGTERM and SIGHUP
+raise KeyboardInterrupt as SIGINT does, so a file being written is left whole or not at all.
 """
 
 from __future__ import annotations
@@ -25,28 +30,64 @@ class StopRequest:
 # pool workers set this: the driver, not each of its workers, tells the user
 quiet = False
 
+STOP_SIGNALS = tuple(
+    getattr(signal, name) for name in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, name)
+)
+received: int | None = None  # the last stop signal this process got
+
+
+def exit_status() -> int:
+    """The exit status of a command that a signal stopped: 128 + its number (130 for SIGINT
+    when none was recorded, as for a KeyboardInterrupt raised in a test)."""
+    return 128 + int(received if received is not None else signal.SIGINT)
+
+
+def _raise_interrupt(signum: int, frame: FrameType | None) -> None:
+    global received
+    received = signum
+    raise KeyboardInterrupt
+
+
+def terminate_as_interrupt() -> None:
+    """SIGTERM and SIGHUP raise KeyboardInterrupt, as SIGINT does by default (the command
+    line's entry point, and pool workers): the same cleanup, recorded for ``exit_status``.
+    A SIGHUP that the parent ignored (nohup) stays ignored."""
+    if threading.current_thread() is not threading.main_thread():
+        return
+    for sig in STOP_SIGNALS:
+        if sig == signal.SIGINT:
+            continue
+        if signal.getsignal(sig) == signal.SIG_IGN:
+            continue
+        signal.signal(sig, _raise_interrupt)
+
 
 @contextmanager
 def graceful_interrupt(
     what: str = "stopping after the work in hand; Ctrl-C again to stop at once",
 ) -> Iterator[StopRequest]:
-    """Within the block the first Ctrl-C sets ``requested`` and says ``what`` on stderr;
-    a second raises KeyboardInterrupt."""
+    """Within the block the first stop signal (Ctrl-C, SIGTERM, SIGHUP) sets ``requested``
+    and says ``what`` on stderr; a second raises KeyboardInterrupt."""
     stop = StopRequest()
     if threading.current_thread() is not threading.main_thread():
         yield stop
         return
 
     def handler(signum: int, frame: FrameType | None) -> None:
+        global received
+        received = signum
         if stop.requested:
             raise KeyboardInterrupt
         stop.requested = True
         if not quiet:
-            sys.stderr.write(f"\npdwctl: {what}\n")
+            name = "" if signum == signal.SIGINT else f" ({signal.Signals(signum).name})"
+            sys.stderr.write(f"\npdwctl{name}: {what}\n")
             sys.stderr.flush()
 
-    previous = signal.signal(signal.SIGINT, handler)
+    handled = [s for s in STOP_SIGNALS if signal.getsignal(s) != signal.SIG_IGN]
+    previous = {s: signal.signal(s, handler) for s in handled}
     try:
         yield stop
     finally:
-        signal.signal(signal.SIGINT, previous)
+        for s, h in previous.items():
+            signal.signal(s, h)

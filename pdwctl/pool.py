@@ -19,6 +19,7 @@ def _start_worker(parent: int, workers: int) -> None:
     from . import interrupt
 
     interrupt.quiet = True  # the driver says what a Ctrl-C does, not each worker
+    interrupt.terminate_as_interrupt()  # SIGTERM and SIGHUP to the group: as Ctrl-C
     if workers > 1:  # the sibling workers have the other cores: no helper threads
         os.environ.setdefault("PDWCTL_EXPAND_THREADS", "1")
     try:

@@ -287,8 +287,8 @@ def monitor(
                 recorded = elapsed / 1000.0
             if on_frames:
                 on_frames(len(payloads), recorded)
-    except KeyboardInterrupt:  # Ctrl-C ends the record, and keeps it
-        problems.append("interrupted (Ctrl-C)")
+    except KeyboardInterrupt:  # Ctrl-C (or SIGTERM, SIGHUP) ends the record, and keeps it
+        problems.append("interrupted")
     try:
         host.request(fr.TELEMETRY, struct.pack("<H", 0))
     except LinkError as exc:

@@ -1,12 +1,23 @@
 """Ctrl-C through real processes: one stops cleanly with what is done (exit 130, the file
-says interrupted); two still exit 130 without a traceback, and keep the old file."""
+says interrupted); two still exit 130 without a traceback, and keep the old file. SIGTERM
+and SIGHUP keep what Ctrl-C keeps, and exit 143 and 129."""
 
 from __future__ import annotations
 
+import signal
+
 import h5py
+import pytest
 import yaml
 from conftest import EXPERIMENTS
 from signals import SIGINT, signal_when
+
+# each stop signal and its conventional exit status (128 + the signal's number)
+STOPS = [
+    pytest.param(signal.SIGINT, 130, id="SIGINT"),
+    pytest.param(signal.SIGTERM, 143, id="SIGTERM"),
+    pytest.param(signal.SIGHUP, 129, id="SIGHUP"),
+]
 
 
 def long_walk(tmp_path, steps=2000):
@@ -17,12 +28,13 @@ def long_walk(tmp_path, steps=2000):
     return p
 
 
-def test_one_ctrl_c_in_simulate_keeps_the_steps_walked(tmp_path):
+@pytest.mark.parametrize(("sig", "status"), STOPS)
+def test_one_stop_signal_in_simulate_keeps_the_steps_walked(tmp_path, sig, status):
     out = tmp_path / "walk.h5"
     code, _, err = signal_when(
-        ["simulate", str(long_walk(tmp_path)), "-o", str(out)], b"walking", [SIGINT]
+        ["simulate", str(long_walk(tmp_path)), "-o", str(out)], b"walking", [sig]
     )
-    assert code == 130, err
+    assert code == status, err
     assert "Traceback" not in err and "interrupted after" in err
     with h5py.File(out) as f:
         g = f["trajectory"]
@@ -47,7 +59,8 @@ def test_two_ctrl_c_in_simulate_exit_130_and_keep_the_old_file(tmp_path):
     assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []
 
 
-def test_one_ctrl_c_in_evaluate_keeps_the_evaluations_done(tmp_path):
+@pytest.mark.parametrize(("sig", "status"), STOPS[:2])
+def test_one_stop_signal_in_evaluate_keeps_the_evaluations_done(tmp_path, sig, status):
     from typer.testing import CliRunner
 
     from pdwctl.cli import app
@@ -61,9 +74,9 @@ def test_one_ctrl_c_in_evaluate_keeps_the_evaluations_done(tmp_path):
     code, _, err = signal_when(
         ["evaluate", "paper-uneven", "--policy", str(gait), "-o", str(out)],
         b"evaluating",
-        [SIGINT],
+        [sig],
     )
-    assert code == 130, err
+    assert code == status, err
     assert "Traceback" not in err and "interrupted after" in err
     with h5py.File(out) as f:
         ev = f["evaluation"]
@@ -73,7 +86,8 @@ def test_one_ctrl_c_in_evaluate_keeps_the_evaluations_done(tmp_path):
         assert all(ev[r][c]["steps"].shape == (200,) for r, c in done)
 
 
-def test_one_ctrl_c_in_train_fal_keeps_the_trials_done(tmp_path):
+@pytest.mark.parametrize(("sig", "status"), [STOPS[1], STOPS[2]])
+def test_one_stop_signal_in_train_fal_keeps_the_trials_done(tmp_path, sig, status):
     from typer.testing import CliRunner
 
     from pdwctl.cli import app
@@ -89,9 +103,9 @@ def test_one_ctrl_c_in_train_fal_keeps_the_trials_done(tmp_path):
     exp.write_text(yaml.safe_dump(data))
     out = tmp_path / "fal.h5"
     code, _, err = signal_when(
-        ["train-fal", str(exp), "--gait", str(gait), "-o", str(out)], b"best walk", [SIGINT]
+        ["train-fal", str(exp), "--gait", str(gait), "-o", str(out)], b"best walk", [sig]
     )
-    assert code == 130, err
+    assert code == status, err
     assert "Traceback" not in err and "interrupted after" in err
     with h5py.File(out) as f:
         assert f["learning"].attrs["interrupted"]

@@ -596,3 +596,28 @@ def test_a_fault_option_out_of_range_is_a_usage_error_before_the_link(tmp_path, 
     result = CliRunner().invoke(app, ["emulate", "--link", str(link), *option])
     assert result.exit_code == 2 and f"Invalid value for '{option[0]}'" in result.output
     assert not link.exists()
+
+
+def test_sigterm_ends_monitor_keeping_the_frames_received(tmp_path, walking_policy, emulator):
+    """SIGTERM keeps what Ctrl-C keeps: the record so far is written, and monitor exits 143
+    (not 0: the record is shorter than asked for)."""
+    import signal
+
+    import h5py
+    from signals import signal_when
+
+    proc, link = emulator(tmp_path, "--speed", "10")
+    try:
+        deployed = CliRunner().invoke(app, ["deploy", str(walking_policy), "--port", str(link)])
+        assert deployed.exit_code == 0, deployed.output
+        out = tmp_path / "tele.h5"
+        args = ["--duration", "600", "--period", "10", "--wait", "120", "-o", str(out)]
+        code, stdout, err = signal_when(
+            ["monitor", "--port", str(link), *args], b"recording (1", [signal.SIGTERM]
+        )
+    finally:
+        proc.kill()
+    assert code == 143, err
+    assert "Traceback" not in err and "telemetry frames" in stdout
+    with h5py.File(out) as f:
+        assert 1 <= f["telemetry/t"].shape[0] < 60000

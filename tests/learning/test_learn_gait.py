@@ -143,14 +143,13 @@ def test_interrupted_run_resumes_to_the_same_result():
     np.testing.assert_array_equal(rest.q, straight.q)
 
 
-def test_ctrl_c_keeps_a_valid_file_and_says_how_to_resume(tmp_path):
+@pytest.mark.parametrize(("sig", "status"), [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_a_stop_signal_keeps_a_valid_file_and_says_how_to_resume(tmp_path, sig, status):
     exp = small(tmp_path, trials=100000, fixed_point={"angle_tol": 1e-12, "rate_tol": 1e-12})
     out = tmp_path / "partial.h5"
     # the signal goes once the progress bar shows a finished trial: no sleep to guess it
-    code, _, err = signal_when(
-        ["learn-gait", str(exp), "-o", str(out)], b"best walk", [signal.SIGINT]
-    )
-    assert code == 130, err
+    code, _, err = signal_when(["learn-gait", str(exp), "-o", str(out)], b"best walk", [sig])
+    assert code == status, err
     assert "Traceback" not in err
     assert "--resume" in err
     with h5py.File(out) as f:
