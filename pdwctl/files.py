@@ -12,6 +12,7 @@ from __future__ import annotations
 import contextlib
 import glob
 import os
+import stat
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
@@ -73,18 +74,90 @@ def _alive(pid: int) -> bool:
     return True
 
 
+# the most a temporary name adds to a target's (``replacing``): ".", ".", a pid of up to 7
+# digits, ".", mkstemp's 8 characters and the longest suffix used, ".part.png"
+TEMP_OVERHEAD = 1 + 1 + 7 + 1 + 8 + len(".part.png")
+PATH_MAX = 4096  # Linux's, bytes with the terminating NUL
+
+
+def name_max(folder: Path) -> int:
+    """The longest file name, in bytes, that the file system holding ``folder`` (or the
+    nearest folder above it that exists) takes: 255 on the common ones."""
+    try:
+        there = folder
+        while not there.exists() and there != there.parent:
+            there = there.parent
+        return int(os.pathconf(there, "PC_NAME_MAX"))
+    except (OSError, ValueError, AttributeError):
+        return 255
+
+
+def check_name(path: Path, option: str = "-o") -> None:
+    """OutputPathError unless ``path`` can be a name pdwctl writes: text that encodes as
+    UTF-8 (HDF5 takes no other name; a non-UTF-8 argument arrives as surrogate escapes),
+    a last part that leaves room for the temporary name beside it within NAME_MAX, and a
+    whole path within PATH_MAX, counted in bytes as encoded."""
+    from .errors import OutputPathError
+
+    text = str(path)
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError:
+        shown = text.encode("utf-8", "backslashreplace").decode("ascii", "replace")
+        raise OutputPathError(f"{shown}: not valid UTF-8; {option} wants a name in UTF-8") from None
+    whole = len(os.fsencode(os.path.abspath(text))) + TEMP_OVERHEAD + 1
+    if whole > PATH_MAX:
+        raise OutputPathError(
+            f"{text[:60]}…: the path is {whole - TEMP_OVERHEAD - 1} bytes; {option} takes "
+            f"paths of at most {PATH_MAX - TEMP_OVERHEAD - 1} bytes"
+        )
+    p = Path(path)
+    longest = name_max(p.parent) - TEMP_OVERHEAD
+    size = len(os.fsencode(p.name))
+    if size > longest:
+        raise OutputPathError(
+            f"{text[:60]}…: the name is {size} bytes; {option} takes names of at most "
+            f"{longest} bytes here (the file system's {longest + TEMP_OVERHEAD}, less its "
+            "temporary name's)"
+        )
+
+
 def check_writable(path: Path, option: str = "-o") -> None:
-    """OutputPathError unless a result can be written at ``path``: not a folder, not empty,
-    and its folder exists or can be made and takes a file (tried, then removed). ``option``
-    names the command-line option in the message."""
+    """OutputPathError unless a result can be written at ``path``: a name pdwctl can write
+    (``check_name``), not a folder, nothing there or a regular file (a device node, FIFO or
+    socket is never replaced), and its folder exists or can be made and takes a file (tried,
+    then removed). ``option`` names the command-line option in the message."""
     from .errors import OutputPathError
 
     p = Path(path)
     if str(path) in ("", ".") or p.name in ("", ".", ".."):
         raise OutputPathError(f"{str(path)!r}: not a file name ({option} wants a file path)")
-    if p.is_dir():
+    check_name(p, option)
+    try:
+        mode = os.stat(p).st_mode
+    except (FileNotFoundError, NotADirectoryError):  # _probe says what stands in the way
+        mode = None
+    except OSError as exc:
+        raise OutputPathError(f"{p}: cannot write a result here ({exc.strerror})") from None
+    if mode is not None and stat.S_ISDIR(mode):
         raise OutputPathError(f"{p}: is a folder; {option} wants a file path")
+    if mode is not None and not stat.S_ISREG(mode):
+        raise OutputPathError(
+            f"{p}: is {_kind(mode)}, not a regular file; {option} replaces only regular files"
+        )
     _probe(p.parent, p)
+
+
+def _kind(mode: int) -> str:
+    for test, name in (
+        (stat.S_ISCHR, "a character device"),
+        (stat.S_ISBLK, "a block device"),
+        (stat.S_ISFIFO, "a FIFO"),
+        (stat.S_ISSOCK, "a socket"),
+    ):
+        if test(mode):
+            return name
+    return "not a regular file"
 
 
 def check_folder(path: Path, option: str = "-o") -> None:
@@ -94,6 +167,7 @@ def check_folder(path: Path, option: str = "-o") -> None:
     from .errors import OutputPathError
 
     p = Path(path)
+    check_name(p / "x", option)
     if p.exists() and not p.is_dir():
         raise OutputPathError(f"{p}: is a file; {option} wants a folder")
     _probe(p, p, make=False)

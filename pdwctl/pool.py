@@ -1,8 +1,10 @@
 """Local process pools whose workers do not outlive the process that started them.
 
 A ProcessPoolExecutor worker waits for work for ever: when its driver is killed (SIGKILL, a
-crash) it stays behind, holding its memory. On Linux each worker asks the kernel for SIGTERM
-when its parent dies (prctl PR_SET_PDEATHSIG); elsewhere the pool is a plain one. Where
+crash) it stays behind, holding its memory. On Linux each worker asks the kernel for SIGKILL
+when its parent dies (prctl PR_SET_PDEATHSIG): nothing is left to take its results, and a
+worker takes SIGTERM as Ctrl-C, finishing the work in hand. Elsewhere the pool is a plain
+one. Where
 there are several workers, each keeps to one thread (PDWCTL_EXPAND_THREADS=1).
 """
 
@@ -26,7 +28,7 @@ def _start_worker(parent: int, workers: int) -> None:
         import ctypes
 
         libc = ctypes.CDLL(None, use_errno=True)
-        libc.prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+        libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
     except (OSError, AttributeError):  # not Linux: nothing to ask for
         return
     if os.getppid() != parent:  # the parent died before the request took effect

@@ -26,27 +26,56 @@ from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
-from pydantic import Field, ValidationError, field_validator
+from pydantic import Field, ValidationError, field_validator, model_validator
 
 from . import files, results
 from .config import ConfigError, Experiment, Strict, apply_overrides, dump_yaml, load_experiment
 from .pool import process_pool
 
+# The experiment field that a sweep's ``seed`` axis sets: the one each command's --seed sets.
+# find-gait draws nothing at random: there the axis only labels the runs.
+SEED_FIELD = {
+    "simulate": "terrain.seed",
+    "learn-gait": "learn_gait.seed",
+    "train-fal": "fal.seed",
+    "evaluate": "evaluate.seed",
+}
+
+MAX_RUNS = 100_000  # runs in one sweep: beyond it, a typo in a range rather than a plan
+SLUG = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,99}")  # a sweep's name: one folder's name
+
+
+def _number(x: Any) -> bool:
+    return isinstance(x, int | float) and not isinstance(x, bool)
+
 
 class SweepFile(Strict):
     """A grid of runs of one command over one base experiment."""
 
-    name: str = Field(description="Short name of the sweep.")
+    name: str = Field(
+        description="Short name of the sweep, and its folder under results/sweeps: letters, "
+        "digits, '.', '_' and '-', starting with a letter or digit, at most 100 characters.",
+    )
     experiment: str = Field(description="Base experiment file, relative to the sweep file.")
     command: Literal["simulate", "find-gait", "learn-gait", "train-fal", "evaluate"] = Field(
         description="What every run does."
     )
     gait: str | None = Field(None, description="train-fal: the target gait file.")
     policy: str | None = Field(None, description="evaluate: the policy file.")
-    axes: dict[str, list[Any] | dict[str, list[int | float]]] = Field(
+    axes: dict[str, Any] = Field(
         description="Axis → values: a list, or {range: [start, stop, step]}. 'seed' is the "
         "command's seed; any other key is an experiment field by its dotted path."
     )
+
+    @field_validator("name")
+    @classmethod
+    def _slug(cls, name: str) -> str:
+        if not SLUG.fullmatch(name):
+            raise ValueError(
+                f"{name[:40]!r} is not a sweep name: letters, digits, '.', '_' and '-', "
+                "starting with a letter or digit, at most 100 characters (it names a folder)"
+            )
+        return name
 
     @field_validator("axes")
     @classmethod
@@ -54,14 +83,49 @@ class SweepFile(Strict):
         out = {}
         for key, values in axes.items():
             if isinstance(values, dict):
-                if set(values) != {"range"} or not 2 <= len(values["range"]) <= 3:
-                    raise ValueError(f"axis {key}: a range is {{range: [start, stop, step]}}")
-                start, stop, *step = values["range"]
-                values = np.arange(start, stop, step[0] if step else 1).tolist()
+                bounds = values.get("range")
+                if (
+                    set(values) != {"range"}
+                    or not isinstance(bounds, list)
+                    or not 2 <= len(bounds) <= 3
+                    or not all(_number(b) for b in bounds)
+                ):
+                    raise ValueError(
+                        f"axis {key}: a range is {{range: [start, stop, step]}} of numbers"
+                    )
+                start, stop, *step = bounds
+                by = step[0] if step else 1
+                if not all(np.isfinite([start, stop, by])) or by == 0:
+                    raise ValueError(
+                        f"axis {key}: a range's start, stop and step must be finite numbers, "
+                        "and its step not 0"
+                    )
+                count = int(np.ceil((stop - start) / by))
+                if count > MAX_RUNS:
+                    raise ValueError(
+                        f"axis {key}: the range has {count} values; a sweep has at most "
+                        f"{MAX_RUNS} runs"
+                    )
+                values = np.arange(start, stop, by).tolist()
+            if not isinstance(values, list):
+                raise ValueError(f"axis {key}: a list of values, or {{range: [start, stop, step]}}")
             if not values:
                 raise ValueError(f"axis {key}: no values")
             out[key] = values
         return out
+
+    @model_validator(mode="after")
+    def _runs(self) -> SweepFile:
+        runs = int(np.prod([len(v) for v in self.axes.values()], dtype=object))
+        if runs > MAX_RUNS:
+            raise ValueError(f"axes: {runs} runs; a sweep has at most {MAX_RUNS}")
+        seeded = SEED_FIELD.get(self.command)
+        if "seed" in self.axes and seeded in self.axes:
+            raise ValueError(
+                f"axes: 'seed' and '{seeded}' both set {self.command}'s seed (the seed axis is "
+                f"{seeded}); keep one"
+            )
+        return self
 
 
 @dataclass(frozen=True)
@@ -110,16 +174,6 @@ def axis_marks(path: Path, top: tuple[str, ...] = ()) -> dict[str, str]:
     axes = {k[1]: v for k, v in marks.items() if len(k) == 2 and k[0] == "axes"}
     named = {k[0]: v for k, v in marks.items() if len(k) == 1 and k[0] in top}
     return {key: f"{path}:{line}:{col}" for key, (line, col) in {**axes, **named}.items()}
-
-
-# The experiment field that a sweep's ``seed`` axis sets: the one each command's --seed sets.
-# find-gait draws nothing at random: there the axis only labels the runs.
-SEED_FIELD = {
-    "simulate": "terrain.seed",
-    "learn-gait": "learn_gait.seed",
-    "train-fal": "fal.seed",
-    "evaluate": "evaluate.seed",
-}
 
 
 def run_overrides(command: str, values: dict[str, Any]) -> dict[str, Any]:

@@ -3,6 +3,7 @@ every code produced by a real run of the command line."""
 
 from __future__ import annotations
 
+import os
 import re
 import sys
 
@@ -575,3 +576,55 @@ def test_a_folder_given_as_an_input_file_is_one_line(tmp_path, args, code):
     assert result.exit_code == code, result.output
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith(f"{folder}: "), lines
+
+
+def _fifo(tmp_path):
+    p = tmp_path / "fifo"
+    os.mkfifo(p)
+    return str(p)
+
+
+def _socket(tmp_path):
+    import socket
+
+    p = tmp_path / "sock"
+    s = socket.socket(socket.AF_UNIX)
+    s.bind(str(p))
+    s.close()
+    return str(p)
+
+
+NOT_A_TARGET = {
+    "a character device": (lambda tmp: "/dev/null", "is a character device, not a regular file"),
+    "a FIFO": (_fifo, "is a FIFO, not a regular file"),
+    "a socket": (_socket, "is a socket, not a regular file"),
+    "a 240-byte name": (lambda tmp: str(tmp / ("n" * 237 + ".h5")), "the name is 240 bytes"),
+    "a name that fills NAME_MAX with its temporary": (
+        lambda tmp: str(tmp / ("é" * 115 + ".h5")),  # 233 bytes: fits alone, not with .part
+        "the name is 233 bytes",
+    ),
+    "a path beyond PATH_MAX": (
+        lambda tmp: str(tmp / "/".join(["d" * 200] * 21) / "r.h5"),
+        "the path is",
+    ),
+    "a non-UTF-8 name": (lambda tmp: str(tmp / "r\udcff.h5"), "not valid UTF-8"),
+}
+
+
+@pytest.mark.parametrize("case", list(NOT_A_TARGET))
+@pytest.mark.parametrize("command", ["simulate", "learn-gait"])
+def test_an_output_pdwctl_cannot_write_whole_is_refused_before_the_work(tmp_path, case, command):
+    """A device node, FIFO or socket is never replaced by a result (as root, -o /dev/null
+    replaced /dev/null); names too long with their temporary, or not UTF-8, once failed
+    after the run. All are one line, exit 1, before any work, and nothing is made."""
+    make, says = NOT_A_TARGET[case]
+    target = make(tmp_path)
+    before = sorted(p.name for p in tmp_path.iterdir())
+    result = run(command, PAPER, "-o", target)
+    assert result.exit_code == 1, result.output
+    assert says in result.stderr and "Traceback" not in result.output, result.output
+    assert "steps" not in result.stdout and "trials" not in result.stdout  # no work done
+    assert sorted(p.name for p in tmp_path.iterdir()) == before
+    assert len(result.stderr.strip().splitlines()) == 1
+    if case == "a character device":
+        assert os.path.exists("/dev/null") and not os.path.isfile("/dev/null")

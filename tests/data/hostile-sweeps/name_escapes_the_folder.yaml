@@ -1,0 +1,5 @@
+name: ../../../../x
+experiment: ../../../experiments/paper-flat.yaml
+command: simulate
+axes:
+  robot.gravity: [9.81]
