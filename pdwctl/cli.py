@@ -418,7 +418,11 @@ def learn_gait(
 
     _as_json[0] = as_json
     exp = _overridden(experiment, {"learn_gait.seed": seed}, set_)
-    previous, exp = _resumed(resume, exp, seeds, seed)
+    set_seed = any(s.partition("=")[0].strip() == "learn_gait.seed" for s in set_ or [])
+    asked = f"--seed {seed}" if seed is not None else None
+    if asked is None and set_seed:
+        asked = f"--set learn_gait.seed={exp.learn_gait.seed}"
+    previous, exp = _resumed(resume, exp, seeds, asked and exp.learn_gait.seed, asked)
     _check_seeds(exp.learn_gait.seed, seeds)
     out = _output(exp, "learn-gait", output, exp.learn_gait.seed)  # after --resume's file
     one = partial(learn, exp, resume=previous)
@@ -454,10 +458,15 @@ def _selected(
 
 
 def _resumed(
-    resume: Path | None, exp: config.Experiment, seeds: int, seed: int | None
+    resume: Path | None,
+    exp: config.Experiment,
+    seeds: int,
+    seed: int | None,
+    asked: str | None = None,
 ) -> tuple[Any, config.Experiment]:
     """--resume's run (None without it), and the experiment with that run's seed, the one it
-    continues; a --seed that names another is refused."""
+    continues; a seed asked for (``asked``: --seed or --set learn_gait.seed) that names
+    another is refused."""
     from . import config
     from .run import resumed_learning
 
@@ -465,8 +474,9 @@ def _resumed(
         return None, exp
     previous = resumed_learning(resume, exp, seeds)
     if seed is not None and seed != previous.seed:
+        option = (asked or f"--seed {seed}").split("=")[0].split(" ")[0]
         raise config.ConfigError(
-            [f"--seed {seed}: {resume} continues seed {previous.seed}; drop --seed"]
+            [f"{asked or f'--seed {seed}'}: {resume} continues seed {previous.seed}; drop {option}"]
         )
     return previous, config.apply_overrides(exp, {"learn_gait.seed": previous.seed})
 
@@ -660,8 +670,6 @@ def _overridden(
 ) -> config.Experiment:
     """The experiment with ``--set FIELD=VALUE`` applied, then the command's own options
     (None: not given); validated again, each problem naming the option it came from."""
-    import yaml
-
     from . import config
 
     exp = (
@@ -673,13 +681,16 @@ def _overridden(
     where: dict[str, str] = {}
     for item in sets or []:
         field, eq, text = item.partition("=")
-        if not eq or not field.strip():
-            raise config.ConfigError([f"--set {item}: expected FIELD=VALUE (a dotted path)"])
-        try:
-            parsed[field.strip()] = yaml.safe_load(text)
-        except yaml.YAMLError as exc:
-            raise config.ConfigError([f"--set {item}: not a YAML value ({exc})"]) from None
-        where[field.strip()] = f"--set {item}"
+        field = field.strip()
+        shown = item if len(item) <= 80 else item[:77] + "..."
+        if not eq or not field:
+            raise config.ConfigError([f"--set {shown}: expected FIELD=VALUE (a dotted path)"])
+        if field in parsed:
+            raise config.ConfigError(
+                [f"--set {shown}: {field} is set twice ({where[field]}); give it once"]
+            )
+        parsed[field] = config.read_value(text, f"--set {shown}")
+        where[field] = f"--set {shown}"
     if parsed:
         exp = config.apply_overrides(exp, parsed, where)
     given = {k: v for k, v in over.items() if v is not None}

@@ -9,12 +9,22 @@ an editor's hover show them.
 from __future__ import annotations
 
 import json
+import types
+import typing
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated, Any, Literal
+from typing import TYPE_CHECKING, Annotated, Any, ClassVar, Literal
 
 import numpy as np
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    ValidationInfo,
+    field_validator,
+    model_validator,
+)
 
 from .errors import ConfigError
 
@@ -34,6 +44,50 @@ MAX_SEED = 2**63 - 1  # a result file keeps every seed as a 64-bit integer
 class Strict(BaseModel):
     # every number finite: NaN would switch checks off (hip_height_min: NaN never falls)
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+
+    @field_validator("*", mode="before")
+    @classmethod
+    def _no_text_for_numbers(cls, value: Any, info: ValidationInfo) -> Any:
+        """Where a number or a boolean is meant, text and booleans are refused, not coerced
+        (pydantic's lax mode reads "1.5" as 1.5, and "yes" or True as a number)."""
+        field = cls.model_fields.get(info.field_name or "")
+        bad = _not_a_number(field.annotation, value) if field else None
+        if bad is not None:
+            want = "true or false" if _scalar(field.annotation) is bool else "a number"
+            raise ValueError(f"expected {want}, not {bad!r}")
+        return value
+
+
+def _scalar(ann: Any) -> Any:
+    """bool, int or float when ``ann`` is one (optionally with None), else None."""
+    if typing.get_origin(ann) is Annotated:
+        ann = typing.get_args(ann)[0]
+    if typing.get_origin(ann) in (typing.Union, types.UnionType):
+        kinds = {_scalar(a) for a in typing.get_args(ann) if a is not type(None)}
+        return kinds.pop() if len(kinds) == 1 else None
+    return ann if ann in (bool, int, float) else None
+
+
+def _not_a_number(ann: Any, value: Any) -> Any:
+    """The part of ``value`` that is text (or a boolean where a number is meant) at a place
+    where ``ann`` wants a number or a boolean, or None."""
+    kind = _scalar(ann)
+    if kind is bool:
+        return (
+            value if isinstance(value, str | int | float) and not isinstance(value, bool) else None
+        )
+    if kind in (int, float):
+        return value if isinstance(value, str | bool) else None
+    origin, args = typing.get_origin(ann), typing.get_args(ann)
+    if origin is Annotated:
+        return _not_a_number(args[0], value)
+    if origin in (list, tuple) and isinstance(value, list | tuple):
+        items = args if origin is tuple and Ellipsis not in args else args[:1] * len(value)
+        for a, v in zip(items, value, strict=False):
+            bad = _not_a_number(a, v)
+            if bad is not None:
+                return bad
+    return None
 
 
 Mass = Annotated[float, Field(ge=0.0)]
@@ -779,8 +833,46 @@ def _where(marks: dict[tuple, tuple[int, int]], loc: tuple) -> tuple[int, int]:
 # libyaml's parser and emitter when PyYAML was built with them (its wheels are): the same
 # documents, events and marks, 10-20x faster than the pure-Python ones, which a sweep pays for
 # on every run (an experiment is parsed and dumped several times per run).
-SafeLoader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 SafeDumper = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
+
+# YAML 1.2's core schema (https://yaml.org/spec/1.2.2/#103-core-schema), not PyYAML's 1.1:
+# true/false are the only booleans (not on, yes, y), numbers have no underscores, no
+# sexagesimal (1:30) and no leading-zero octal (012 is twelve), 1e3 is a number, and no merge
+# keys. Safe output (dump_yaml) quotes every string that either schema would read otherwise.
+CORE_RESOLVERS = (
+    ("tag:yaml.org,2002:bool", r"^(?:true|True|TRUE|false|False|FALSE)$", "tTfF"),
+    ("tag:yaml.org,2002:null", r"^(?:~|null|Null|NULL|)$", ["~", "n", "N", ""]),
+    ("tag:yaml.org,2002:int", r"^(?:[-+]?[0-9]+|0o[0-7]+|0x[0-9a-fA-F]+)$", "-+0123456789"),
+    (
+        "tag:yaml.org,2002:float",
+        r"^(?:[-+]?(?:\.[0-9]+|[0-9]+(?:\.[0-9]*)?)(?:[eE][-+]?[0-9]+)?"
+        r"|[-+]?\.(?:inf|Inf|INF)|\.(?:nan|NaN|NAN))$",
+        "-+0123456789.",
+    ),
+)
+
+
+def _core(base: type) -> type:
+    """``base`` (a PyYAML safe loader) reading the core schema's plain scalars."""
+    import re as _re
+
+    class Core(base):  # type: ignore[misc, valid-type]
+        yaml_implicit_resolvers: ClassVar[dict] = {}
+
+        def construct_yaml_int(self, node: yaml.ScalarNode) -> int:
+            text = self.construct_scalar(node)
+            sign, digits = (-1, text[1:]) if text[0] == "-" else (1, text.lstrip("+"))
+            base_ = 8 if digits.startswith("0o") else 16 if digits.startswith("0x") else 10
+            return sign * int(digits[2:] if base_ != 10 else digits, base_)
+
+    for tag, pattern, first in CORE_RESOLVERS:
+        Core.add_implicit_resolver(tag, _re.compile(pattern), list(first))
+    Core.add_constructor("tag:yaml.org,2002:int", Core.construct_yaml_int)
+    return Core
+
+
+SafeLoader = _core(getattr(yaml, "CSafeLoader", yaml.SafeLoader))
+PureSafeLoader = _core(yaml.SafeLoader)  # the pure-Python parser, for its messages
 
 
 def dump_yaml(data: Any) -> str:
@@ -795,12 +887,19 @@ def compose_yaml(text: str) -> yaml.Node | None:
 
 MAX_ALIASES = 50  # an experiment needs few, if any; a billion-laughs file needs many
 MAX_DEPTH = 64
+MAX_NODES = 100_000  # nodes once aliases are expanded: an experiment has about a thousand
+MAX_TEXT = 1_000_000  # characters of one YAML document (an experiment is about 3,000)
 
 
 def _guard(text: str, source: str, loader: type = SafeLoader) -> None:
     """Refuse YAML that would expand or nest without bound, before composing it: the event
-    stream is read once, in time linear in the text (aliases are not followed)."""
+    stream is read once, in time linear in the text (aliases are not followed, but the size
+    they would expand to is counted: an alias adds its anchor's whole node count)."""
+    if len(text) > MAX_TEXT:
+        raise ConfigError([f"{source}:1:1: yaml: longer than {MAX_TEXT:,} characters"])
     aliases, depth, open_anchors = 0, 0, []
+    sizes: dict[str, int] = {}  # an anchor's node count, aliases in it expanded
+    counts = [0]  # nodes so far in each open collection, the document's at the bottom
     for ev in yaml.parse(text, Loader=loader):
         where = f"{source}:{ev.start_mark.line + 1}:{ev.start_mark.column + 1}"
         if isinstance(ev, yaml.AliasEvent):
@@ -809,14 +908,27 @@ def _guard(text: str, source: str, loader: type = SafeLoader) -> None:
                 raise ConfigError([f"{where}: yaml: alias *{ev.anchor} refers to itself"])
             if aliases > MAX_ALIASES:
                 raise ConfigError([f"{where}: yaml: more than {MAX_ALIASES} aliases"])
+            counts[-1] += sizes.get(ev.anchor, 1)
+        elif isinstance(ev, yaml.ScalarEvent):
+            counts[-1] += 1
+            if ev.anchor:
+                sizes[ev.anchor] = 1
         elif isinstance(ev, yaml.CollectionStartEvent):
             depth += 1
             open_anchors.append(ev.anchor)
+            counts.append(1)
             if depth > MAX_DEPTH:
                 raise ConfigError([f"{where}: yaml: nested deeper than {MAX_DEPTH} levels"])
         elif isinstance(ev, yaml.CollectionEndEvent):
             depth -= 1
-            open_anchors.pop()
+            anchor, size = open_anchors.pop(), counts.pop()
+            if anchor:
+                sizes[anchor] = size
+            counts[-1] += size
+        if counts[-1] > MAX_NODES or sum(counts) > MAX_NODES:
+            raise ConfigError(
+                [f"{where}: yaml: expands to more than {MAX_NODES:,} nodes (aliases included)"]
+            )
 
 
 def _compose(text: str, source: str, loader: type) -> tuple[Any, yaml.Node | None]:
@@ -831,6 +943,20 @@ def _compose(text: str, source: str, loader: type) -> tuple[Any, yaml.Node | Non
         reader.dispose()
 
 
+def read_value(text: str, source: str) -> Any:
+    """One YAML value (a ``--set`` value), read as files are: the core schema, the same
+    guards; ConfigError of one line naming ``source``."""
+    try:
+        data, _ = _compose(text, source, SafeLoader)
+    except yaml.MarkedYAMLError as exc:
+        raise ConfigError([f"{source}: not a YAML value ({exc.problem or 'unreadable'})"]) from None
+    except yaml.YAMLError:
+        raise ConfigError([f"{source}: not a YAML value"]) from None
+    except ConfigError as exc:  # the guard's: its position is within the value
+        raise ConfigError([f"{source}: {exc.problems[0].split(': ', 1)[-1]}"]) from None
+    return data
+
+
 def read_yaml(text: str, source: str, what: str = "experiment") -> tuple[dict, dict]:
     """A YAML mapping and the ``line, column`` of each key path, read safely: bounded
     aliases and nesting, no duplicate keys; ConfigError with ``file:line:column`` lines.
@@ -841,7 +967,7 @@ def read_yaml(text: str, source: str, what: str = "experiment") -> tuple[dict, d
         except yaml.YAMLError:
             # A broken document is read again by the pure-Python parser, for its messages:
             # libyaml's are terser, and it gives up on deep nesting before the guard can say why.
-            data, node = _compose(text, source, yaml.SafeLoader)
+            data, node = _compose(text, source, PureSafeLoader)
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
         line, col = (mark.line + 1, mark.column + 1) if mark else (1, 1)

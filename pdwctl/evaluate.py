@@ -119,7 +119,7 @@ def controllers(
     if fal is None:
         return out
     # the policy's own rule bases, decision points and partitions, as it was trained
-    trained = (
+    trained = fal.get("experiment") or (
         parse_experiment(fal["config_yaml"], "policy:config_yaml") if "config_yaml" in fal else exp
     )
     if fal.get("variant") == "focused":

@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 
 from . import files, results
-from .config import apply_overrides, parse_experiment
+from .config import apply_overrides
 
 
 def _pyplot() -> Any:
@@ -111,7 +111,7 @@ def _telemetry_plot(path: Path, outdir: Path, plt: Any) -> Path:
     if image is not None and config_yaml and t.size:
         entries = np.flatnonzero((phase == 1) & (np.r_[0, phase[:-1]] != 1))
         t0 = t[entries[0]] if entries.size else t[0]
-        exp = parse_experiment(config_yaml, f"{path}:config_yaml")
+        exp = results.stored_experiment(path, config_yaml)
         shortest_step = 0.3  # s; this robot's gaits take 0.5–0.6 s, so the walk outlasts the record
         steps = max(1, int(np.ceil((t[-1] - t0) / shortest_step)) + 2)
         samples = walk_samples(exp, image, steps=steps, arithmetic="float")
@@ -308,7 +308,7 @@ def _limit_cycle(path: Path, outdir: Path, plt: Any) -> Path:
     from .run import gait_overrides, run_simulation
 
     attrs = results.root_attrs(path)
-    exp = parse_experiment(str(attrs["config_yaml"]), f"{path}:config_yaml")
+    exp = results.stored_experiment(path, attrs["config_yaml"])
     gait = results.read_gait(path)
     sim = run_simulation(apply_overrides(exp, gait_overrides(gait)), 2)
     ex = sim.expanded
@@ -437,7 +437,7 @@ def animate_result(path: Path, output: Path, fps: int = 25, on_frame: Any = None
 
     d = _read(path)
     files.check_writable(output)  # before the frames are drawn
-    exp = parse_experiment(d["config_yaml"], f"{path}:config_yaml")
+    exp = results.stored_experiment(path, d["config_yaml"])
     t = d["t"]
     frames = np.searchsorted(t, np.arange(t[0], t[-1], 1.0 / fps))
     frames = np.clip(frames, 0, t.size - 1)

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import contextlib
 import datetime as _dt
+import itertools
 import json
 import os
 import re
@@ -364,10 +365,67 @@ def open_result(path: str | Path, need: str | None = None) -> h5py.File:
     if version != FORMAT_VERSION:
         f.close()
         raise ResultFileError(f"{p}: format_version {version}, this pdwctl reads {FORMAT_VERSION}")
+    try:
+        check_tree(f, p)
+    except BaseException:
+        f.close()
+        raise
     if need and need not in f:
         f.close()
         raise ResultFileError(f"{p}: has no /{need} group")
     return f
+
+
+MAX_OBJECTS = 100_000  # groups and datasets in one result: far beyond any pdwctl writes
+
+
+def check_tree(f: h5py.File, path: str | Path) -> None:
+    """Refuse, from the metadata alone, what no pdwctl result holds and readers must not
+    follow: soft or external links (a link loop, a file elsewhere), an object reached twice
+    (a hard-link cycle), references, attributes with no dataspace, and more than
+    MAX_OBJECTS objects. Nothing is read but names, types and shapes."""
+    seen: set[int] = set()
+    todo: list[h5py.Group] = [f]
+    count = 0
+    while todo:
+        g = todo.pop()
+        _check_attrs(g, path)
+        for name in g:
+            where = f"{path}: {g.name.rstrip('/')}/{name}"
+            link = g.get(name, getlink=True)
+            if isinstance(link, h5py.SoftLink | h5py.ExternalLink):
+                raise ResultFileError(f"{where} is a link; result files hold none")
+            obj = g.get(name)
+            if obj is None:
+                raise ResultFileError(f"{where} cannot be opened")
+            address = h5py.h5o.get_info(obj.id).addr
+            if address in seen:
+                raise ResultFileError(f"{where} is an object reached twice (a hard link)")
+            seen.add(address)
+            count += 1
+            if count > MAX_OBJECTS:
+                raise ResultFileError(f"{path}: more than {MAX_OBJECTS:,} objects")
+            if isinstance(obj, h5py.Group):
+                todo.append(obj)
+                continue
+            if not isinstance(obj, h5py.Dataset):
+                raise ResultFileError(f"{where} is a {type(obj).__name__}, not data")
+            if h5py.check_dtype(ref=obj.dtype) is not None or obj.dtype.kind == "V":
+                raise ResultFileError(f"{where} holds {obj.dtype}, not numbers or text")
+            vlen = h5py.check_dtype(vlen=obj.dtype)
+            if obj.dtype.kind == "O" and vlen not in (str, bytes):
+                raise ResultFileError(f"{where} holds objects, not numbers or text")
+            _check_attrs(obj, path)
+
+
+def _check_attrs(obj: Any, path: str | Path) -> None:
+    for name in obj.attrs:
+        aid = obj.attrs.get_id(name)
+        where = f"{path}: attribute {name!r} of {obj.name}"
+        if aid.get_space().get_simple_extent_type() == h5py.h5s.NULL:
+            raise ResultFileError(f"{where} is empty (no dataspace)")
+        if h5py.check_dtype(ref=aid.dtype) is not None:
+            raise ResultFileError(f"{where} is a reference")
 
 
 @contextlib.contextmanager
@@ -391,9 +449,16 @@ def groups(path: str | Path) -> frozenset[str]:
 
 
 def root_attrs(path: str | Path) -> dict[str, Any]:
-    """The root attributes (docs/results.md): kind, seed, config_yaml, run_fingerprint, ..."""
+    """The root attributes (docs/results.md): kind, seed, config_yaml, run_fingerprint, ...;
+    text stored as fixed-length bytes comes back as str."""
     with _reading(path) as f:
-        return dict(f.attrs)
+        return {k: _text(f, k, path) if _is_text(v) else v for k, v in f.attrs.items()}
+
+
+def _is_text(v: Any) -> bool:
+    return isinstance(v, bytes | np.bytes_ | str) or (
+        isinstance(v, np.ndarray) and v.shape == () and v.dtype.kind in "SUO"
+    )
 
 
 PROVENANCE = ("kind", "pdwctl_version", "source_commit", "seed", "created", "command")
@@ -408,7 +473,7 @@ def describe(path: str | Path) -> dict[str, Any]:
             "file": str(path),
             "provenance": {k: plain(f.attrs[k]) for k in PROVENANCE if k in f.attrs},
             "groups": {},
-            "config_yaml": str(f.attrs.get("config_yaml", "")),
+            "config_yaml": config_text(f) if "config_yaml" in f.attrs else "",
         }
         run = {k: plain(v) for k, v in f.attrs.items() if str(k).startswith(("run_", "headline"))}
         if run:
@@ -451,7 +516,7 @@ def read_trajectory(path: str | Path, data: bool = True) -> dict[str, Any]:
     ``data``, the samples (t, q, qd, phase, stance_leg, foothold) and the footholds."""
     with _reading(path, need="trajectory") as f:
         g = f["trajectory"]
-        out: dict[str, Any] = {"attrs": dict(g.attrs), "config_yaml": str(f.attrs["config_yaml"])}
+        out: dict[str, Any] = {"attrs": dict(g.attrs), "config_yaml": config_text(f)}
         if data:
             for k in ("t", "q", "qd", "phase", "stance_leg", "foothold"):
                 out[k] = g[k][()]
@@ -469,7 +534,7 @@ def read_telemetry(path: str | Path) -> dict[str, Any]:
             "phase": g["phase"][()],
             "stance_leg": g["stance_leg"][()],
             "image": bytes(g["image"][()]) if "image" in g else None,
-            "config_yaml": str(f.attrs["config_yaml"]),
+            "config_yaml": config_text(f),
         }
 
 
@@ -557,11 +622,11 @@ def read_learning(path: str | Path) -> dict[str, Any]:
             "q": _array(f, "learning/q_table", (None, None)),
             "returns": returns.tolist(),
             "steps": _array(f, "learning/steps", (n,)).tolist(),
-            "success": _array(f, "learning/success", (n,)).tolist(),
+            "success": _array(f, "learning/success", (n,), kinds="biu").tolist(),
             "seed": seed,
             "rng_state": rng,
             "trials_to_gait": int(g.attrs.get("trials_to_gait", -1)),
-            "config_yaml": str(f.attrs["config_yaml"]),
+            "config_yaml": config_text(f),
         }
 
 
@@ -626,23 +691,83 @@ def read_gaits(path: str | Path) -> dict[str, Any]:
         return out
 
 
-def _array(f: h5py.File, name: str, shape: tuple[int | None, ...], finite: bool = True) -> Any:
-    """Dataset ``name`` of an open result, checked: present, of ``shape`` (None: any length),
-    finite where numbers must be; ResultFileError naming the file and the dataset if not."""
+MAX_READ = 10**7  # elements of one dataset a reader takes whole (80 MB of float64)
+NUMBERS = "fiu"  # dtype kinds of a real number: float, signed and unsigned integer
+
+
+def _array(
+    f: h5py.File,
+    name: str,
+    shape: tuple[int | None, ...],
+    finite: bool = True,
+    kinds: str = NUMBERS,
+) -> Any:
+    """Dataset ``name`` of an open result, checked: present, of ``shape`` (None: any length)
+    and of a dtype kind in ``kinds`` (real numbers unless told: no bool, text or complex),
+    both from its metadata before anything is read, at most MAX_READ elements, and finite
+    where numbers must be; ResultFileError naming the file and the dataset if not."""
     where = f"{f.filename}: /{name}"
-    if name not in f or not isinstance(f[name], h5py.Dataset):
+    obj = f.get(name)
+    if not isinstance(obj, h5py.Dataset):
         raise ResultFileError(f"{where} is missing")
-    data = f[name][()]
-    got = np.shape(data)
+    got = obj.shape
+    if got is None:
+        raise ResultFileError(f"{where} is empty (no dataspace)")
     if len(got) != len(shape) or any(
         n is not None and n != g for n, g in zip(shape, got, strict=True)
     ):
         want = "×".join("N" if n is None else str(n) for n in shape) or "a scalar"
         raise ResultFileError(f"{where} has shape {got}, expected {want}")
-    numeric = np.issubdtype(np.asarray(data).dtype, np.number)
-    if finite and numeric and not np.all(np.isfinite(data)):
+    if int(np.prod(got, dtype=object)) > MAX_READ:
+        raise ResultFileError(f"{where} declares {got}: more than {MAX_READ:,} values")
+    if obj.dtype.kind not in kinds:
+        raise ResultFileError(f"{where} holds {obj.dtype} values, expected {_KIND_NAMES[kinds]}")
+    data = obj[()]
+    if finite and obj.dtype.kind in "fc" and not np.all(np.isfinite(data)):
         raise ResultFileError(f"{where} holds NaN or infinity")
     return data
+
+
+_KIND_NAMES = {NUMBERS: "real numbers", "b": "booleans", "biu": "booleans or integers"}
+
+
+def _text(obj: Any, name: str, path: str | Path) -> str:
+    """Attribute ``name`` of a group or file as text: a str, or UTF-8 bytes (fixed-length
+    strings read as bytes), else ResultFileError naming the file and the attribute."""
+    where = f"{path}: attribute {name!r} of {obj.name}"
+    if name not in obj.attrs:
+        raise ResultFileError(f"{where} is missing")
+    v = obj.attrs[name]
+    if isinstance(v, np.ndarray) and v.shape == () and v.dtype.kind in "SUO":
+        v = v[()]
+    if isinstance(v, bytes | np.bytes_):
+        try:
+            return bytes(v).decode("utf-8")
+        except UnicodeDecodeError:
+            raise ResultFileError(f"{where} is not UTF-8 text") from None
+    if isinstance(v, str):
+        return v
+    raise ResultFileError(f"{where} is {type(v).__name__}, not text")
+
+
+def config_text(f: h5py.File) -> str:
+    """The resolved experiment a result file holds, as YAML text."""
+    return _text(f, "config_yaml", f.filename)
+
+
+def stored_experiment(path: str | Path, text: str) -> Any:
+    """A result file's stored experiment, validated as one: ResultFileError (exit 4) naming
+    the file when it is not, since the file is what is wrong, not the command line."""
+    from .config import parse_experiment
+    from .errors import ConfigError
+
+    try:
+        return parse_experiment(text, f"{path}:config_yaml")
+    except ConfigError as exc:
+        first = exc.problems[0] if exc.problems else str(exc)
+        raise ResultFileError(
+            f"{path}: its stored experiment does not validate ({first})"
+        ) from None
 
 
 def read_gait(path: str | Path) -> dict[str, np.ndarray]:
@@ -698,7 +823,7 @@ def write_focused(f: h5py.File, policy: Any, values: list[np.ndarray]) -> None:
 def _read_focused(f: h5py.File, path: str | Path) -> dict[str, Any]:
     offsets = _array(f, "fal/offsets", (None, 3))
     w = _array(f, "fal/advantages/joint", (None, offsets.shape[0]))
-    known = _array(f, "fal/known", (w.shape[0],))
+    known = _array(f, "fal/known", (w.shape[0],), kinds="b")
     rise = _array(f, "fal/rise_centres", (None,)) if "rise_centres" in f["fal"] else None
     base = 81 * (1 if rise is None else rise.size)
     if w.shape[0] == 0 or w.shape[0] % base:
@@ -724,8 +849,58 @@ def _read_focused(f: h5py.File, path: str | Path) -> dict[str, Any]:
             "actions": _array(f, "gait/actions", (3, 6)),
             "fixed_point": _array(f, "gait/fixed_point", (4,)),
         },
-        "config_yaml": str(f.attrs["config_yaml"]),
+        "config_yaml": config_text(f),
     }
+
+
+def _agree(path: str | Path, fal: dict[str, Any]) -> dict[str, Any]:
+    """``fal`` with its stored experiment (``experiment``), once the experiment validates and
+    agrees with the tables it describes: the partitions (increasing centres), the action
+    sets, the offsets and the number of rules. ResultFileError naming the file if not:
+    evaluate once accepted tables that export refused."""
+    exp = stored_experiment(path, fal["config_yaml"])
+    cfg = exp.fal
+    bad = f"{path}: /fal disagrees with its stored experiment:"
+    centres = np.asarray(fal["centres"])
+    if not np.all(np.diff(centres, axis=1) > 0):
+        raise ResultFileError(f"{path}: /fal/centres must increase along each input")
+    if not np.allclose(centres, np.array(cfg.centres), rtol=0, atol=1e-12):
+        raise ResultFileError(f"{bad} centres {centres.tolist()}, fal.centres {cfg.centres}")
+    for name, got, want in zip(
+        ("phi_hip", "k_hip", "phi_knee"), fal["values"], cfg.output_values(), strict=True
+    ):
+        if got.shape != want.shape or not np.allclose(got, want, rtol=0, atol=1e-12):
+            raise ResultFileError(
+                f"{bad} actions/{name} {got.tolist()}, fal.{name} {want.tolist()}"
+            )
+    rows = fal["w"][0].shape[0]
+    if fal.get("variant") == "focused":
+        if cfg.variant != "focused":
+            raise ResultFileError(f"{bad} a focused table, fal.variant {cfg.variant!r}")
+        offsets = np.array(list(itertools.product(cfg.phi_hip, cfg.k_hip, cfg.phi_knee)))
+        if fal["offsets"].shape != offsets.shape or not np.allclose(fal["offsets"], offsets):
+            raise ResultFileError(f"{bad} /fal/offsets are not Table III's joint offsets")
+        perceptive = cfg.inputs == "state_and_foothold"
+        rise = fal["rise_centres"]
+        if perceptive != (rise is not None) or (
+            rise is not None and not np.allclose(rise, cfg.rise_centres, rtol=0, atol=1e-12)
+        ):
+            raise ResultFileError(f"{bad} rise_centres, fal.inputs {cfg.inputs!r}")
+        per_step = cfg.rule_bases == "per_phase_and_step"
+        if fal["per_step"] != per_step:
+            raise ResultFileError(f"{bad} per_step, fal.rule_bases {cfg.rule_bases!r}")
+        want_rows = 81 * (len(cfg.rise_centres) if perceptive else 1)
+        want_rows *= cfg.steps_per_trial if per_step else 1
+    else:
+        if cfg.variant != "paper":
+            raise ResultFileError(f"{bad} the paper's tables, fal.variant {cfg.variant!r}")
+        blocks = {"shared": 1, "per_phase": 3, "per_phase_and_step": 3 * cfg.steps_per_trial}
+        want_rows = 81 * blocks[cfg.rule_bases]
+    if rows != want_rows:
+        raise ResultFileError(
+            f"{bad} {rows} rules, where fal.rule_bases {cfg.rule_bases!r} gives {want_rows}"
+        )
+    return {**fal, "experiment": exp}
 
 
 def read_fal(path: str | Path) -> dict[str, Any]:
@@ -733,7 +908,7 @@ def read_fal(path: str | Path) -> dict[str, Any]:
     learner's joint table, offsets and known rules)."""
     with _reading(path, need="fal") as f:
         if plain(f["fal"].attrs.get("variant", "paper")) == "focused":
-            return _read_focused(f, path)
+            return _agree(path, _read_focused(f, path))
         names = ("phi_hip", "k_hip", "phi_knee")
         values = [_array(f, f"fal/actions/{n}", (None,)) for n in names]
         w = [
@@ -742,7 +917,7 @@ def read_fal(path: str | Path) -> dict[str, Any]:
         ]
         if len({a.shape[0] for a in w}) != 1 or w[0].shape[0] % 81:
             raise ResultFileError(f"{path}: /fal/advantages tables of {[a.shape for a in w]} rows")
-        return {
+        fal = {
             "centres": _array(f, "fal/centres", (4, 3)),
             "values": values,
             "w": w,
@@ -751,8 +926,9 @@ def read_fal(path: str | Path) -> dict[str, Any]:
                 "actions": _array(f, "gait/actions", (3, 6)),
                 "fixed_point": _array(f, "gait/fixed_point", (4,)),
             },
-            "config_yaml": str(f.attrs["config_yaml"]),
+            "config_yaml": config_text(f),
         }
+        return _agree(path, fal)
 
 
 def write_fal_learning(f: h5py.File, run: Any, runs: list | None = None) -> None:

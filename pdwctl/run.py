@@ -376,6 +376,7 @@ def resumed_learning(path: Any, exp: Experiment, seeds: int) -> Any:
 
     state = results.read_learning(path)
     _check_resume(path, state, exp, seeds)
+    _check_resumed_state(path, state, exp)
     return GaitLearning(
         seed=state["seed"],
         q=state["q"],
@@ -385,6 +386,33 @@ def resumed_learning(path: Any, exp: Experiment, seeds: int) -> Any:
         success=state["success"],
         rng_state=state["rng_state"],
     )
+
+
+def _check_resumed_state(path: Any, state: dict, exp: Experiment) -> None:
+    """The learner's state in the file is what this experiment's learner holds: a Q-table of
+    its shape (a 1×24 table was stretched to 60×24) and a generator state of its kind (an
+    empty one was skipped, and the run then diverged from a real resume). ResultFileError
+    naming the file if not."""
+    from .errors import ResultFileError
+    from .learning.gait import GaitLearner
+
+    fresh = GaitLearner(exp, state["seed"])
+    want = fresh.q.q_.shape
+    if state["q"].shape != want:
+        raise ResultFileError(
+            f"{path}: /learning/q_table is {state['q'].shape[0]}×{state['q'].shape[1]}, where "
+            f"the experiment's learner holds {want[0]}×{want[1]}"
+        )
+    rng, kind = state["rng_state"], fresh.rng.bit_generator.state
+    if not isinstance(rng, dict) or rng.get("bit_generator") != kind["bit_generator"]:
+        raise ResultFileError(
+            f"{path}: /learning has no {kind['bit_generator']} generator state "
+            f"(rng_state {str(rng)[:40]}); the run cannot be continued exactly"
+        )
+    try:
+        fresh.rng.bit_generator.state = rng
+    except (TypeError, ValueError, KeyError) as exc:
+        raise ResultFileError(f"{path}: /learning's rng_state is not usable ({exc})") from None
 
 
 def _check_resume(path: Any, state: dict, exp: Experiment, seeds: int) -> None:
@@ -399,9 +427,10 @@ def _check_resume(path: Any, state: dict, exp: Experiment, seeds: int) -> None:
                 f"{state['trials_to_gait']}"
             ]
         )
-    from .config import apply_overrides, parse_experiment
+    from . import results
+    from .config import apply_overrides
 
-    before = parse_experiment(state["config_yaml"], f"{path}:config_yaml")
+    before = results.stored_experiment(path, state["config_yaml"])
     same = apply_overrides(  # the trial cap may be raised; the seed is the file's own
         before, {"learn_gait.trials": exp.learn_gait.trials, "learn_gait.seed": exp.learn_gait.seed}
     )
@@ -467,14 +496,11 @@ def target_of(path: Any) -> Any:
 def analysis_experiment(path: Any) -> Experiment:
     """The experiment a result file ran (its config_yaml): what analyze measures under."""
     from . import results
-    from .config import parse_experiment
 
     text = results.root_attrs(path).get("config_yaml")
-    if not isinstance(text, str | bytes) or not text:
+    if not isinstance(text, str) or not text:
         raise ConfigError([f"{path}: holds no experiment (config_yaml) to analyse under"])
-    return parse_experiment(
-        text.decode() if isinstance(text, bytes) else text, f"{path}:config_yaml"
-    )
+    return results.stored_experiment(path, text)
 
 
 def robustness_attrs(exp: Experiment, left: int, source: str) -> dict[str, Any]:

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import results
-from ..config import DeployConfig, Experiment, JointCalibration, parse_experiment
+from ..config import DeployConfig, Experiment, JointCalibration
 from ..errors import ImageError, ResultFileError
 from .image import Controller, Joint, encode
 
@@ -42,7 +42,7 @@ def controller_from(path: str | Path, deploy: DeployConfig | None = None) -> Con
     attrs = results.root_attrs(path)
     if "config_yaml" not in attrs:
         raise ResultFileError(f"{path}: malformed result: no config_yaml attribute")
-    exp: Experiment = parse_experiment(str(attrs["config_yaml"]), f"{path}:config_yaml")
+    exp: Experiment = results.stored_experiment(path, attrs["config_yaml"])
     has_fal = "fal" in results.groups(path)
     cal = deploy or exp.deploy
     joints = tuple(joint(j) for j in (cal.hip0, cal.hip1, cal.knee0, cal.knee1))

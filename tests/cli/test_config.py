@@ -37,7 +37,7 @@ BAD = {
     ),
     "wrong type": (
         GOOD.replace("theta1: 0.345", "theta1: fast"),
-        f":{line(GOOD, 'theta1: 0.345')}:3: initial.theta1: Input should be a valid number",
+        f":{line(GOOD, 'theta1: 0.345')}:3: initial.theta1: expected a number, not 'fast'",
     ),
     "negative mass": (
         GOOD.replace("thigh: {mass: 0.5", "thigh: {mass: -0.5"),
@@ -195,12 +195,27 @@ def test_steps_on_the_command_line_are_checked_like_the_file():
                 f"{c}: &{c} [{','.join(['*' + p] * 9)}]\n"
                 for p, c in zip("abcdefgh", "bcdefghi", strict=True)
             ),
-            "more than 50 aliases",
+            "expands to more than 100,000 nodes",
+        ),
+        (  # under the 50-alias guard: 5 levels of 9 aliases, 9⁵ = 59,049 lists of 9 each
+            "a: &a [x,x,x,x,x,x,x,x,x]\n"
+            + "".join(
+                f"{c}: &{c} [{','.join(['*' + p] * 9)}]\n"
+                for p, c in zip("abcde", "bcdef", strict=True)
+            ),
+            "expands to more than 100,000 nodes",
         ),
         ("a: &a [1, *a]\n", "alias *a refers to itself"),
+        ("a: [" + ",".join(["*x"] * 51) + "]\nx: &x 1\n", "more than 50 aliases"),
         ("a: " + "[" * 3000 + "]" * 3000 + "\n", "nested deeper than 64 levels"),
     ],
-    ids=["billion laughs", "self reference", "3000 brackets"],
+    ids=[
+        "billion laughs",
+        "bomb under the alias guard",
+        "self reference",
+        "51 aliases",
+        "3000 brackets",
+    ],
 )
 def test_yaml_that_would_expand_or_nest_without_bound_is_refused_at_once(text, message):
     """Before the guard: validate held a 1.5 KB alias file past 40 s at 1.3 GB; the other two

@@ -1,0 +1,222 @@
+"""The one checked boundary of what pdwctl reads (issue 31): result files are checked from
+their metadata before data is read, the stored experiment is validated and must agree with
+the tables it describes, and YAML is read by YAML 1.2's core schema with numbers that stay
+numbers. Each case was silently wrong data, a hang or an internal error before."""
+
+from __future__ import annotations
+
+import shutil
+
+import h5py
+import numpy as np
+import pytest
+from conftest import EXPERIMENTS
+from typer.testing import CliRunner
+
+from pdwctl import results
+from pdwctl.cli import app
+from pdwctl.config import ConfigError, apply_overrides, load_experiment, read_yaml
+from pdwctl.errors import ResultFileError
+
+PAPER = str(EXPERIMENTS / "paper-flat.yaml")
+
+
+def run(*args: str):
+    return CliRunner().invoke(app, list(args))
+
+
+@pytest.fixture(scope="module")
+def gait(tmp_path_factory):
+    out = tmp_path_factory.mktemp("g") / "g.h5"
+    assert run("find-gait", PAPER, "-o", str(out)).exit_code == 0
+    return out
+
+
+@pytest.fixture(scope="module")
+def partial(tmp_path_factory):
+    """An unfinished learn-gait file (3 trials, no gait): what --resume continues."""
+    out = tmp_path_factory.mktemp("p") / "part.h5"
+    res = run("learn-gait", PAPER, "--set", "learn_gait.trials=3", "-o", str(out))
+    assert res.exit_code == 3 and out.exists(), res.output
+    return out
+
+
+def crafted(src, tmp_path, change):
+    p = tmp_path / "crafted.h5"
+    shutil.copy(src, p)
+    with h5py.File(p, "r+") as f:
+        change(f)
+    return p
+
+
+TREE = {
+    "a soft-link loop": lambda f: f.create_group("loop").__setitem__(
+        "self", h5py.SoftLink("/loop/self")
+    ),
+    "an external link": lambda f: f.__setitem__("ext", h5py.ExternalLink("/etc/passwd", "/x")),
+    "a hard link to a group twice": lambda f: f.__setitem__("again", f["gait"]),
+    "a reference attribute": lambda f: f["gait"].attrs.__setitem__("ref", f["gait"].ref),
+    "an empty attribute": lambda f: f["gait"].attrs.__setitem__("void", h5py.Empty("f8")),
+}
+
+
+@pytest.mark.parametrize("case", list(TREE))
+def test_links_references_and_empty_attributes_are_refused_at_open(gait, tmp_path, case):
+    p = crafted(gait, tmp_path, TREE[case])
+    with pytest.raises(ResultFileError, match=str(p)):
+        results.read_gait(p)
+    res = run("show", str(p))
+    assert res.exit_code == 4 and "Traceback" not in res.output, res.output
+    assert len(res.stderr.strip().splitlines()) == 1
+
+
+def test_a_huge_declared_dataset_is_refused_from_its_metadata(partial, tmp_path):
+    """A (10⁸, 4) dataset in a small file: refused before a reader allocates 3.2 GB."""
+
+    def grow(f):
+        del f["learning/q_table"]
+        f["learning"].create_dataset("q_table", shape=(10**8, 4), dtype="f8", chunks=(1024, 4))
+
+    p = crafted(partial, tmp_path, grow)
+    assert p.stat().st_size < 1_000_000
+    with pytest.raises(ResultFileError, match="more than 10,000,000 values"):
+        results.read_learning(p)
+
+
+@pytest.mark.parametrize(
+    ("data", "says"),
+    [
+        (np.ones((3, 6), dtype=bool), "expected real numbers"),
+        (np.ones((3, 6), dtype=complex), "expected real numbers"),
+        (np.array([[b"1"] * 6] * 3), "expected real numbers"),
+    ],
+    ids=["bool", "complex", "text"],
+)
+def test_gait_actions_must_be_real_numbers(gait, tmp_path, data, says):
+    def swap(f):
+        del f["gait/actions"]
+        f["gait"].create_dataset("actions", data=data)
+
+    with pytest.raises(ResultFileError, match=says):
+        results.read_gait(crafted(gait, tmp_path, swap))
+
+
+def test_fixed_length_bytes_config_reads_as_text(gait, tmp_path):
+    """`show --config` wrote Python's b'…' when config_yaml was stored as fixed-length bytes."""
+
+    def to_bytes(f):
+        text = f.attrs["config_yaml"]
+        f.attrs["config_yaml"] = np.bytes_(text.encode("utf-8"))
+
+    p = crafted(gait, tmp_path, to_bytes)
+    res = run("show", str(p), "--config", "-")
+    assert res.exit_code == 0, res.output
+    assert "b'" not in res.stdout and "robot:" in res.stdout
+    assert (
+        load_experiment(PAPER).robot
+        == results.stored_experiment(p, results.root_attrs(p)["config_yaml"]).robot
+    )
+
+
+def test_a_stored_experiment_that_does_not_validate_names_the_file(gait, tmp_path):
+    def spoil(f):
+        f.attrs["config_yaml"] = f.attrs["config_yaml"].replace("gravity: 9.81", "gravity: -1")
+
+    p = crafted(gait, tmp_path, spoil)
+    res = run("export", str(p), "-o", str(tmp_path / "x.pdwc"))
+    assert res.exit_code == 4, res.output
+    assert str(p) in res.stderr and "stored experiment" in res.stderr
+
+
+@pytest.fixture(scope="module")
+def policy(tmp_path_factory, gait):
+    out = tmp_path_factory.mktemp("f") / "fal.h5"
+    res = run(
+        "train-fal", "paper-uneven", "--gait", str(gait), "-o", str(out),
+        "--set", "fal.trials=2", "--set", "fal.steps_per_trial=3",
+    )  # fmt: skip
+    assert res.exit_code == 0, res.output
+    return out
+
+
+def _reverse_centres(f):
+    c = f["fal/centres"][()]
+    f["fal/centres"][...] = c[:, ::-1]
+
+
+def _double_tables(f):
+    for name in ("phi_hip", "k_hip", "phi_knee"):
+        w = f[f"fal/advantages/{name}"][()]
+        del f[f"fal/advantages/{name}"]
+        f["fal/advantages"].create_dataset(name, data=np.vstack([w, w]))
+
+
+@pytest.mark.parametrize(
+    ("change", "says"),
+    [(_reverse_centres, "must increase"), (_double_tables, "162 rules")],
+    ids=["reversed centres", "162-row tables"],
+)
+def test_evaluate_refuses_a_policy_that_export_refuses(policy, tmp_path, change, says):
+    p = crafted(policy, tmp_path, change)
+    res = run("evaluate", "paper-uneven", "--policy", str(p), "--terrains", "1")
+    assert res.exit_code == 4 and says in res.stderr, res.output
+    assert run("export", str(p), "-o", str(tmp_path / "x.pdwc")).exit_code != 0
+
+
+@pytest.mark.parametrize(
+    ("change", "says"),
+    [
+        (
+            lambda f: (
+                f["learning"].__delitem__("q_table"),
+                f["learning"].create_dataset("q_table", data=np.zeros((1, 24))),
+            ),
+            "q_table is 1×24",
+        ),
+        (lambda f: f["learning"].attrs.__setitem__("rng_state", "{}"), "generator state"),
+        (lambda f: f["learning"].attrs.__setitem__("rng_state", "null"), "generator state"),
+    ],
+    ids=["1×24 table", "rng_state {}", "rng_state null"],
+)
+def test_resume_refuses_a_state_it_cannot_continue_exactly(partial, tmp_path, change, says):
+    p = crafted(partial, tmp_path, change)
+    res = run("learn-gait", PAPER, "--resume", str(p), "--set", "learn_gait.trials=6",
+              "-o", str(tmp_path / "r.h5"))  # fmt: skip
+    assert res.exit_code == 4 and says in res.stderr, res.output
+
+
+def test_resume_refuses_a_seed_given_by_set_as_by_seed(partial, tmp_path):
+    out = str(tmp_path / "r.h5")
+    base = ["learn-gait", PAPER, "--resume", str(partial), "-o", out]
+    by_set = run(*base, "--set", "learn_gait.seed=3", "--set", "learn_gait.trials=6")
+    by_seed = run(*base, "--seed", "3", "--set", "learn_gait.trials=6")
+    for res in (by_set, by_seed):
+        assert res.exit_code == 1 and "continues seed 0" in res.stderr, res.output
+    assert not (tmp_path / "r.h5").exists()
+
+
+def test_a_set_given_twice_is_refused():
+    res = run("validate", PAPER, "--set", "robot.gravity=9.8", "--set", "robot.gravity=9.7")
+    assert res.exit_code == 1 and "set twice" in res.stderr
+
+
+@pytest.mark.parametrize("word", ["on", "yes", "y", "off", "no"])
+def test_yaml_1_1_booleans_are_text_and_no_number(word):
+    data, _ = read_yaml(f"a: {word}\n", "x.yaml")
+    assert data == {"a": word}
+    with pytest.raises(ConfigError, match="expected a number"):
+        apply_overrides(load_experiment(PAPER), {"robot.gravity": data["a"]})
+
+
+@pytest.mark.parametrize(
+    ("text", "value"),
+    [("012", 12), ("1e3", 1000.0), ("1_000", "1_000"), ("1:30", "1:30"), ("0x1F", 31)],
+)
+def test_numbers_are_read_by_the_core_schema(text, value):
+    assert read_yaml(f"a: {text}\n", "x.yaml")[0]["a"] == value
+
+
+@pytest.mark.parametrize("value", ["9.81", True, "1e1"])
+def test_text_and_booleans_are_not_coerced_to_numbers(value):
+    with pytest.raises(ConfigError, match="expected a number"):
+        apply_overrides(load_experiment(PAPER), {"robot.gravity": value})
