@@ -144,7 +144,9 @@ EXIT_CODES: dict[int, str] = {
     NotAchievedError.exit_code: "ran, but did not succeed: no gait near the start (find-gait), "
     "or none learned within the trials (learn-gait)",
     ResultFileError.exit_code: "a result file that is missing, not a pdwctl result, of another "
-    "format version, or without what the command needs (plot: nothing to draw)",
+    "format version, damaged, holding what no result holds (links, references, a wrong shape "
+    "or dtype), whose stored experiment does not validate or disagrees with its tables, or "
+    "without what the command needs (plot: nothing to draw)",
     MissingExtraError.exit_code: "an optional dependency is not installed (the message says "
     "which extra)",
     ImageError.exit_code: "not a valid controller image, or a policy the image cannot hold",

@@ -353,6 +353,21 @@ def open_result(path: str | Path, need: str | None = None) -> h5py.File:
         f = h5py.File(p, "r")
     except OSError as exc:  # HDF5's messages can run over several lines: one line here
         raise ResultFileError(f"{p}: not an HDF5 file ({' '.join(str(exc).split())})") from None
+    except Exception as exc:  # damaged superblock or metadata: h5py raises what it meets
+        raise ResultFileError(f"{p}: damaged HDF5 file ({_one_line(exc)})") from None
+    try:
+        return _checked(f, p, need)
+    except ResultFileError:
+        f.close()
+        raise
+    except (OSError, RuntimeError, KeyError, ValueError, TypeError) as exc:
+        f.close()
+        raise ResultFileError(f"{p}: damaged result file ({_one_line(exc)})") from None
+
+
+def _checked(f: h5py.File, p: Path, need: str | None) -> h5py.File:
+    """``open_result``'s checks of an open file: a pdwctl result of this format version,
+    whose tree holds nothing a reader must not follow, with ``need``."""
     if "format_version" not in f.attrs:
         f.close()
         raise ResultFileError(f"{p}: not a pdwctl result (no format_version attribute)")
@@ -438,8 +453,15 @@ def _reading(path: str | Path, need: str | None = None) -> Iterator[h5py.File]:
     except KeyError as exc:
         what = exc.args[0] if exc.args else exc
         raise ResultFileError(f"{path}: malformed result: {what}") from None
+    except (OSError, RuntimeError, ValueError, TypeError) as exc:  # damaged bytes, in HDF5
+        raise ResultFileError(f"{path}: damaged result file ({_one_line(exc)})") from None
     finally:
         f.close()
+
+
+def _one_line(exc: BaseException) -> str:
+    text = " ".join(str(exc).split())
+    return text if len(text) <= 160 else text[:157] + "..."
 
 
 def groups(path: str | Path) -> frozenset[str]:
@@ -607,7 +629,7 @@ def write_learning(f: h5py.File, learning: Any) -> None:
 
 def read_learning(path: str | Path) -> dict[str, Any]:
     """What ``--resume`` needs from a learn-gait file."""
-    with open_result(path, need="learning") as f:
+    with _reading(path, need="learning") as f:
         g = f["learning"]
         returns = _array(f, "learning/return", (None,))
         n = returns.shape[0]
@@ -772,7 +794,7 @@ def stored_experiment(path: str | Path, text: str) -> Any:
 
 def read_gait(path: str | Path) -> dict[str, np.ndarray]:
     """A result file's ``/gait``: state (3, 4), actions (3, 6) and fixed point (4,), checked."""
-    with open_result(path, need="gait") as f:
+    with _reading(path, need="gait") as f:
         return {
             "state": _array(f, "gait/state", (3, 4)),
             "actions": _array(f, "gait/actions", (3, 6)),
