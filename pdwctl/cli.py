@@ -418,11 +418,7 @@ def learn_gait(
 
     _as_json[0] = as_json
     exp = _overridden(experiment, {"learn_gait.seed": seed}, set_)
-    set_seed = any(s.partition("=")[0].strip() == "learn_gait.seed" for s in set_ or [])
-    asked = f"--seed {seed}" if seed is not None else None
-    if asked is None and set_seed:
-        asked = f"--set learn_gait.seed={exp.learn_gait.seed}"
-    previous, exp = _resumed(resume, exp, seeds, asked and exp.learn_gait.seed, asked)
+    previous, exp = _resumed(resume, exp, seeds, *_asked_seed(exp, seed, set_))
     _check_seeds(exp.learn_gait.seed, seeds)
     out = _output(exp, "learn-gait", output, exp.learn_gait.seed)  # after --resume's file
     one = partial(learn, exp, resume=previous)
@@ -455,6 +451,18 @@ def _selected(
             f"{m['validation_walked']:.0f}/{exp.analyze.bound_floors} validation floors"
         )
     return best, runs, gaits
+
+
+def _asked_seed(
+    exp: config.Experiment, seed: int | None, sets: list[str] | None
+) -> tuple[int | None, str | None]:
+    """The learn-gait seed the command line asked for, by --seed or --set learn_gait.seed
+    (None: neither), and the option that asked."""
+    if seed is not None:
+        return seed, f"--seed {seed}"
+    if any(s.partition("=")[0].strip() == "learn_gait.seed" for s in sets or []):
+        return exp.learn_gait.seed, f"--set learn_gait.seed={exp.learn_gait.seed}"
+    return None, None
 
 
 def _resumed(
@@ -996,7 +1004,10 @@ def emulate(
         Path | None, typer.Option(help="The robot TELEMETRY walks (default: paper-flat).")
     ] = None,
     speed: Annotated[
-        float, typer.Option(min=0.01, help="TELEMETRY's device time per wall-clock second.")
+        float,
+        typer.Option(
+            min=0.01, max=1000.0, help="TELEMETRY's device time per wall-clock second (≤ 1000)."
+        ),
     ] = 1.0,
     firmware: Annotated[
         bool,
@@ -1113,8 +1124,8 @@ def sweep(
     check_folder(out)
     executor, client = make_executor(workers, scheduler)
     try:
-        with _sweep_progress(len(runs_of(spec))) as (on_done, counts):
-            run_sweep(sweep_file, out, executor, on_done)
+        with _sweep_progress(len(runs_of(spec)), f"sweep {spec.name}") as (on_done, counts):
+            run_sweep(sweep_file, out, executor, on_done, counts["announce"])
     finally:
         executor.shutdown()
         if client is not None:
@@ -1123,10 +1134,13 @@ def sweep(
 
 
 @contextmanager
-def _sweep_progress(total: int) -> Iterator[tuple[Callable[[Any], None], dict[str, int]]]:
+def _sweep_progress(total: int, name: str) -> Iterator[tuple[Callable[[Any], None], dict]]:
     """A bar over the runs, a line for each run that failed or was interrupted, and the
-    counts of every outcome."""
-    counts = {"done": 0, "skipped": 0, "failed": 0, "interrupted": 0, "replaced": 0}
+    counts of every outcome; ``counts["announce"]`` says the run count once the runs have
+    validated, before the first starts."""
+    counts: dict[str, Any] = {"done": 0, "skipped": 0, "failed": 0, "interrupted": 0}
+    counts["replaced"] = 0
+    counts["announce"] = lambda n: log.info(f"{name}: {n} runs")
     with _bar(total, "runs") as (bar, task):
 
         def on_done(o: Any) -> None:

@@ -381,7 +381,9 @@ class ActionSetConfig(Strict):
 
 class EnergyBins(Strict):
     width: float = Field(0.05, gt=0.0, description="Bin width of K = ½ m |v_com|², J.")
-    count: int = Field(20, ge=1, description="Number of bins; the top one is open.")
+    count: int = Field(
+        20, ge=1, le=10_000, description="Number of bins (at most 10,000); the top one is open."
+    )
 
 
 class FixedPointConfig(Strict):
@@ -419,7 +421,9 @@ class LearnGaitConfig(Strict):
     )
     steps_per_trial: int = Field(40, ge=2, description="Step cap of one trial.")
     fixed_point: FixedPointConfig = Field(FixedPointConfig(), description="Gait detection.")
-    episode_steps: int = Field(15, ge=1, description="Steps of the greedy episode kept.")
+    episode_steps: int = Field(
+        15, ge=1, le=100_000, description="Steps of the greedy episode kept (at most 100,000)."
+    )
     seed: int = Field(0, ge=0, le=MAX_SEED, description="Seed of the exploration.")
     select: Literal["first", "robust"] = Field(
         "first",
@@ -587,7 +591,9 @@ class EvaluateConfig(Strict):
     """Monte Carlo evaluation on held-out floors (seeds disjoint from training)."""
 
     terrains: int = Field(200, ge=1, le=10**6, description="Floors per floor range.")
-    steps: int = Field(20, ge=1, description="Steps that count as success.")
+    steps: int = Field(
+        20, ge=1, le=100_000, description="Steps that count as success (at most 100,000)."
+    )
     ranges: list[tuple[Literal["flat", "steps", "uniform"], float, float]] = Field(
         [
             ("flat", 0.0, 0.0),
@@ -1060,13 +1066,29 @@ def load_experiment(path: str | Path) -> Experiment:
 
 
 def read_text(path: Path, what: str) -> str:
-    """A config file's UTF-8 text; ConfigError ``<path>: cannot read <what>: <why>``."""
+    """A config file's UTF-8 text; ConfigError ``<path>: cannot read <what>: <why>``. Only
+    a regular file of at most MAX_TEXT bytes is read (a FIFO would block, /dev/zero never
+    ends)."""
+    import os
+    import stat
+
     try:
-        return Path(path).read_text(encoding="utf-8")
+        mode = os.stat(path).st_mode
+        if stat.S_ISDIR(mode):
+            raise ConfigError([f"{path}: cannot read {what}: is a folder"])
+        if not stat.S_ISREG(mode):
+            raise ConfigError([f"{path}: cannot read {what}: not a regular file"])
+        with open(path, "rb") as fh:
+            data = fh.read(MAX_TEXT + 1)
+        if len(data) > MAX_TEXT:
+            raise ConfigError([f"{path}: cannot read {what}: larger than {MAX_TEXT:,} bytes"])
+        return data.decode("utf-8")
     except FileNotFoundError:
         raise ConfigError([f"{path}: cannot read {what}: no such file"]) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError([f"{path}: cannot read {what}: {exc}"]) from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError([f"{path}: cannot read {what}: not UTF-8 text ({exc.reason})"]) from None
+    except OSError as exc:
+        raise ConfigError([f"{path}: cannot read {what}: {exc.strerror or exc}"]) from None
 
 
 def apply_overrides(

@@ -125,8 +125,9 @@ def check_name(path: Path, option: str = "-o") -> None:
 def check_writable(path: Path, option: str = "-o") -> None:
     """OutputPathError unless a result can be written at ``path``: a name pdwctl can write
     (``check_name``), not a folder, nothing there or a regular file (a device node, FIFO or
-    socket is never replaced), and its folder exists or can be made and takes a file (tried,
-    then removed). ``option`` names the command-line option in the message."""
+    socket is never replaced), and its folder, or the nearest folder above it that exists,
+    takes a file (tried, then removed). Nothing is made: a command refused later leaves no
+    empty folder behind. ``option`` names the command-line option in the message."""
     from .errors import OutputPathError
 
     p = Path(path)
@@ -145,7 +146,7 @@ def check_writable(path: Path, option: str = "-o") -> None:
         raise OutputPathError(
             f"{p}: is {_kind(mode)}, not a regular file; {option} replaces only regular files"
         )
-    _probe(p.parent, p)
+    _probe(p.parent, p, make=False)  # a folder is made when the result is written
 
 
 def _kind(mode: int) -> str:

@@ -349,6 +349,8 @@ def open_result(path: str | Path, need: str | None = None) -> h5py.File:
         raise ResultFileError(f"{p}: no such result file")
     if p.is_dir():
         raise ResultFileError(f"{p}: is a folder, not a result file")
+    if not p.is_file():  # h5py would block on a FIFO until a writer came
+        raise ResultFileError(f"{p}: not a regular file (a device, FIFO or socket)")
     try:
         f = h5py.File(p, "r")
     except OSError as exc:  # HDF5's messages can run over several lines: one line here

@@ -346,8 +346,10 @@ def run_sweep(
     outdir: Path,
     executor: Executor,
     on_done: Callable[[Outcome], None] | None = None,
+    on_start: Callable[[int], None] | None = None,
 ) -> list[Outcome]:
-    """Every run not already complete in ``outdir``, then the summary HDF5 and CSV."""
+    """Every run not already complete in ``outdir``, then the summary HDF5 and CSV;
+    ``on_start`` is told the run count once every run's experiment has validated."""
     sweep = load_sweep(sweep_path)
     base = sweep_path.parent
     if not (base / sweep.experiment).is_file():
@@ -368,6 +370,8 @@ def run_sweep(
     resolved = checked_experiments(sweep_path, sweep, exp)
     base_yaml = exp.to_yaml()
     runs = runs_of(sweep)
+    if on_start is not None:
+        on_start(len(runs))
     (outdir / "runs").mkdir(parents=True, exist_ok=True)
     local = isinstance(executor, ProcessPoolExecutor)  # workers on this machine's disk
     outcomes: dict[int, Outcome] = {}

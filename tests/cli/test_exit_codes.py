@@ -628,3 +628,29 @@ def test_an_output_pdwctl_cannot_write_whole_is_refused_before_the_work(tmp_path
     assert len(result.stderr.strip().splitlines()) == 1
     if case == "a character device":
         assert os.path.exists("/dev/null") and not os.path.isfile("/dev/null")
+
+
+def test_a_refused_command_leaves_no_folder_behind(tmp_path, gait_file):
+    """The output check probes the nearest existing folder and makes none: export, refused
+    for its --c-header after -o was checked, once left the empty folders of its -o."""
+    folder = tmp_path / "a-folder"
+    folder.mkdir()
+    out = tmp_path / "new" / "deeper" / "x.pdwc"
+    result = run("export", str(gait_file), "-o", str(out), "--c-header", str(folder))
+    assert result.exit_code == 1 and "--c-header" in result.stderr, result.output
+    assert not (tmp_path / "new").exists()
+
+
+def test_a_result_is_still_written_into_folders_it_makes(tmp_path):
+    out = tmp_path / "new" / "deeper" / "walk.h5"
+    assert run("simulate", PAPER, "-o", str(out)).exit_code == 0 and out.is_file()
+
+
+@pytest.mark.parametrize("what", ["/dev/zero", "fifo"])
+def test_an_experiment_that_is_no_regular_file_is_one_line_not_a_hang(tmp_path, what):
+    """validate /dev/zero ate memory; a FIFO blocked for ever (show and --gait too)."""
+    path = what if what.startswith("/") else _fifo(tmp_path)
+    result = run("validate", path)
+    assert result.exit_code == 1 and "not a regular file" in result.stderr, result.output
+    result = run("show", path)
+    assert result.exit_code == 4 and "not a regular file" in result.stderr, result.output
