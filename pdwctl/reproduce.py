@@ -350,7 +350,7 @@ def _fresh_section(paper: list[Path], steps_1cm: list[Path], bounds: dict) -> st
             for k in ("greedy", "depth_first", "without_foresight")
         )
         lines.append(
-            f"| {floor[0]} {range_label(range_name(*floor))} ({n} floors) | {trained} | "
+            f"| {range_label(range_name(*floor))} ({n} floors) | {trained} | "
             + ", ".join(f"{r:.0%}" for r in fal)
             + f" | {np.mean(open_loop):.0%} | {beat}/{len(fal)} | "
             f"{greedy} / {dfs} | {blind} |"
@@ -383,7 +383,7 @@ def _bounds_section(bounds: dict, fixed: list[Path], size: dict) -> str:
             f"{sum(b[k] for b in rows)}/{len(rows)}"
             for k in ("greedy", "depth_first", "per_output", "without_foresight")
         ]
-        lines.append(f"| {r[0]} {range_label(name)} | " + " | ".join(cells) + " |")
+        lines.append(f"| {range_label(name)} | " + " | ".join(cells) + " |")
     lines += ["", "## The paper's claim on one fixed floor (`fal.floors: fixed`)", ""]
     if not fixed:
         lines.append("No held-out floor that the depth-first search walks: nothing to train on.")
