@@ -542,10 +542,38 @@ def read_trajectory(path: str | Path, data: bool = True) -> dict[str, Any]:
         g = f["trajectory"]
         out: dict[str, Any] = {"attrs": dict(g.attrs), "config_yaml": config_text(f)}
         if data:
-            for k in ("t", "q", "qd", "phase", "stance_leg", "foothold"):
-                out[k] = g[k][()]
-            out["footholds"] = g["footholds"][()] if "footholds" in g else np.zeros(2)
+            n = _samples(f, path)
+            for k, cols in (("t", ()), ("q", (6,)), ("qd", (6,)), ("phase", ()),
+                            ("stance_leg", ()), ("foothold", (2,))):  # fmt: skip
+                out[k] = _array(
+                    f, f"trajectory/{k}", (n, *cols), limit=n * (cols[0] if cols else 1)
+                )
+            out["footholds"] = (
+                _array(f, "trajectory/footholds", (None,)) if "footholds" in g else np.zeros(2)
+            )
         return out
+
+
+def _samples(f: h5py.File, path: str | Path) -> int:
+    """The samples of a file's /trajectory, from its metadata, within what its stored
+    experiment can record (steps × step time limit × record rate, as the experiment's own
+    check bounds it, for the longest walk any command records): a small file that declares
+    10⁸ samples is refused unread."""
+    t = f.get("trajectory/t")
+    if not isinstance(t, h5py.Dataset) or t.shape is None or len(t.shape) != 1:
+        raise ResultFileError(f"{path}: /trajectory/t is missing or not one column")
+    exp = stored_experiment(path, config_text(f))
+    steps = max(
+        exp.simulation.steps, exp.learn_gait.episode_steps, exp.fal.steps_per_trial,
+        exp.evaluate.steps,
+    )  # fmt: skip
+    most = int(steps * exp.failure.step_time_limit * exp.simulation.record_rate * 1.01) + 1000
+    if t.shape[0] > most:
+        raise ResultFileError(
+            f"{path}: /trajectory declares {t.shape[0]:,} samples; its experiment records "
+            f"at most {most:,}"
+        )
+    return int(t.shape[0])
 
 
 def read_telemetry(path: str | Path) -> dict[str, Any]:
@@ -725,6 +753,7 @@ def _array(
     shape: tuple[int | None, ...],
     finite: bool = True,
     kinds: str = NUMBERS,
+    limit: int = MAX_READ,
 ) -> Any:
     """Dataset ``name`` of an open result, checked: present, of ``shape`` (None: any length)
     and of a dtype kind in ``kinds`` (real numbers unless told: no bool, text or complex),
@@ -742,8 +771,8 @@ def _array(
     ):
         want = "×".join("N" if n is None else str(n) for n in shape) or "a scalar"
         raise ResultFileError(f"{where} has shape {got}, expected {want}")
-    if int(np.prod(got, dtype=object)) > MAX_READ:
-        raise ResultFileError(f"{where} declares {got}: more than {MAX_READ:,} values")
+    if int(np.prod(got, dtype=object)) > limit:
+        raise ResultFileError(f"{where} declares {got}: more than {limit:,} values")
     if obj.dtype.kind not in kinds:
         raise ResultFileError(f"{where} holds {obj.dtype} values, expected {_KIND_NAMES[kinds]}")
     data = obj[()]

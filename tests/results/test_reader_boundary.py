@@ -220,3 +220,22 @@ def test_numbers_are_read_by_the_core_schema(text, value):
 def test_text_and_booleans_are_not_coerced_to_numbers(value):
     with pytest.raises(ConfigError, match="expected a number"):
         apply_overrides(load_experiment(PAPER), {"robot.gravity": value})
+
+
+def test_a_trajectory_longer_than_its_experiment_records_is_refused_unread(tmp_path):
+    walk = tmp_path / "w.h5"
+    assert run("simulate", PAPER, "-o", str(walk)).exit_code == 0
+    assert results.read_trajectory(walk)["q"].shape[1] == 6
+
+    def grow(f):
+        for name, cols in (("t", ()), ("q", (6,))):
+            del f[f"trajectory/{name}"]
+            f["trajectory"].create_dataset(
+                name, shape=(10**8, *cols), dtype="f8", chunks=(4096, *cols)
+            )
+
+    p = crafted(walk, tmp_path, grow)
+    with pytest.raises(ResultFileError, match="declares 100,000,000 samples"):
+        results.read_trajectory(p)
+    res = run("animate", str(p), "-o", str(tmp_path / "a.gif"))
+    assert res.exit_code == 4, res.output
