@@ -55,11 +55,15 @@ def terminate_as_interrupt() -> None:
     if threading.current_thread() is not threading.main_thread():
         return
     for sig in STOP_SIGNALS:
-        if sig == signal.SIGINT:
-            continue
-        if signal.getsignal(sig) == signal.SIG_IGN:
-            continue
-        signal.signal(sig, _raise_interrupt)
+        if sig != signal.SIGINT and _ours(sig):
+            signal.signal(sig, _raise_interrupt)
+
+
+def _ours(sig: int) -> bool:
+    """Whether pdwctl handles ``sig``: always SIGINT and SIGTERM; SIGHUP unless the process
+    was started with it ignored (nohup), which is a request to outlive the terminal."""
+    sighup = getattr(signal, "SIGHUP", None)
+    return not (sig == sighup and signal.getsignal(sig) == signal.SIG_IGN)
 
 
 @contextmanager
@@ -84,8 +88,7 @@ def graceful_interrupt(
             sys.stderr.write(f"\npdwctl{name}: {what}\n")
             sys.stderr.flush()
 
-    handled = [s for s in STOP_SIGNALS if signal.getsignal(s) != signal.SIG_IGN]
-    previous = {s: signal.signal(s, handler) for s in handled}
+    previous = {s: signal.signal(s, handler) for s in STOP_SIGNALS if _ours(s)}
     try:
         yield stop
     finally:
