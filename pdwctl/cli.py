@@ -921,15 +921,30 @@ def _image_or_export(path: Path) -> bytes:
     """The bytes of an image file, or the image exported from a result file."""
     from . import config
     from .deploy.export import export_image
-    from .deploy.image import MAGIC
+    from .deploy.image import MAGIC, decode
+    from .errors import ImageError
 
     if not path.exists():
         raise config.ConfigError([f"{path}: no such file"])
     if path.is_dir():
         raise config.ConfigError([f"{path}: is a folder; give an image (.pdwc) or a result file"])
+    if not path.is_file():
+        raise config.ConfigError([f"{path}: not a regular file; give an image or a result file"])
     with path.open("rb") as fh:
-        is_image = fh.read(len(MAGIC)) == MAGIC
-    return path.read_bytes() if is_image else export_image(path)[0]
+        head = fh.read(8)
+    if head[: len(MAGIC)] == MAGIC:
+        data = path.read_bytes()
+        try:
+            decode(data)
+        except ImageError as exc:  # the image's own fault, named by its file
+            raise ImageError(f"{path}: {exc}") from None
+        return data
+    if head != b"\x89HDF\r\n\x1a\n":
+        raise ImageError(
+            f"{path}: not a controller image (no PDWC magic)"
+            + ("" if path.suffix == ".pdwc" else " and not a result file (no HDF5 signature)")
+        )
+    return export_image(path)[0]
 
 
 def _flash_bytes(

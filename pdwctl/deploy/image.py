@@ -185,8 +185,12 @@ class Decoded:
 
 def decode(image: bytes) -> Decoded:
     """Parse and check an image; ImageError says what is wrong."""
-    if len(image) < HEADER_SIZE + 4 or image[:4] != MAGIC:
+    if image[:4] != MAGIC:
         raise ImageError("not a pdwctl controller image (no PDWC magic)")
+    if len(image) < HEADER_SIZE + 4:
+        raise ImageError(
+            f"truncated: {len(image)} bytes, where an image has at least {HEADER_SIZE + 4}"
+        )
     major, minor, hsize, size, gen, created = struct.unpack_from("<BBHIII", image, 4)
     if major != FORMAT_MAJOR:
         raise ImageError(f"image format {major}.{minor}; this pdwctl writes {FORMAT_MAJOR}.x")

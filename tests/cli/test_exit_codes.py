@@ -654,3 +654,23 @@ def test_an_experiment_that_is_no_regular_file_is_one_line_not_a_hang(tmp_path, 
     assert result.exit_code == 1 and "not a regular file" in result.stderr, result.output
     result = run("show", path)
     assert result.exit_code == 4 and "not a regular file" in result.stderr, result.output
+
+
+@pytest.mark.parametrize(
+    ("content", "says"),
+    [
+        (b"", "empty.pdwc: not a controller image (no PDWC magic)"),
+        (b"XXXXgarbage", "empty.pdwc: not a controller image (no PDWC magic)"),
+        (b"PDWC\x01\x00", "empty.pdwc: truncated: 6 bytes"),
+    ],
+    ids=["empty", "bad magic", "truncated"],
+)
+def test_a_broken_image_is_an_image_error_naming_its_file(tmp_path, content, says):
+    """An empty or bad-magic .pdwc was reported as "not an HDF5 file" (exit 4), and image
+    errors named no file."""
+    path = tmp_path / "empty.pdwc"
+    path.write_bytes(content)
+    result = run("flash", str(path), "--port", str(tmp_path / "tty"), "--dry-run")
+    assert result.exit_code == 6, result.output
+    assert result.stderr.strip().endswith(says.split(": ", 1)[1]) or says in result.stderr
+    assert str(path) in result.stderr and "HDF5" not in result.stderr
