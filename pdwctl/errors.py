@@ -129,6 +129,12 @@ class PortError(LinkError):
     exit_code = 14
 
 
+class ProtocolError(LinkError):
+    """A reply outside docs/protocol.md: shorter than its command's, or malformed."""
+
+    exit_code = 17
+
+
 class NoTelemetryError(LinkError):
     """The device acknowledged TELEMETRY but sent no frame."""
 
@@ -162,6 +168,8 @@ EXIT_CODES: dict[int, str] = {
     DeviceRefusedError.exit_code: "the device refused a request",
     PortError.exit_code: "the port cannot be opened (no such device, a dangling link, permissions)",
     NoTelemetryError.exit_code: "monitor: the device sent no telemetry frame",
+    ProtocolError.exit_code: "the device answered outside docs/protocol.md (a reply shorter "
+    "than its command's); the message says what may have taken effect",
     SchedulerError.exit_code: "sweep or reproduce --scheduler: not an address, or no Dask "
     "scheduler answers there",
     INTERNAL: "an internal error (a bug in pdwctl): one line; rerun with -v for the traceback",

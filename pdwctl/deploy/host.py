@@ -14,6 +14,7 @@ from ..errors import (
     NoAnswerError,
     NoTelemetryError,
     PortError,
+    ProtocolError,
     VerifyMismatchError,
     VersionRefusedError,
 )
@@ -49,8 +50,28 @@ class Host:
         self.reader = fr.FrameReader()
         self.resends = 0
 
-    def request(self, cmd: int, payload: bytes = b"", timeout: float | None = None) -> bytes:
-        """Send a request and return the reply's payload after the status byte."""
+    def request(
+        self,
+        cmd: int,
+        payload: bytes = b"",
+        timeout: float | None = None,
+        expect: int | None = None,
+        done: str = "",
+    ) -> bytes:
+        """Send a request and return the reply's payload after the status byte: of exactly
+        ``expect`` bytes when given (docs/protocol.md's length for the command), else
+        ProtocolError, whose message adds ``done``, what the request may have done."""
+        out = self._request(cmd, payload, timeout)
+        if expect is not None and len(out) != expect:
+            raise ProtocolError(
+                f"the device's {fr.NAMES.get(cmd, cmd)} reply has {len(out)} bytes after its "
+                f"status, docs/protocol.md's has {expect}"
+                + (f"; {done}" if done else "")
+                + ": is it a pdwctl controller of this protocol?"
+            )
+        return out
+
+    def _request(self, cmd: int, payload: bytes, timeout: float | None) -> bytes:
         self.seq = (self.seq + 1) & 0xFF
         frame = fr.encode_frame(cmd, self.seq, payload)
         wait = self.timeout if timeout is None else timeout
@@ -145,14 +166,14 @@ class Host:
 
     def read_slot(self, slot: int) -> bytes:
         """The image in a slot, as long as its header says (READ, 120 bytes at a time)."""
-        header = self.request(fr.READ, struct.pack("<BIB", slot, 0, 32))
+        header = self.request(fr.READ, struct.pack("<BIB", slot, 0, 32), expect=32)
         (size,) = struct.unpack_from("<I", header, 8)
         if header[:4] != b"PDWC" or not 32 <= size <= FLASH_BYTES:
             raise DeviceRefusedError(f"slot {slot} holds no image (its header is not PDWC's)")
         data = header
         while len(data) < size:
             n = min(READ_CHUNK, size - len(data))
-            data += self.request(fr.READ, struct.pack("<BIB", slot, len(data), n))
+            data += self.request(fr.READ, struct.pack("<BIB", slot, len(data), n), expect=n)
         return data
 
     def active_image(self) -> bytes | None:
@@ -184,12 +205,14 @@ class Host:
         image = stamp(image, generation)
         crc = crc32(image)  # of the whole file, trailer included: what END answers
         (trailer,) = struct.unpack_from("<I", image, len(image) - 4)  # "the image CRC-32"
-        slot = self.request(fr.BEGIN, struct.pack("<II", len(image), trailer), timeout=5.0)[0]
+        slot = self.request(
+            fr.BEGIN, struct.pack("<II", len(image), trailer), timeout=5.0, expect=1
+        )[0]
         for offset in range(0, len(image), chunk):
             self.request(fr.DATA, struct.pack("<I", offset) + image[offset : offset + chunk])
             if progress:
                 progress(min(offset + chunk, len(image)), len(image))
-        (device_crc,) = struct.unpack("<I", self.request(fr.END))
+        (device_crc,) = struct.unpack("<I", self.request(fr.END, expect=4))
         if device_crc != crc:
             raise VerifyMismatchError(
                 f"CRC mismatch after upload: device {device_crc:08x}, file {crc:08x}: "
@@ -199,12 +222,17 @@ class Host:
         read_chunk = min(READ_CHUNK, info["max_payload"] - 1)  # the reply's status byte
         for offset in range(0, len(image), read_chunk):
             n = min(read_chunk, len(image) - offset)
-            back += self.request(fr.READ, struct.pack("<BIB", slot, offset, n))
+            back += self.request(fr.READ, struct.pack("<BIB", slot, offset, n), expect=n)
         if back != image:
             raise VerifyMismatchError("read-back differs from the image: the flash did not take it")
         active = None
         if commit:
-            active = self.request(fr.COMMIT, struct.pack("<BI", slot, generation))[0]
+            active = self.request(
+                fr.COMMIT,
+                struct.pack("<BI", slot, generation),
+                expect=1,
+                done=f"the image may be committed to slot {slot} (HELLO shows the active slot)",
+            )[0]
         return {
             "slot": slot,
             "generation": generation,

@@ -621,3 +621,48 @@ def test_sigterm_ends_monitor_keeping_the_frames_received(tmp_path, walking_poli
     assert "Traceback" not in err and "telemetry frames" in stdout
     with h5py.File(out) as f:
         assert 1 <= f["telemetry/t"].shape[0] < 60000
+
+
+class ShortReplies:
+    """An in-process port to a Python Device whose replies to one command lose their last
+    payload byte (CRC restamped): a device answering outside docs/protocol.md."""
+
+    def __init__(self, cmd: int) -> None:
+        from pdwctl.deploy import frames as fr
+
+        self.fr, self.cmd = fr, cmd
+        self.device, self.reader, self.out = Device(Flash()), fr.FrameReader(), b""
+        self.in_waiting = 0
+
+    def write(self, data: bytes) -> None:
+        fr = self.fr
+        for frame in self.reader.feed(data):
+            reply = self.device.handle(frame)
+            if frame.cmd == self.cmd:
+                got = fr.FrameReader().feed(reply)[0]
+                reply = fr.encode_frame(got.cmd, got.seq, got.payload[:-1])
+            self.out += reply
+        self.in_waiting = len(self.out)
+
+    def read(self, n: int) -> bytes:
+        data, self.out = self.out[:n], self.out[n:]
+        self.in_waiting = len(self.out)
+        return data
+
+    def reset_input_buffer(self) -> None:
+        self.out, self.in_waiting = b"", 0
+
+
+@pytest.mark.parametrize("command", ["BEGIN", "END", "READ", "COMMIT"])
+def test_a_short_reply_is_a_protocol_error_not_an_internal_one(images, command):
+    """Short BEGIN, END, COMMIT or READ replies were exit 70 (an IndexError or struct.error);
+    for COMMIT, after the image was already committed, which the message now says."""
+    from pdwctl.deploy import frames as fr
+    from pdwctl.errors import ProtocolError
+
+    port = ShortReplies(getattr(fr, command))
+    with pytest.raises(ProtocolError, match=f"{command} reply has") as exc:
+        Host(port, timeout=0.2, retries=0).flash(images[0][1])
+    assert exc.value.exit_code == 17
+    if command == "COMMIT":
+        assert "may be committed" in str(exc.value)
