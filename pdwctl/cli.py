@@ -418,7 +418,7 @@ def learn_gait(
 
     _as_json[0] = as_json
     exp = _overridden(experiment, {"learn_gait.seed": seed}, set_)
-    previous, exp = _resumed(resume, exp, seeds, *_asked_seed(exp, seed, set_))
+    previous, exp = _resumed(resume, exp, seeds, _asked_seed(exp, seed, set_))
     _check_seeds(exp.learn_gait.seed, seeds)
     out = _output(exp, "learn-gait", output, exp.learn_gait.seed)  # after --resume's file
     one = partial(learn, exp, resume=previous)
@@ -455,36 +455,36 @@ def _selected(
 
 def _asked_seed(
     exp: config.Experiment, seed: int | None, sets: list[str] | None
-) -> tuple[int | None, str | None]:
-    """The learn-gait seed the command line asked for, by --seed or --set learn_gait.seed
-    (None: neither), and the option that asked."""
+) -> tuple[int, str] | None:
+    """The learn-gait seed the command line asked for, by --seed or --set learn_gait.seed,
+    and the option that asked (its name, to drop); None when neither did."""
     if seed is not None:
-        return seed, f"--seed {seed}"
+        return seed, "--seed"
     if any(s.partition("=")[0].strip() == "learn_gait.seed" for s in sets or []):
-        return exp.learn_gait.seed, f"--set learn_gait.seed={exp.learn_gait.seed}"
-    return None, None
+        return exp.learn_gait.seed, "--set learn_gait.seed"
+    return None
 
 
 def _resumed(
     resume: Path | None,
     exp: config.Experiment,
     seeds: int,
-    seed: int | None,
-    asked: str | None = None,
+    asked: tuple[int, str] | None,
 ) -> tuple[Any, config.Experiment]:
     """--resume's run (None without it), and the experiment with that run's seed, the one it
-    continues; a seed asked for (``asked``: --seed or --set learn_gait.seed) that names
-    another is refused."""
+    continues; a seed asked for (``asked``: the seed and its option) that names another is
+    refused."""
     from . import config
     from .run import resumed_learning
 
     if resume is None:
         return None, exp
     previous = resumed_learning(resume, exp, seeds)
-    if seed is not None and seed != previous.seed:
-        option = (asked or f"--seed {seed}").split("=")[0].split(" ")[0]
+    if asked is not None and asked[0] != previous.seed:
+        seed, option = asked
+        shown = f"{option}={seed}" if option.startswith("--set") else f"{option} {seed}"
         raise config.ConfigError(
-            [f"{asked or f'--seed {seed}'}: {resume} continues seed {previous.seed}; drop {option}"]
+            [f"{shown}: {resume} continues seed {previous.seed}; drop {option}"]
         )
     return previous, config.apply_overrides(exp, {"learn_gait.seed": previous.seed})
 

@@ -9,6 +9,7 @@ an editor's hover show them.
 from __future__ import annotations
 
 import json
+import re
 import types
 import typing
 from pathlib import Path
@@ -860,7 +861,6 @@ CORE_RESOLVERS = (
 
 def _core(base: type) -> type:
     """``base`` (a PyYAML safe loader) reading the core schema's plain scalars."""
-    import re as _re
 
     class Core(base):  # type: ignore[misc, valid-type]
         yaml_implicit_resolvers: ClassVar[dict] = {}
@@ -872,7 +872,7 @@ def _core(base: type) -> type:
             return sign * int(digits[2:] if base_ != 10 else digits, base_)
 
     for tag, pattern, first in CORE_RESOLVERS:
-        Core.add_implicit_resolver(tag, _re.compile(pattern), list(first))
+        Core.add_implicit_resolver(tag, re.compile(pattern), list(first))
     Core.add_constructor("tag:yaml.org,2002:int", Core.construct_yaml_int)
     return Core
 

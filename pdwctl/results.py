@@ -774,7 +774,9 @@ def _array(
     if int(np.prod(got, dtype=object)) > limit:
         raise ResultFileError(f"{where} declares {got}: more than {limit:,} values")
     if obj.dtype.kind not in kinds:
-        raise ResultFileError(f"{where} holds {obj.dtype} values, expected {_KIND_NAMES[kinds]}")
+        raise ResultFileError(
+            f"{where} holds {obj.dtype} values, expected {_KIND_NAMES.get(kinds, kinds)}"
+        )
     data = obj[()]
     if finite and obj.dtype.kind in "fc" and not np.all(np.isfinite(data)):
         raise ResultFileError(f"{where} holds NaN or infinity")
