@@ -63,7 +63,7 @@ def serve(
                 continue
             data = faults.carried(data, received)  # nothing past a cut arrives
             received += len(data)
-            for frame in reader.feed(data):
+            for frame in reader.feed(data, time.monotonic_ns() // 1_000_000):
                 requests += 1
                 reply = faults.reply(requests, device.handle(frame))
                 if reply is not None:
@@ -73,11 +73,17 @@ def serve(
 
 def check_link(link: Path) -> None:
     """OutputPathError unless ``link`` can be the pty's symlink: a new path in a folder that
-    exists, or an old symlink (a killed emulator's), which is replaced. A file or a folder
-    there is the user's, never removed."""
+    exists and can be written, or an old symlink (a killed emulator's), which is replaced. A
+    file or a folder there is the user's, never removed, and a live emulator's link (its pty
+    locked, ``_pty_at``) is never taken over."""
     from ..errors import OutputPathError
 
     if link.is_symlink():
+        if _served(link):
+            raise OutputPathError(
+                f"--link {link}: a running emulator serves it (its pty {os.readlink(link)} is "
+                "locked): stop that emulator, or give another path"
+            )
         return
     if link.exists():
         what = "is a folder" if link.is_dir() else "is a file, not a link"
@@ -86,6 +92,29 @@ def check_link(link: Path) -> None:
         )
     if not link.parent.is_dir():
         raise OutputPathError(f"--link {link}: no such folder: {link.parent}")
+    if not os.access(link.parent, os.W_OK | os.X_OK):
+        raise OutputPathError(f"--link {link}: cannot make a link in {link.parent} (read-only)")
+
+
+def _served(link: Path) -> bool:
+    """Whether the pty that ``link`` points at is held by a live emulator: each holds an
+    exclusive lock on its pty's slave while it serves (a host's port takes none). A dangling
+    link, or a pty number since given to someone else, is not served."""
+    import fcntl
+
+    try:
+        fd = os.open(link, os.O_RDWR | os.O_NOCTTY | os.O_NONBLOCK)
+    except OSError:
+        return False
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        return True
+    except OSError:
+        return False
+    finally:
+        os.close(fd)
+    return False
 
 
 @contextlib.contextmanager
@@ -94,12 +123,22 @@ def _pty_at(link: Path) -> Iterator[int]:
     included (in the main thread)."""
     main = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGTERM, _exit_on_sigterm) if main else None
+    import fcntl
+
+    from ..errors import OutputPathError
+
     master, slave = os.openpty()
     tty.setraw(slave)
+    fcntl.flock(slave, fcntl.LOCK_EX | fcntl.LOCK_NB)  # served: no second emulator takes it
     name = os.ttyname(slave)
-    with contextlib.suppress(FileNotFoundError):
-        link.unlink()
-    link.symlink_to(name)
+    try:
+        with contextlib.suppress(FileNotFoundError):
+            link.unlink()
+        link.symlink_to(name)
+    except OSError as exc:  # a folder made read-only since check_link, say
+        os.close(master)
+        os.close(slave)
+        raise OutputPathError(f"--link {link}: cannot make the link ({exc.strerror})") from None
     try:
         yield master
     finally:

@@ -11,6 +11,7 @@ from .image import crc16_ccitt_false
 SYNC = b"\xa5\x5a"
 VERSION = 1
 MAX_PAYLOAD = 128
+GAP_MS = 100  # the longest pause inside a frame (the firmware's PDW_GAP_MS)
 
 HELLO, BEGIN, DATA, END, READ, COMMIT, ABORT, RESET, TELEMETRY = (
     0x01,
@@ -67,12 +68,23 @@ def encode_frame(cmd: int, seq: int, payload: bytes = b"") -> bytes:
 
 
 class FrameReader:
-    """Incremental parser: feed bytes, take complete frames (bad-CRC ones flagged)."""
+    """Incremental parser: feed bytes, take complete frames (bad-CRC ones flagged).
+
+    It hunts for A5 5A after garbage (a length over 128 is not a frame). Given the time
+    bytes came (``now_ms``, the line's clock in ms, any origin), it also drops a partial
+    frame when the next bytes come more than GAP_MS later, as the firmware does: a frame cut
+    off by a host that went away never swallows the next host's requests.
+    """
 
     def __init__(self) -> None:
         self.buf = bytearray()
+        self.last_ms: int | None = None
 
-    def feed(self, data: bytes) -> list[Frame]:
+    def feed(self, data: bytes, now_ms: int | None = None) -> list[Frame]:
+        if now_ms is not None and data:
+            if self.buf and self.last_ms is not None and (now_ms - self.last_ms) & 0xFFFFFFFF > GAP_MS:
+                self.buf.clear()
+            self.last_ms = now_ms
         self.buf += data
         out = []
         while True:
@@ -97,6 +109,7 @@ class FrameReader:
 
     def reset(self) -> None:
         self.buf.clear()
+        self.last_ms = None
 
 
 def hexdump(direction: str, frame: bytes) -> str:

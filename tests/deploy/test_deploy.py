@@ -666,3 +666,93 @@ def test_a_short_reply_is_a_protocol_error_not_an_internal_one(images, command):
     assert exc.value.exit_code == 17
     if command == "COMMIT":
         assert "may be committed" in str(exc.value)
+
+
+def test_a_partial_frame_left_on_the_line_costs_the_next_flash_nothing(tmp_path, images, emulator):
+    """A host that went away mid-frame left a partial DATA frame (of 128 bytes' length) in
+    the device's parser: it swallowed the next host's first requests, and two flashes failed
+    with "is the robot powered?". Each device now drops it after the inter-byte gap."""
+    proc, link = emulator(tmp_path)
+    try:
+        port = open_port(str(link), 115200, 1.0)
+        port.write(fr.encode_frame(fr.DATA, 9, bytes(128))[:40])
+        port.close()
+        time.sleep(2 * fr.GAP_MS / 1000)
+        port = open_port(str(link), 115200, 1.0)
+        try:
+            host = Host(port, retries=0)  # no retry to hide a swallowed request
+            assert host.flash(images[0][1])["active"] == 0
+            assert host.resends == 0
+        finally:
+            port.close()
+    finally:
+        proc.terminate()
+        proc.wait(timeout=60)
+
+
+def test_a_live_link_is_never_taken_over(tmp_path, emulator):
+    """A second emulator on a running one's --link replaced the link without a word, and the
+    first one's host lost its device. It is refused now (exit 1, naming the link); the
+    first keeps answering."""
+    proc, link = emulator(tmp_path)
+    try:
+        target = link.resolve()
+        second = CliRunner().invoke(app, ["emulate", "--link", str(link), "--duration", "1"])
+        assert second.exit_code == 1, second.output
+        message = second.stderr.strip()
+        assert len(message.splitlines()) == 1 and "a running emulator serves it" in message
+        assert str(link) in message and link.resolve() == target
+        assert hello(link)["proto"] == (1, 0)
+    finally:
+        proc.terminate()
+        proc.wait(timeout=60)
+    assert not link.is_symlink()
+    # once it has stopped (or was killed: its link dangles) the path is free again
+    link.symlink_to("/dev/pts/999999")
+    again = CliRunner().invoke(app, ["emulate", "--link", str(link), "--duration", "0.2"])
+    assert again.exit_code == 0, again.output
+
+
+@pytest.mark.skipif(CC is None, reason="no C compiler: no host port to run")
+def test_the_host_port_does_not_take_over_a_live_link(tmp_path, emulator):
+    from pdwctl.deploy.native import host_firmware
+
+    proc, link = emulator(tmp_path)
+    try:
+        run = subprocess.run(
+            [str(host_firmware()), "--flash", str(tmp_path / "f2.bin"), "--pty", str(link)],
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
+        assert run.returncode == 1 and "a running emulator serves it" in run.stderr
+        assert hello(link)["proto"] == (1, 0)
+    finally:
+        proc.terminate()
+        proc.wait(timeout=60)
+
+
+def test_a_link_in_a_folder_that_cannot_be_written_is_refused_before_it_appears(
+    tmp_path, monkeypatch
+):
+    """emulate --link in a read-only folder was exit 70 (PermissionError at the symlink).
+    Refused before the link (mode 555, for a user it binds) or when it is made (what root
+    meets on a read-only mount, here a symlink call that fails so)."""
+    import os
+
+    folder = tmp_path / "ro"
+    folder.mkdir()
+    folder.chmod(0o555)
+    try:
+        if os.access(folder, os.W_OK):  # root: the folder's mode does not stop it
+            def read_only(self, target):
+                raise PermissionError(30, "Read-only file system")
+
+            monkeypatch.setattr(Path, "symlink_to", read_only)
+        result = CliRunner().invoke(app, ["emulate", "--link", str(folder / "tty")])
+        assert result.exit_code == 1, result.output
+        message = result.stderr.strip().splitlines()[-1]  # after the banner, when root
+        assert "Traceback" not in result.output and "Errno" not in message
+        assert "read-only" in message.lower() and str(folder / "tty") in message
+    finally:
+        folder.chmod(0o755)

@@ -8,15 +8,18 @@ tests skip, saying so.
 
 from __future__ import annotations
 
+import os
 import shutil
 import subprocess
 from pathlib import Path
 
+import numpy as np
 import pytest
 from conftest import ROOT
 from typer.testing import CliRunner
 
 from pdwctl.cli import app
+from pdwctl.deploy.device import Device, Flash
 
 FIRMWARE = ROOT / "pdwctl" / "deploy" / "firmware"
 HARNESS = ROOT / "tests" / "deploy" / "firmware" / "store_harness.c"
@@ -172,29 +175,37 @@ def proto(tmp_path_factory) -> Path:
 
 def test_1e5_random_and_mutated_frames_leave_the_c_parser_consistent(proto):
     """Under ASan and UBSan: no crash, no out-of-bounds access, the store's state and every
-    reply well formed after every byte."""
+    reply well formed after every byte, pauses over the inter-byte gap included."""
     for seed in (1, 2):
         run = subprocess.run([proto, "--fuzz", "100000", str(seed)], capture_output=True, text=True)
         assert run.returncode == 0, run.stdout + run.stderr
         assert run.stdout.startswith("ok 100000 frames")
 
 
-def _session(images: tuple[Path, Path], rng) -> bytes:
+Chunks = list[tuple[int, bytes]]  # (arrival time in ms on the line's clock, the bytes)
+
+
+def _session(images: tuple[Path, Path], rng) -> Chunks:
     """A host's session, and worse: two uploads with read-back and commits, a repeated seq,
     a bad CRC, garbage, a length over 128, bad lengths, an unknown command, a wrong
-    generation, a reset, and random frames."""
+    generation, a reset, frames cut off and left (a host that went away) before a pause,
+    and random frames."""
     import struct
 
     from pdwctl.deploy import frames as fr
     from pdwctl.deploy.image import stamp
 
-    out = bytearray()
-    seq = [0]
+    out: Chunks = []
+    seq, now = [0], [0]
+
+    def send(data: bytes, pause: int = 0) -> None:
+        now[0] += pause if pause else int(rng.integers(0, 5))
+        out.append((now[0], bytes(data)))
 
     def req(cmd: int, payload: bytes = b"", again: bool = False) -> None:
         if not again:
             seq[0] = (seq[0] + 1) & 0xFF
-        out.extend(fr.encode_frame(cmd, seq[0], payload))
+        send(fr.encode_frame(cmd, seq[0], payload))
 
     req(fr.HELLO)
     for gen, path in ((1, images[0]), (2, images[1])):
@@ -211,10 +222,16 @@ def _session(images: tuple[Path, Path], rng) -> bytes:
         req(fr.COMMIT, struct.pack("<BI", gen - 1, gen + 7))  # the wrong generation
         req(fr.COMMIT, struct.pack("<BI", gen - 1, gen))
         req(fr.HELLO)
+        send(fr.encode_frame(fr.DATA, 7, bytes(100))[:30])  # cut off: the host went away
+        send(b"", pause=fr.GAP_MS + 1)
+        req(fr.HELLO)  # the next host's first request after the pause is answered
     bad = bytearray(fr.encode_frame(fr.HELLO, 99))
     bad[-1] ^= 0xFF
-    out.extend(bad)
-    out.extend(b"\x00\xa5\x13\xa5\x5a\x01\x01\x00\xff" + bytes(rng.integers(0, 256, 40).tolist()))
+    send(bad)
+    send(b"\x00\xa5\x13\xa5\x5a\x01\x01\x00\xff" + bytes(rng.integers(0, 256, 40).tolist()))
+    send(b"\xa5\x5a\x01\x01\x00\x80", pause=fr.GAP_MS + 1)  # a partial frame, 128 long
+    send(fr.encode_frame(fr.HELLO, 200), pause=fr.GAP_MS)  # within the gap: swallowed
+    send(fr.encode_frame(fr.HELLO, 201), pause=fr.GAP_MS + 1)  # after it: answered
     req(fr.BEGIN, b"\x01\x02\x03")
     req(fr.READ, struct.pack("<BIB", 0, 4090, 120))
     req(0x42)
@@ -222,34 +239,70 @@ def _session(images: tuple[Path, Path], rng) -> bytes:
     req(fr.ABORT)
     req(fr.RESET)
     req(fr.HELLO)
-    for _ in range(300):
-        cmd = int(rng.choice([1, 2, 3, 4, 5, 6, 7, 8, 0x10, 0x33]))
-        payload = bytes(rng.integers(0, 256, int(rng.integers(0, 20))).tolist())
-        frame = bytearray(fr.encode_frame(cmd, int(rng.integers(0, 256)), payload))
-        if rng.random() < 0.3:
-            frame[int(rng.integers(0, len(frame)))] ^= 1 << int(rng.integers(0, 8))
-        out.extend(frame)
+    out.extend(_random_frames(rng, 300, now[0]))
+    now[0] = out[-1][0]
     req(fr.HELLO)
-    return bytes(out)
+    return out
 
 
-def test_the_c_device_answers_a_session_as_the_python_emulator_does(proto, images, tmp_path):
-    """The same bytes in, the same replies out, byte for byte (HELLO's firmware id aside),
-    and the same flash afterwards."""
-    import numpy as np
+def _random_frames(rng, count: int, now: int) -> Chunks:
+    """``count`` random requests (small payloads, a third with one bit flipped), some cut
+    short, garbage before some, and pauses over the gap before some of them."""
+    from pdwctl.deploy import frames as fr
+
+    cmds = np.array([1, 2, 3, 4, 5, 6, 7, 8, 0x10, 0x33])
+    pool = rng.bytes(20 * count + 12)  # payloads and garbage are slices of it
+    at = np.cumsum(rng.integers(0, 20, count))
+    where = rng.random((count, 3))  # flip position, cut position, garbage length
+    steps = np.where(
+        rng.random(count) < 0.05,
+        rng.integers(fr.GAP_MS - 2, 3 * fr.GAP_MS, count),
+        rng.integers(0, 3, count),
+    )
+    out: Chunks = []
+    for k, (cmd, seq, flip, cut, junk, bit) in enumerate(
+        zip(
+            rng.choice(cmds, count).tolist(),
+            rng.integers(0, 256, count).tolist(),
+            (rng.random(count) < 0.3).tolist(),
+            (rng.random(count) < 0.05).tolist(),
+            (rng.random(count) < 0.05).tolist(),
+            rng.integers(0, 8, count).tolist(),
+            strict=True,
+        )
+    ):
+        start = int(at[k - 1]) if k else 0
+        frame = bytearray(fr.encode_frame(cmd, seq, pool[start : int(at[k])]))
+        if flip:
+            frame[int(where[k, 0] * len(frame))] ^= 1 << bit
+        if cut:
+            frame = frame[: 1 + int(where[k, 1] * (len(frame) - 1))]
+        if junk:
+            frame = bytearray(pool[-12 : -12 + 1 + int(where[k, 2] * 11)] or b"\x00") + frame
+        now += int(steps[k])
+        out.append((now, bytes(frame)))
+    return out
+
+
+def _on_both(proto: Path, chunks: Chunks, dump: Path) -> tuple[list, list, Device]:
+    """The replies of the C device (proto_harness) and of the Python emulator's, parsed, to
+    the same bytes at the same times; and the Python device."""
+    import struct
 
     from pdwctl.deploy import frames as fr
-    from pdwctl.deploy.device import Device, Flash
 
-    stream = _session(images, np.random.default_rng(5))
-    dump = tmp_path / "flash.bin"
-    run = subprocess.run([proto, "--stream", str(dump)], input=stream, capture_output=True)
+    timed = b"".join(struct.pack("<IH", t & 0xFFFFFFFF, len(b)) + b for t, b in chunks)
+    run = subprocess.run([proto, "--stream", str(dump)], input=timed, capture_output=True)
     assert run.returncode == 0, run.stderr
-    device = Device(Flash())
-    reader = fr.FrameReader()
-    python = b"".join(device.handle(f) for byte in stream for f in reader.feed(bytes([byte])))
-    c_frames, py_frames = fr.FrameReader().feed(run.stdout), fr.FrameReader().feed(python)
-    assert len(c_frames) == len(py_frames) > 300
+    device, reader = Device(Flash()), fr.FrameReader()
+    python = b"".join(device.handle(f) for t, b in chunks for f in reader.feed(b, t))
+    return fr.FrameReader().feed(run.stdout), fr.FrameReader().feed(python), device
+
+
+def _same_replies(c_frames: list, py_frames: list) -> None:
+    from pdwctl.deploy import frames as fr
+
+    assert len(c_frames) == len(py_frames)
     slots = 1 + 4 + 2 * 9  # status, then HELLO's fields before the firmware id
     for c, p in zip(c_frames, py_frames, strict=True):
         assert (c.cmd, c.seq, c.crc_ok) == (p.cmd, p.seq, p.crc_ok)
@@ -257,9 +310,38 @@ def test_the_c_device_answers_a_session_as_the_python_emulator_does(proto, image
             assert c.payload[:slots] == p.payload[:slots]
         else:
             assert c.payload == p.payload, (hex(c.cmd), c.payload.hex(), p.payload.hex())
+
+
+def test_the_c_device_answers_a_session_as_the_python_emulator_does(proto, images, tmp_path):
+    """The same bytes in at the same times, the same replies out, byte for byte (HELLO's
+    firmware id aside), and the same flash afterwards."""
+    from pdwctl.deploy import frames as fr
+
+    chunks = _session(images, np.random.default_rng(5))
+    dump = tmp_path / "flash.bin"
+    c_frames, py_frames, device = _on_both(proto, chunks, dump)
+    assert len(py_frames) > 300
+    _same_replies(c_frames, py_frames)
     assert dump.read_bytes() == b"".join(bytes(m) for m in device.flash.mem)
     statuses = {p.payload[0] for p in py_frames if p.payload}
     assert {fr.OK, fr.BAD_CRC, fr.BAD_LEN, fr.BAD_IMAGE, fr.RANGE, fr.UNKNOWN} <= statuses
+    hellos = [p.seq for p in py_frames if p.cmd == fr.HELLO | fr.REPLY]
+    assert 200 not in hellos[: hellos.index(201)]  # the partial frame swallowed only its gap
+
+
+FUZZ_FRAMES = int(100_000 * float(os.environ.get("PDWCTL_FUZZ_SCALE", "1")))
+
+
+def test_1e5_random_frames_get_the_same_replies_from_both_devices(proto, tmp_path):
+    """Differential fuzzing of the line: 10^5 random, mutated, cut-off and garbage-led
+    requests with pauses, into the C firmware's parser and the Python emulator's; every reply
+    the same, and the same flash afterwards."""
+    chunks = _random_frames(np.random.default_rng(2026), FUZZ_FRAMES, 0)
+    dump = tmp_path / "flash.bin"
+    c_frames, py_frames, device = _on_both(proto, chunks, dump)
+    assert len(py_frames) > FUZZ_FRAMES // 2
+    _same_replies(c_frames, py_frames)
+    assert dump.read_bytes() == b"".join(bytes(m) for m in device.flash.mem)
 
 
 def test_c_telemetry_frames_are_the_emulators_byte_for_byte(tmp_path):

@@ -9,6 +9,7 @@
  *   program ANDs into what is there, in place: killing the process at any moment leaves
  *   the file as a power cut leaves NOR flash.
  * - Millisecond tick: the monotonic clock, times --speed (device seconds per wall second).
+ *   The line's clock (the inter-byte timeout) is the monotonic clock itself.
  * - Sensors: a recorded walk. When TELEMETRY starts, the robot walks the active image's
  *   policy, as in pdwctl's emulator: the walk is DIR/robot-XXXXXXXX.bin (the image's CRC-32
  *   in hex), which pdwctl writes from its simulator (pdwctl/deploy/telemetry.py,
@@ -29,6 +30,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/file.h>
 #include <sys/select.h>
 #include <termios.h>
 #include <time.h>
@@ -143,6 +145,11 @@ uint32_t pdw_hal_millis(void)
     return (uint32_t)(elapsed() * speed * 1000.0);
 }
 
+uint32_t pdw_hal_line_millis(void)
+{
+    return (uint32_t)(elapsed() * 1000.0); /* the line runs in real time, whatever --speed */
+}
+
 /* --- sensors and servos: the recorded walk */
 
 static uint32_t le32(const uint8_t *p)
@@ -237,10 +244,23 @@ static int open_flash(const char *path)
     return 0;
 }
 
+/* Whether LINK points at a pty a live emulator holds (locked, as open_pty and pdwctl's
+ * emulator lock theirs): such a link is never taken over. */
+static int served(const char *link)
+{
+    int fd = open(link, O_RDWR | O_NOCTTY | O_NONBLOCK), busy;
+    if (fd < 0) {
+        return 0;
+    }
+    busy = flock(fd, LOCK_EX | LOCK_NB) != 0 && errno == EWOULDBLOCK;
+    close(fd);
+    return busy;
+}
+
 static int open_pty(const char *link)
 {
     struct termios raw;
-    int master = posix_openpt(O_RDWR | O_NOCTTY);
+    int master = posix_openpt(O_RDWR | O_NOCTTY), slave;
     const char *name;
     if (master < 0 || grantpt(master) != 0 || unlockpt(master) != 0) {
         return -1;
@@ -251,6 +271,14 @@ static int open_pty(const char *link)
     }
     cfmakeraw(&raw);
     tcsetattr(master, TCSANOW, &raw);
+    if (served(link)) {
+        errno = EBUSY; /* another emulator's live link */
+        return -1;
+    }
+    slave = open(name, O_RDWR | O_NOCTTY); /* kept open and locked while this one serves */
+    if (slave < 0 || flock(slave, LOCK_EX | LOCK_NB) != 0) {
+        return -1;
+    }
     unlink(link);
     if (symlink(name, link) != 0) {
         return -1;
@@ -286,7 +314,8 @@ int main(int argc, char **argv)
         return 1;
     }
     if (pty_link && open_pty(pty_link) != 0) {
-        fprintf(stderr, "pdw_host: %s: could not open a pty: %s\n", pty_link, strerror(errno));
+        fprintf(stderr, "pdw_host: %s: could not open a pty: %s\n", pty_link,
+                errno == EBUSY ? "a running emulator serves it" : strerror(errno));
         return 1;
     }
     fcntl(in_fd, F_SETFL, fcntl(in_fd, F_GETFL) | O_NONBLOCK);

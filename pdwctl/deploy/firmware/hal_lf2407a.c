@@ -93,6 +93,11 @@ uint32_t pdw_hal_millis(void)
     return millis; /* FILL IN: read it with the timer interrupt masked (32 bits, 16-bit CPU) */
 }
 
+uint32_t pdw_hal_line_millis(void)
+{
+    return pdw_hal_millis();
+}
+
 /* --- sensors and servos */
 
 int pdw_hal_sensors_start(uint32_t image_crc)

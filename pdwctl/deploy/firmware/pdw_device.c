@@ -68,7 +68,7 @@ void pdw_device_poll(pdw_device *d)
     uint32_t now;
     while ((c = pdw_hal_uart_getc()) >= 0) {
         const uint8_t *reply;
-        uint16_t n = pdw_proto_feed(&d->proto, (uint8_t)c, &reply);
+        uint16_t n = pdw_proto_feed(&d->proto, (uint8_t)c, pdw_hal_line_millis(), &reply);
         if (n) {
             pdw_hal_uart_send(reply, n);
         }

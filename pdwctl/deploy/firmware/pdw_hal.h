@@ -50,6 +50,11 @@ void pdw_hal_uart_send(const uint8_t *data, uint16_t n);
 /* Milliseconds since power-up (wraps after 49 days; the core only takes differences). */
 uint32_t pdw_hal_millis(void);
 
+/* Milliseconds of real time for the line's inter-byte timeout (PDW_GAP_MS). On a board the
+ * same tick as pdw_hal_millis; the host port keeps it unscaled by its --speed, which speeds
+ * up the device's clock, not the bytes on the line. */
+uint32_t pdw_hal_line_millis(void);
+
 /* --- sensors and servos */
 
 typedef struct {

@@ -49,6 +49,7 @@ uint16_t pdw_frame(uint8_t *out, uint8_t cmd, uint8_t seq, const uint8_t *payloa
 void pdw_proto_init(pdw_proto *p)
 {
     p->n = 0;
+    p->last_byte_ms = 0;
     p->have_last = 0;
     p->last_cmd = 0;
     p->last_seq = 0;
@@ -205,10 +206,14 @@ static void drop(pdw_proto *p, uint16_t k)
     p->n = (uint16_t)(p->n - k);
 }
 
-uint16_t pdw_proto_feed(pdw_proto *p, uint8_t byte, const uint8_t **reply)
+uint16_t pdw_proto_feed(pdw_proto *p, uint8_t byte, uint32_t now_ms, const uint8_t **reply)
 {
     uint16_t sent = 0;
     *reply = 0;
+    if (p->n && (uint32_t)(now_ms - p->last_byte_ms) > PDW_GAP_MS) {
+        p->n = 0; /* a pause inside a frame: what came before is not the start of this one */
+    }
+    p->last_byte_ms = now_ms;
     p->buf[p->n++] = byte;
     for (;;) {
         uint16_t at = 0, end;

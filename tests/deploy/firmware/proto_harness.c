@@ -2,8 +2,9 @@
  *
  * proto_harness --stream FLASH_OUT
  *     Feeds stdin to the device byte by byte, writes every reply to stdout as it is made, and
- *     at the end the two flash sectors to FLASH_OUT: the Python emulator, fed the same bytes,
- *     must say and store the same (tests/deploy/test_firmware.py).
+ *     at the end the two flash sectors to FLASH_OUT: the Python emulator, fed the same bytes
+ *     at the same times, must say and store the same (tests/deploy/test_firmware.py). Stdin
+ *     is a sequence of chunks: arrival time u32 (ms, little-endian), length u16, the bytes.
  * proto_harness --fuzz N SEED
  *     N frames, random or mutated from valid requests (a seeded xorshift), byte by byte;
  *     after every byte the state must be consistent and every reply a well-formed frame.
@@ -57,14 +58,24 @@ static uint32_t next(void)
 
 static int stream(const char *flash_out)
 {
-    int c;
+    uint8_t head[6];
     FILE *f;
     pdw_proto_init(&dev);
-    while ((c = getchar()) != EOF) {
-        const uint8_t *reply;
-        uint16_t n = pdw_proto_feed(&dev, (uint8_t)c, &reply);
-        if (n) {
-            fwrite(reply, 1, n, stdout);
+    while (fread(head, 1, sizeof head, stdin) == sizeof head) {
+        uint32_t at = (uint32_t)head[0] | ((uint32_t)head[1] << 8) | ((uint32_t)head[2] << 16) |
+                      ((uint32_t)head[3] << 24);
+        uint16_t n = (uint16_t)(head[4] | (head[5] << 8)), i;
+        for (i = 0; i < n; i++) {
+            const uint8_t *reply;
+            int c = getchar();
+            uint16_t m;
+            if (c == EOF) {
+                return 3;
+            }
+            m = pdw_proto_feed(&dev, (uint8_t)c, at, &reply);
+            if (m) {
+                fwrite(reply, 1, m, stdout);
+            }
         }
     }
     f = fopen(flash_out, "wb");
@@ -81,6 +92,7 @@ static int fuzz(long frames, uint32_t seed)
     static const uint8_t cmds[] = {0x01, 0x02, 0x03, 0x04, 0x05, 0x06, 0x07, 0x08, 0x10, 0x42};
     uint8_t frame[PDW_FRAME_MAX + 8], payload[PDW_MAX_PAYLOAD];
     long k, replies = 0;
+    uint32_t now = 0;
     rng = seed ? seed : 1u;
     memset(flash, 0xFF, sizeof flash);
     pdw_proto_init(&dev);
@@ -117,7 +129,9 @@ static int fuzz(long frames, uint32_t seed)
         }
         for (i = 0; i < n; i++) {
             const uint8_t *reply;
-            uint16_t m = pdw_proto_feed(&dev, frame[i], &reply);
+            uint16_t m;
+            now += next() % 64u == 0u ? PDW_GAP_MS + next() % 1000u : next() % 3u; /* pauses */
+            m = pdw_proto_feed(&dev, frame[i], now, &reply);
             replies += m != 0;
             if (!consistent(&dev, reply, m)) {
                 printf("inconsistent after frame %ld byte %u\n", k, i);
