@@ -23,7 +23,9 @@ def replacing(path: str | Path, suffix: str = ".part") -> Iterator[Path]:
     """A unique temporary name beside ``path`` for the block to create its file at; renamed
     onto ``path`` when the block ends without error, removed in every case: concurrent writers
     never share a temporary file, and a failure (or Ctrl-C) leaves the old file and nothing
-    else.
+    else. An OSError on the way (a full disk, a quota, an I/O error, a read-only mount), in
+    the block's writes or the rename, is a WriteError naming ``path`` and saying what was
+    kept: every writer meets the disk here, so none of them ends in a traceback.
 
     The name is reserved by ``mkstemp`` and its placeholder removed before the block, so the
     writer creates the file rather than truncating one: on ext4 a file truncated to zero has
@@ -32,22 +34,37 @@ def replacing(path: str | Path, suffix: str = ".part") -> Iterator[Path]:
     The rename over an existing result keeps its own write-out (a power cut keeps one whole
     file). The name carries this process's id, so no other writer can take it meanwhile."""
     target = Path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    remove_stale_temporaries(target, suffix)
-    fd, name = tempfile.mkstemp(
-        prefix=f".{target.name}.{os.getpid()}.", suffix=suffix, dir=target.parent
-    )
-    os.close(fd)
-    tmp = Path(name)
-    tmp.unlink()
+    tmp: Path | None = None
     try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        remove_stale_temporaries(target, suffix)
+        fd, name = tempfile.mkstemp(
+            prefix=f".{target.name}.{os.getpid()}.", suffix=suffix, dir=target.parent
+        )
+        os.close(fd)
+        tmp = Path(name)
+        tmp.unlink()
         yield tmp
         umask = os.umask(0)
         os.umask(umask)
         os.chmod(tmp, 0o666 & ~umask)
         os.replace(tmp, target)
+    except OSError as exc:
+        raise write_error(target, exc) from None
     finally:
-        tmp.unlink(missing_ok=True)
+        if tmp is not None:
+            with contextlib.suppress(OSError):
+                tmp.unlink(missing_ok=True)
+
+
+def write_error(target: Path, exc: OSError) -> Exception:
+    """The WriteError for a write of ``target`` that failed with ``exc``, in one line."""
+    from .errors import WriteError
+
+    kept = "the old file is kept" if target.exists() else "nothing was written"
+    # h5py's own message runs over several lines of its internals: the errno says it
+    reason = os.strerror(exc.errno) if exc.errno else " ".join(str(exc).split())
+    return WriteError(f"{target}: could not write it ({reason}); {kept}")
 
 
 def remove_stale_temporaries(target: Path, suffix: str = ".part") -> list[Path]:

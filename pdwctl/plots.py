@@ -9,6 +9,7 @@ import numpy as np
 
 from . import files, results
 from .config import apply_overrides
+from .errors import WriteError
 
 
 def _pyplot() -> Any:
@@ -483,15 +484,13 @@ def animate_result(path: Path, output: Path, fps: int = 25, on_frame: Any = None
     try:
         with files.replacing(output, ".part.gif") as tmp:
             anim.save(tmp, writer=PillowWriter(fps=fps), progress_callback=on_frame)
-    except OSError as exc:
+    except WriteError:  # files.replacing's, naming the file
         import warnings
-
-        from .errors import WriteError
 
         # the animation was never rendered, and matplotlib says so when it is collected, after
         # this error's one line: that is the failure itself, not news
         warnings.filterwarnings("ignore", "Animation was deleted without rendering", UserWarning)
-        raise WriteError(f"{output}: could not write the animation ({exc})") from None
+        raise
     finally:
         plt.close(fig)
     return output

@@ -10,7 +10,6 @@ import contextlib
 import datetime as _dt
 import itertools
 import json
-import os
 import re
 import shutil
 import subprocess
@@ -24,7 +23,7 @@ import numpy as np
 
 from . import __version__
 from .errors import ResultFileError, WriteError
-from .files import replacing
+from .files import replacing, write_error
 
 FORMAT_VERSION = 1
 
@@ -73,27 +72,34 @@ def source_commit() -> str | None:
 def result_file(
     path: str | Path, kind: str, seed: int, config_yaml: str, command: str | None = None
 ) -> Iterator[h5py.File]:
-    """Open a new result file with docs/results.md's root attributes; in place on success."""
-    target = Path(path)
+    """Open a new result file with docs/results.md's root attributes; in place on success.
+
+    The file is built in memory (HDF5's core driver, no backing store) and its image written
+    by ``files.replacing``: HDF5 never meets the disk itself. When the library's own writes
+    fail (a full disk at its close), h5py raises a RuntimeError and HDF5 crashes the process
+    at exit (exit 139); a failing Python write is an OSError, replacing's WriteError."""
+    f = h5py.File(f"{Path(path).name}.in-memory", "w", driver="core", backing_store=False)
     try:
-        with replacing(target) as tmp, h5py.File(tmp, "x") as f:
-            f.attrs["format_version"] = FORMAT_VERSION
-            f.attrs["pdwctl_version"] = __version__
-            f.attrs["kind"] = kind
-            f.attrs["command"] = command if command is not None else " ".join(sys.argv)
-            f.attrs["created"] = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
-            f.attrs["seed"] = int(seed)
-            f.attrs["config_yaml"] = config_yaml
-            commit = source_commit()
-            if commit:
-                f.attrs["source_commit"] = commit
-            yield f
-            describe_datasets(f)
-    except OSError as exc:  # disk full, I/O error: h5py's and the rename's
-        kept = "the old file is kept" if target.exists() else "nothing was written"
-        # h5py's own message runs over several lines of its internals: the errno says it
-        reason = os.strerror(exc.errno) if exc.errno else " ".join(str(exc).split())
-        raise WriteError(f"{target}: could not write the result ({reason}); {kept}") from None
+        f.attrs["format_version"] = FORMAT_VERSION
+        f.attrs["pdwctl_version"] = __version__
+        f.attrs["kind"] = kind
+        f.attrs["command"] = command if command is not None else " ".join(sys.argv)
+        f.attrs["created"] = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
+        f.attrs["seed"] = int(seed)
+        f.attrs["config_yaml"] = config_yaml
+        commit = source_commit()
+        if commit:
+            f.attrs["source_commit"] = commit
+        yield f
+        describe_datasets(f)
+        f.flush()
+        image = f.id.get_file_image()
+    except OSError as exc:  # a writer's own I/O on the way
+        raise write_error(Path(path), exc) from None
+    finally:
+        f.close()
+    with replacing(path) as tmp, open(tmp, "xb") as out:
+        out.write(image)
 
 
 # Every dataset's units and dimensions (docs/results.md), applied to each file as it is
@@ -551,7 +557,21 @@ def read_trajectory(path: str | Path, data: bool = True) -> dict[str, Any]:
             out["footholds"] = (
                 _array(f, "trajectory/footholds", (None,)) if "footholds" in g else np.zeros(2)
             )
+            _walk_domains(out, path)
         return out
+
+
+def _walk_domains(walk: dict[str, Any], path: str | Path) -> None:
+    """A trajectory's values within what a walk can be: time never runs back, phases are 1,
+    2 or 3 and stance legs 0 or 1 (NaN and infinity ``_array`` refuses already)."""
+    bad = (
+        "time runs backwards" if np.any(np.diff(walk["t"]) < 0)
+        else "a phase other than 1, 2, 3" if not np.isin(walk["phase"], (1, 2, 3)).all()
+        else "a stance leg other than 0, 1" if not np.isin(walk["stance_leg"], (0, 1)).all()
+        else None
+    )  # fmt: skip
+    if bad:
+        raise ResultFileError(f"{path}: /trajectory holds {bad}: not a walk pdwctl wrote")
 
 
 def _samples(f: h5py.File, path: str | Path) -> int:
@@ -562,6 +582,8 @@ def _samples(f: h5py.File, path: str | Path) -> int:
     t = f.get("trajectory/t")
     if not isinstance(t, h5py.Dataset) or t.shape is None or len(t.shape) != 1:
         raise ResultFileError(f"{path}: /trajectory/t is missing or not one column")
+    if t.shape[0] == 0:
+        raise ResultFileError(f"{path}: /trajectory holds no samples")
     exp = stored_experiment(path, config_text(f))
     steps = max(
         exp.simulation.steps, exp.learn_gait.episode_steps, exp.fal.steps_per_trial,

@@ -30,6 +30,7 @@ from pydantic import Field, ValidationError, field_validator, model_validator
 
 from . import files, results
 from .config import ConfigError, Experiment, Strict, apply_overrides, dump_yaml, load_experiment
+from .errors import PdwctlError
 from .pool import process_pool
 
 # The experiment field that a sweep's ``seed`` axis sets: the one each command's --seed sets.
@@ -405,7 +406,13 @@ def run_sweep(
             if run.index in replaced:
                 outcomes[run.index].error = f"replaced a {replaced[run.index]} result"
         except Exception as exc:  # a failed run is recorded, the others go on
-            msg = "".join(traceback.format_exception_only(type(exc), exc)).strip()
+            # a user's error is its message (as the CLI prints it); anything else is a bug,
+            # named by its type
+            msg = (
+                str(exc)
+                if isinstance(exc, PdwctlError)
+                else "".join(traceback.format_exception_only(type(exc), exc)).strip()
+            )
             outcomes[run.index] = Outcome(run, "failed", error=msg)
         if on_done:
             on_done(outcomes[run.index])

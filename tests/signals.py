@@ -15,6 +15,13 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 
 
+def child_defaults() -> None:
+    """A preexec_fn: the stop signals at their defaults in the child (a test run under nohup
+    or xdist must not pass its ignored ones on)."""
+    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+        signal.signal(sig, signal.SIG_DFL)
+
+
 def signal_when(
     args: list[str],
     marker: bytes,
@@ -28,18 +35,13 @@ def signal_when(
     arrive as one). Returns (exit code, stdout, stderr as the terminal got it). ``limit``
     only ends a hung child; nothing depends on how fast it runs."""
     master, slave = pty.openpty()
-
-    def default_signals() -> None:  # a test run under nohup or xdist must not pass it on
-        for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
-            signal.signal(sig, signal.SIG_DFL)
-
     proc = subprocess.Popen(
         [sys.executable, "-m", "pdwctl", *args],
         cwd=cwd,
         stdout=subprocess.PIPE,
         stderr=slave,
         env={**os.environ, "COLUMNS": "120", "TERM": "xterm"},
-        preexec_fn=default_signals,
+        preexec_fn=child_defaults,
     )
     os.close(slave)
     seen, mark = b"", 0

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import struct
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -23,10 +24,17 @@ FIRMWARE_ID = b"pdwctl-emulator 0.1"
 PROTO_MAJOR, PROTO_MINOR = 1, 0
 
 
+class FlashFailedError(Exception):
+    """The flash could not be erased or programmed: the device answers FLASH_ERR."""
+
+
 class Flash:
     """NOR-flash semantics: erase to 0xFF, writes AND into what is there.
 
-    With a path, the sectors persist in that file across emulator runs (a power cycle).
+    With a path, the sectors persist in that file across emulator runs (a power cycle),
+    written whole or not at all (``files.replacing``). When the file cannot be written (a
+    full disk), the sector keeps what it held and FlashFailedError is raised, as a real device's
+    flash routine reports a failed erase or program.
     """
 
     def __init__(self, sectors: int = 2, path: Path | None = None) -> None:
@@ -39,19 +47,28 @@ class Flash:
 
     def save(self) -> None:
         if self.path is not None:
-            tmp = self.path.with_name(self.path.name + ".part")
-            tmp.write_bytes(b"".join(self.mem))
-            tmp.replace(self.path)
+            from ..files import atomic_write
+
+            atomic_write(self.path, b"".join(self.mem))
+
+    def _change(self, slot: int, sector: bytearray) -> None:
+        """``slot`` becomes ``sector``, in memory and in the file, or neither."""
+        before = self.mem[slot]
+        self.mem[slot] = sector
+        try:
+            self.save()
+        except Exception as exc:  # WriteError: the file keeps the old flash, so does memory
+            self.mem[slot] = before
+            raise FlashFailedError(str(exc)) from None
 
     def erase(self, slot: int) -> None:
-        self.mem[slot][:] = b"\xff" * SECTOR
-        self.save()
+        self._change(slot, bytearray(b"\xff" * SECTOR))
 
     def write(self, slot: int, offset: int, data: bytes) -> None:
-        sector = self.mem[slot]
+        sector = bytearray(self.mem[slot])
         for i, b in enumerate(data):
             sector[offset + i] &= b
-        self.save()
+        self._change(slot, sector)
 
 
 def check_flash_file(path: Path, sectors: int = 2) -> None:
@@ -111,6 +128,7 @@ class Device:
         self.last: tuple[int, int, bytes] | None = None  # (seq, cmd, reply)
         self.executed = 0  # requests actually executed (a cached reply does not count)
         self.telemetry_ms = 0  # period of the TELEMETRY stream, 0: off
+        self.on_flash_error: Callable[[str], None] | None = None  # told why, at FLASH_ERR
         self.boot()
 
     def active_image(self) -> bytes | None:
@@ -152,7 +170,12 @@ class Device:
         if self.last and self.last[0] == frame.seq and self.last[1] == frame.cmd:
             return self.last[2]
         self.executed += 1
-        status, data = self._execute(frame.cmd, frame.payload)
+        try:
+            status, data = self._execute(frame.cmd, frame.payload)
+        except FlashFailedError as exc:
+            if self.on_flash_error is not None:
+                self.on_flash_error(str(exc))
+            status, data = fr.FLASH_ERR, b""
         reply = fr.encode_frame(frame.cmd | fr.REPLY, frame.seq, bytes([status]) + data)
         self.last = (frame.seq, frame.cmd, reply)
         return reply
@@ -171,6 +194,7 @@ class Device:
             if not HEADER_SIZE + 4 <= size <= MAX_IMAGE:
                 return fr.RANGE, b""
             slot = 1 if self.active == 0 else 0
+            self.upload = None  # forgotten first, as the firmware does, even if the erase fails
             self.flash.erase(slot)
             self.upload = {"slot": slot, "size": size, "crc": crc, "next": 0, "ended": 0}
             return fr.OK, bytes([slot])

@@ -82,7 +82,8 @@ class FrameReader:
 
     def feed(self, data: bytes, now_ms: int | None = None) -> list[Frame]:
         if now_ms is not None and data:
-            if self.buf and self.last_ms is not None and (now_ms - self.last_ms) & 0xFFFFFFFF > GAP_MS:
+            paused = self.last_ms is not None and (now_ms - self.last_ms) & 0xFFFFFFFF > GAP_MS
+            if self.buf and paused:
                 self.buf.clear()
             self.last_ms = now_ms
         self.buf += data

@@ -745,6 +745,7 @@ def test_a_link_in_a_folder_that_cannot_be_written_is_refused_before_it_appears(
     folder.chmod(0o555)
     try:
         if os.access(folder, os.W_OK):  # root: the folder's mode does not stop it
+
             def read_only(self, target):
                 raise PermissionError(30, "Read-only file system")
 

@@ -239,3 +239,49 @@ def test_a_trajectory_longer_than_its_experiment_records_is_refused_unread(tmp_p
         results.read_trajectory(p)
     res = run("animate", str(p), "-o", str(tmp_path / "a.gif"))
     assert res.exit_code == 4, res.output
+
+
+def _emptied(f):
+    for name in ("t", "q", "qd", "phase", "stance_leg", "foothold"):
+        d = f[f"trajectory/{name}"]
+        shape, dtype = (0, *d.shape[1:]), d.dtype
+        del f[f"trajectory/{name}"]
+        f["trajectory"].create_dataset(name, shape=shape, dtype=dtype)
+
+
+def _time_reversed(f):
+    f["trajectory/t"][...] = f["trajectory/t"][()][::-1]
+
+
+def _phase_7(f):
+    f["trajectory/phase"][0] = 7
+
+
+def _nan_q(f):
+    f["trajectory/q"][3, 2] = np.nan
+
+
+@pytest.mark.parametrize(
+    ("change", "says"),
+    [
+        (_emptied, "holds no samples"),
+        (_time_reversed, "time runs backwards"),
+        (_phase_7, "a phase other than 1, 2, 3"),
+        (_nan_q, "NaN or infinity"),
+    ],
+    ids=["empty", "time reversed", "phase 7", "NaN"],
+)
+@pytest.mark.parametrize("command", ["animate", "plot"])
+def test_a_trajectory_that_is_no_walk_is_refused_by_animate_and_plot(
+    tmp_path, change, says, command
+):
+    """animate of an empty trajectory was exit 70 (IndexError), and plot drew empty axes."""
+    walk = tmp_path / "w.h5"
+    assert run("simulate", PAPER, "--steps", "2", "-o", str(walk)).exit_code == 0
+    p = crafted(walk, tmp_path, change)
+    out = tmp_path / ("a.gif" if command == "animate" else "figs")
+    res = run(command, str(p), "-o", str(out))
+    assert res.exit_code == 4, res.output
+    message = res.stderr.strip()
+    assert len(message.splitlines()) == 1 and message.startswith(f"{p}: /trajectory")
+    assert says in message and not out.exists()

@@ -15,6 +15,7 @@ from typer.testing import CliRunner
 from pdwctl import files, results
 from pdwctl.cli import app
 from pdwctl.config import parse_experiment
+from pdwctl.errors import WriteError
 
 PAPER = str(EXPERIMENTS / "paper-flat.yaml")
 
@@ -165,7 +166,7 @@ def test_atomic_writes_use_unique_temporary_names_and_leave_none(tmp_path, monke
         raise OSError(28, "No space left on device")
 
     monkeypatch.setattr(os, "replace", refuse)
-    with pytest.raises(OSError):
+    with pytest.raises(WriteError, match=r"a.bin: could not write it \(No space left on dev"):
         files.atomic_write(tmp_path / "a.bin", b"y")
     assert (tmp_path / "a.bin").read_bytes() == b"x"
     assert [p.name for p in tmp_path.iterdir()] == ["a.bin"]
@@ -191,7 +192,7 @@ def test_plot_and_animate_leave_no_partial_files_or_empty_folders(sim_file, tmp_
     gifs = tmp_path / "gifs"
     gifs.mkdir()
     result = CliRunner().invoke(app, ["animate", str(sim_file), "-o", str(gifs / "w.gif")])
-    assert result.exit_code == 8 and "could not write the animation" in result.stderr
+    assert result.exit_code == 8 and "w.gif: could not write it" in result.stderr
     assert list(gifs.iterdir()) == []
     import gc
 
@@ -221,7 +222,7 @@ def test_an_animation_that_cannot_be_written_is_one_line_of_error(sim_file, tmp_
     )
     assert r.returncode == 8, r.stderr
     lines = r.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith(f"{out}: could not write the animation ("), lines
+    assert len(lines) == 1 and lines[0].startswith(f"{out}: could not write it ("), lines
 
 
 def test_a_killed_writers_temporary_is_removed_by_the_next_write(tmp_path):
