@@ -1048,7 +1048,6 @@ def emulate(
         return
     typer.echo(f"emulating the controller at {link}", err=True)
     device = Device(Flash(path=flash_file))
-    device.on_flash_error = lambda why: typer.echo(f"emulate: FLASH_ERR: {why}", err=True)
     serve(link, faults, device, stop_after=duration, experiment=exp, speed=speed)
 
 

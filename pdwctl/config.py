@@ -867,6 +867,10 @@ def _core(base: type) -> type:
 
         def construct_yaml_int(self, node: yaml.ScalarNode) -> int:
             text = self.construct_scalar(node)
+            if not isinstance(text, str) or not re.fullmatch(CORE_RESOLVERS[2][1], text):
+                raise yaml.constructor.ConstructorError(  # an explicit !!int on other text
+                    None, None, f"!!int {text!r} is not an integer", node.start_mark
+                )
             sign, digits = (-1, text[1:]) if text[0] == "-" else (1, text.lstrip("+"))
             base_ = 8 if digits.startswith("0o") else 16 if digits.startswith("0x") else 10
             return sign * int(digits[2:] if base_ != 10 else digits, base_)
@@ -903,6 +907,11 @@ def _guard(text: str, source: str, loader: type = SafeLoader) -> None:
     they would expand to is counted: an alias adds its anchor's whole node count)."""
     if len(text) > MAX_TEXT:
         raise ConfigError([f"{source}:1:1: yaml: longer than {MAX_TEXT:,} characters"])
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError as exc:  # a lone surrogate (bytes that were not UTF-8)
+        line = text.count("\n", 0, exc.start) + 1
+        raise ConfigError([f"{source}:{line}:1: yaml: not UTF-8 text ({exc.reason})"]) from None
     aliases, depth, open_anchors = 0, 0, []
     sizes: dict[str, int] = {}  # an anchor's node count, aliases in it expanded
     counts = [0]  # nodes so far in each open collection, the document's at the bottom
@@ -944,7 +953,16 @@ def _compose(text: str, source: str, loader: type) -> tuple[Any, yaml.Node | Non
     reader = loader(text)
     try:
         node = reader.get_single_node()
-        return (None if node is None else reader.construct_document(node)), node
+        if node is None:
+            return None, None
+        try:
+            return reader.construct_document(node), node
+        except yaml.YAMLError:
+            raise
+        except Exception as exc:  # an explicit tag's constructor on text it cannot read
+            raise yaml.constructor.ConstructorError(  # (!!float x, !!timestamp 1x, ...)
+                None, None, f"a tagged value cannot be read ({exc})", node.start_mark
+            ) from None
     finally:
         reader.dispose()
 

@@ -465,10 +465,23 @@ def _reading(path: str | Path, need: str | None = None) -> Iterator[h5py.File]:
     except KeyError as exc:
         what = exc.args[0] if exc.args else exc
         raise ResultFileError(f"{path}: malformed result: {what}") from None
-    except (OSError, RuntimeError, ValueError, TypeError) as exc:  # damaged bytes, in HDF5
+    except (OSError, RuntimeError, ValueError, TypeError) as exc:
+        if not _raised_by_h5py(exc):  # a reader's own bug is not the file's fault: exit 70
+            raise
         raise ResultFileError(f"{path}: damaged result file ({_one_line(exc)})") from None
     finally:
         f.close()
+
+
+def _raised_by_h5py(exc: BaseException) -> bool:
+    """Whether ``exc`` came out of h5py (damaged bytes, as HDF5 meets them) rather than out
+    of pdwctl's own code: an OSError always does; others by where they were raised."""
+    if isinstance(exc, OSError):
+        return True
+    tb, last = exc.__traceback__, ""
+    while tb is not None:
+        last, tb = tb.tb_frame.f_code.co_filename, tb.tb_next
+    return "h5py" in Path(last).parts or last.startswith("h5py")
 
 
 def _one_line(exc: BaseException) -> str:
@@ -606,12 +619,18 @@ def read_telemetry(path: str | Path) -> dict[str, Any]:
     """``/telemetry``: t, phi, phase, stance_leg, the image it ran (or None), config_yaml."""
     with _reading(path, need="telemetry") as f:
         g = f["telemetry"]
+        t = _array(f, "telemetry/t", (None,))
+        n = len(t)
         return {
-            "t": g["t"][()],
-            "phi": g["phi"][()],
-            "phase": g["phase"][()],
-            "stance_leg": g["stance_leg"][()],
-            "image": bytes(g["image"][()]) if "image" in g else None,
+            "t": t,
+            "phi": _array(f, "telemetry/phi", (n, 3)),
+            "phase": _array(f, "telemetry/phase", (n,), kinds="iu"),
+            "stance_leg": _array(f, "telemetry/stance_leg", (n,), kinds="iu"),
+            "image": (
+                bytes(_array(f, "telemetry/image", (None,), kinds="u", limit=1 << 20))
+                if "image" in g
+                else None
+            ),
             "config_yaml": config_text(f),
         }
 
@@ -622,7 +641,13 @@ def read_evaluation(path: str | Path) -> tuple[dict[str, dict[str, dict[str, Any
     with _reading(path, need="evaluation") as f:
         ev = f["evaluation"]
         table = {
-            r: {c: {**dict(ev[r][c].attrs), "steps": ev[r][c]["steps"][()]} for c in ev[r]}
+            r: {
+                c: {
+                    **dict(ev[r][c].attrs),
+                    "steps": _array(f, f"evaluation/{r}/{c}/steps", (None,)),
+                }
+                for c in ev[r]
+            }
             for r in ev
         }
         return table, dict(ev.attrs)
@@ -635,12 +660,16 @@ def read_learning_curve(path: str | Path) -> dict[str, Any] | None:
         if "learning" not in f:
             return None
         g = f["learning"]
+        ret = _array(f, "learning/return", (None,))
+        n = len(ret)
         return {
             "attrs": dict(g.attrs),
-            "return": g["return"][()],
-            "steps": g["steps"][()],
-            "return_all": g["return_all"][()] if "return_all" in g else None,
-            "seeds": g["seeds"][()] if "seeds" in g else None,
+            "return": ret,
+            "steps": _array(f, "learning/steps", (n,)),
+            "return_all": _array(f, "learning/return_all", (None, n))
+            if "return_all" in g
+            else None,
+            "seeds": _array(f, "learning/seeds", (None,), kinds="iu") if "seeds" in g else None,
         }
 
 
@@ -653,7 +682,11 @@ def read_sweep_summary(path: str | Path) -> dict[str, dict[str, np.ndarray]]:
         def columns(name: str) -> dict[str, np.ndarray]:
             if name not in g:
                 return {}
-            return {k: g[name][k][()] for k in g[name] if k not in ("run",) and g[name][k].ndim}
+            return {
+                k: _table_column(f, f"sweep/{name}/{k}", 1)
+                for k in g[name]
+                if k not in ("run",) and getattr(g[name][k], "ndim", 0)
+            }
 
         status = g["status"].asstr()[()] if "status" in g else np.array([])
         return {"axes": columns("axes"), "headline": columns("headline"), "status": status}
@@ -662,7 +695,10 @@ def read_sweep_summary(path: str | Path) -> dict[str, dict[str, np.ndarray]]:
 def read_gait_figures(path: str | Path) -> dict[str, Any]:
     """``/gait``'s attributes (step length, period, ...) and its ``multipliers``."""
     with _reading(path, need="gait") as f:
-        return {**dict(f["gait"].attrs), "multipliers": f["gait/multipliers"][()]}
+        return {
+            **dict(f["gait"].attrs),
+            "multipliers": _array(f, "gait/multipliers", (4,), finite=False, kinds="fc"),
+        }
 
 
 def write_learning(f: h5py.File, learning: Any) -> None:
@@ -765,7 +801,7 @@ def read_gaits(path: str | Path) -> dict[str, Any]:
         out: dict[str, Any] = {k: plain(v) for k, v in g.attrs.items()}
         for name, ds in g.items():
             if isinstance(ds, h5py.Dataset) and name != "gait":
-                out[name] = ds.asstr()[()] if ds.dtype.kind == "O" else ds[()]
+                out[name] = _table_column(f, f"gaits/{name}", ds.ndim)
         return out
 
 
@@ -809,7 +845,24 @@ def _array(
     return data
 
 
-_KIND_NAMES = {NUMBERS: "real numbers", "b": "booleans", "biu": "booleans or integers"}
+_KIND_NAMES = {
+    NUMBERS: "real numbers",
+    "b": "booleans",
+    "biu": "booleans or integers",
+    "fiub": "numbers or booleans",
+}
+
+
+def _table_column(f: h5py.File, name: str, rank: int) -> Any:
+    """A table's column of any length (and ``rank`` dimensions): text (h5py's variable-length
+    strings) or numbers and booleans (NaN allowed: a run that failed has none), checked as
+    ``_array`` checks, from the metadata first."""
+    obj = f.get(name)
+    if isinstance(obj, h5py.Dataset) and h5py.check_dtype(vlen=obj.dtype) in (str, bytes):
+        if obj.shape is None or len(obj.shape) != rank or obj.size > MAX_READ:
+            raise ResultFileError(f"{f.filename}: /{name} has shape {obj.shape}, expected a column")
+        return obj.asstr()[()]
+    return _array(f, name, (None,) * rank, finite=False, kinds="fiub")
 
 
 def _text(obj: Any, name: str, path: str | Path) -> str:

@@ -42,6 +42,8 @@ def serve(
     SIGTERM stops it like the end of ``stop_after``: the link is removed.
     """
     device = device or Device()
+    if device.on_flash_error is None:  # the device answers FLASH_ERR; its operator hears why
+        device.on_flash_error = lambda why: print(f"emulate: FLASH_ERR: {why}", file=sys.stderr)
     walks: dict[bytes, dict[str, Any]] = {}
     reader = fr.FrameReader()
     received = 0

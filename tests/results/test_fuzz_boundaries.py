@@ -3,12 +3,16 @@ result files through every reader, and generated YAML and --set values through t
 The invariant each time: the documented error (ResultFileError, exit 4; ConfigError, exit 1)
 or a clean read, never another exception; and nothing written.
 
-The example counts are fixed (derandomised, so a run is the same run each time), sized to
-keep the suite within its time on 2 cores: 150 mutated result files (each through six
-readers, about 0.2-0.4 s a file), 2,000 YAML documents and 500 --set values per run.
-PDWCTL_FUZZ_SCALE multiplies them for a longer campaign on demand (70 gives 10,500 files
-and 140,000 documents). Memory is bounded by construction: readers refuse from metadata
-what is larger than MAX_READ, and the loader counts expanded nodes before building any.
+Two kinds of fuzzing, both seeded (a run is the same run each time), sized to keep the suite
+within its time on 2 cores:
+- hypothesis, for the shrinking: 50 byte-mutated and 50 structurally mutated result files
+  (each through six readers), 1,000 YAML documents and 500 --set values;
+- tests/results/fuzz_campaign.py in a fresh process, for the volume and the memory bound:
+  300 byte-mutated files (one reader each) and 10,000 YAML documents with alias trees, at
+  a peak under 200 MB.
+PDWCTL_FUZZ_SCALE multiplies every count for a longer campaign on demand (34 gives 10,200
+campaign files). Memory is bounded by construction: readers refuse from metadata what is
+larger than MAX_READ, and the loader counts expanded nodes before building any.
 """
 
 from __future__ import annotations
@@ -16,6 +20,7 @@ from __future__ import annotations
 import contextlib
 import os
 import shutil
+from pathlib import Path
 
 import h5py
 import numpy as np
@@ -70,7 +75,7 @@ def read_all(path) -> None:
             reader(path)
 
 
-@fuzz(100)
+@fuzz(50)
 @given(flips=st.lists(st.tuples(st.integers(0, 10**7), st.integers(0, 255)), max_size=8))
 def test_byte_mutations_of_a_result_are_a_clean_read_or_a_result_error(valid, tmp_path, flips):
     data = bytearray(valid.read_bytes())
@@ -147,11 +152,12 @@ def test_generated_values_validate_or_are_one_config_error(field, value):
 
 TOKENS = st.sampled_from(
     ["a", ":", " ", "\n", "- ", "[", "]", "{", "}", ",", "&x", "*x", "&y", "*y", "!!str",
-     "!!python/object", "'", '"', "#", "|", ">", "1", "1.5", "on", "yes", "~", "\t", "?"]
+     "!!python/object", "!!int ", "!!float ", "!!timestamp ", "!!binary ", "'", '"', "#",
+     "|", ">", "1", "1.5", "on", "yes", "~", "\t", "?"]
 )  # fmt: skip
 
 
-@fuzz(2000)
+@fuzz(1000)
 @given(st.lists(TOKENS, max_size=40).map("".join))
 def test_generated_yaml_is_read_or_one_config_error(text):
     for read in (lambda t: read_yaml(t, "x.yaml"), lambda t: read_value(t, "--set x")):
@@ -179,3 +185,32 @@ def test_alias_trees_under_the_alias_guard_are_refused_by_their_size(depth, widt
         assert "expands to more than" in exc.problems[0]
     else:
         assert nodes <= 2 * 100_000
+
+
+CAMPAIGN = {
+    "files": max(1, round(300 * SCALE)),
+    "yaml": max(1, round(10_000 * SCALE)),
+}
+
+
+def test_a_fuzz_campaign_in_a_fresh_process_stays_under_200_mb(valid, tmp_path):
+    """tests/results/fuzz_campaign.py in its own process, so that its peak memory is the
+    campaign's: mutated result files through every reader and 10,000 YAML documents (alias
+    trees included) through both loaders; every one a clean read or the documented error,
+    and the peak resident memory under 200 MB (an alias bomb once took 830 MB, a declared
+    (10^8, 4) dataset 3.5 GB)."""
+    import subprocess
+    import sys
+
+    gait = tmp_path / "g.h5"
+    assert CliRunner().invoke(app, ["find-gait", PAPER, "-o", str(gait)]).exit_code == 0
+    script = Path(__file__).with_name("fuzz_campaign.py")
+    run = subprocess.run(
+        [sys.executable, str(script), str(gait), str(valid),
+         "--files", str(CAMPAIGN["files"]), "--yaml", str(CAMPAIGN["yaml"]), "--seed", "31"],
+        capture_output=True, text=True, timeout=3600,
+    )  # fmt: skip
+    assert run.returncode == 0, run.stdout + run.stderr
+    said = dict(item.split("=") for item in run.stdout.split()[1:])
+    assert run.stdout.startswith("ok ") and int(said["files"]) == CAMPAIGN["files"]
+    assert float(said["peak_mb"]) < 200, run.stdout

@@ -15,7 +15,7 @@ from typer.testing import CliRunner
 
 from pdwctl import results
 from pdwctl.cli import app
-from pdwctl.config import ConfigError, apply_overrides, load_experiment, read_yaml
+from pdwctl.config import ConfigError, apply_overrides, load_experiment, read_value, read_yaml
 from pdwctl.errors import ResultFileError
 
 PAPER = str(EXPERIMENTS / "paper-flat.yaml")
@@ -285,3 +285,15 @@ def test_a_trajectory_that_is_no_walk_is_refused_by_animate_and_plot(
     message = res.stderr.strip()
     assert len(message.splitlines()) == 1 and message.startswith(f"{p}: /trajectory")
     assert says in message and not out.exists()
+
+
+@pytest.mark.parametrize(
+    "text", ["a: !!int abc", "a: !!int", "a: !!float x", "a: !!timestamp 1x", "a: !!binary é"]
+)
+def test_an_explicit_tag_on_text_it_cannot_read_is_a_config_error(text):
+    """Found by tests/results/fuzz_campaign.py: `!!int` on other text was a ValueError (exit
+    70), `!!timestamp` an AttributeError."""
+    for read in (lambda t: read_yaml(t, "x.yaml"), lambda t: read_value(t, "--set x")):
+        with pytest.raises(ConfigError) as exc:
+            read(text)
+        assert len(exc.value.problems) == 1 and "\n" not in exc.value.problems[0]
