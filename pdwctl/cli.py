@@ -1071,7 +1071,10 @@ def monitor(
     timeout: TimeoutOpt = 1.0,
     retries: RetriesOpt = 5,
     wait: Annotated[
-        float, typer.Option(min=0.01, help="Longest silence before and between frames, s.")
+        float,
+        typer.Option(
+            min=0.01, help="Longest silence between frames, s (before the first, at least 30)."
+        ),
     ] = 5.0,
 ) -> None:
     """Record the device's TELEMETRY stream, and the image it runs, into HDF5 (kind

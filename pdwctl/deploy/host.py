@@ -28,6 +28,7 @@ TELEMETRY_PAYLOAD = struct.calcsize(
 DATA_CHUNK = 124
 READ_CHUNK = 120
 FLASH_BYTES = 65536  # the 2407A's 32K words: no image is larger
+FIRST_FRAME_WAIT = 30.0  # s: the longest wait for a stream's first frame
 
 
 class Host:
@@ -276,8 +277,10 @@ def monitor(
 
     The record spans the device times [t0, t0 + duration) of the first frame's t0, so a slow
     start (a device that takes a while to begin streaming) costs no recorded time. ``wait`` s
-    is the longest silence tolerated, before the first frame and between frames: after it the
-    record ends with what arrived (NoTelemetryError if nothing did). ``on_frames(count,
+    is the longest silence tolerated between frames, and before the first at least
+    FIRST_FRAME_WAIT (a device may prepare its stream first: the emulators simulate the walk,
+    which on a loaded machine took longer than 5 s): after it the record ends with what
+    arrived (NoTelemetryError if nothing did). ``on_frames(count,
     seconds)`` reports progress in recorded device seconds. Returns the payloads and what
     went wrong on the way (a record that ended early is kept, and says why).
     """
@@ -290,7 +293,9 @@ def monitor(
     done = span_ms <= 0
     problems: list[str] = []
     try:
-        while not done and time.monotonic() - heard < wait:
+        while not done and time.monotonic() - heard < (
+            wait if first is not None else max(wait, FIRST_FRAME_WAIT)
+        ):
             try:
                 data = host.port.read(max(1, host.port.in_waiting or 1))
             except OSError as exc:
@@ -323,7 +328,8 @@ def monitor(
         problems.append(f"the stop request went unanswered ({exc})")
     if not payloads:
         raise NoTelemetryError(
-            f"the device acknowledged TELEMETRY but sent no frame within {wait:g} s: does the "
+            f"the device acknowledged TELEMETRY but sent no frame within "
+            f"{max(wait, FIRST_FRAME_WAIT):g} s: does the "
             "firmware stream telemetry, and is an image active?"
             + (f" ({'; '.join(dict.fromkeys(problems))})" if problems else "")
         )

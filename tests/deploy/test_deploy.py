@@ -391,9 +391,11 @@ def test_telemetry_without_an_image_is_drawn_alone(tmp_path):
 def test_monitor_that_receives_no_frame_fails_and_writes_nothing(tmp_path, images, monkeypatch):
     """A device that acknowledges TELEMETRY but never streams: exit 15, a message, no file."""
     from pdwctl.deploy import emulator as emu
+    from pdwctl.deploy import host
     from pdwctl.errors import NoTelemetryError
 
     monkeypatch.setattr(emu, "_telemetry", lambda *args: None)  # the stream never starts
+    monkeypatch.setattr(host, "FIRST_FRAME_WAIT", 0.5)  # not the 30 s a slow start may take
     bench = Bench(tmp_path, Faults(), Flash())
     bench.host().flash(images[0][1])
     out = tmp_path / "tele.h5"
@@ -627,10 +629,10 @@ class ShortReplies:
     """An in-process port to a Python Device whose replies to one command lose their last
     payload byte (CRC restamped): a device answering outside docs/protocol.md."""
 
-    def __init__(self, cmd: int) -> None:
+    def __init__(self, cmd: int, keep: int | None = None) -> None:
         from pdwctl.deploy import frames as fr
 
-        self.fr, self.cmd = fr, cmd
+        self.fr, self.cmd, self.keep = fr, cmd, keep
         self.device, self.reader, self.out = Device(Flash()), fr.FrameReader(), b""
         self.in_waiting = 0
 
@@ -640,7 +642,8 @@ class ShortReplies:
             reply = self.device.handle(frame)
             if frame.cmd == self.cmd:
                 got = fr.FrameReader().feed(reply)[0]
-                reply = fr.encode_frame(got.cmd, got.seq, got.payload[:-1])
+                cut = len(got.payload) - 1 if self.keep is None else self.keep
+                reply = fr.encode_frame(got.cmd, got.seq, got.payload[:cut])
             self.out += reply
         self.in_waiting = len(self.out)
 
@@ -757,3 +760,18 @@ def test_a_link_in_a_folder_that_cannot_be_written_is_refused_before_it_appears(
         assert "read-only" in message.lower() and str(folder / "tty") in message
     finally:
         folder.chmod(0o755)
+
+
+def test_monitor_on_a_device_whose_read_returns_no_bytes_ends_with_a_protocol_error(images):
+    """monitor reads the active image back first: a READ answered OK with no bytes once
+    looped for ever (the offset never moved). Now the reply's length is checked: exit 17."""
+    from pdwctl.deploy import frames as fr
+    from pdwctl.errors import ProtocolError
+
+    good = ShortReplies(0x7F)  # no command is spoilt: an image goes on first
+    Host(good, timeout=0.2, retries=0).flash(images[0][1])
+    port = ShortReplies(fr.READ, keep=1)  # the status byte alone
+    port.device = good.device
+    with pytest.raises(ProtocolError, match="READ reply has 0 bytes") as exc:
+        Host(port, timeout=0.2, retries=0).active_image()
+    assert exc.value.exit_code == 17
