@@ -174,10 +174,26 @@ def reported(fn: F) -> F:
             _internal(exc)
         except (typer.Exit, typer.Abort, typer.TyperException):  # typer's own exits
             raise
+        except BrokenPipeError:
+            _closed_pipe()
         except Exception as exc:  # a bug: one line, the traceback with -v
             _internal(exc)
 
     return wrapper  # type: ignore[return-value]
+
+
+def _closed_pipe() -> NoReturn:
+    """The reader of stdout went away (``| head``): end quietly, as a command that SIGPIPE
+    stopped, with nothing more to stdout (whose buffer Python would flush, and fail, at exit).
+    Anything written to a file is whole already: no write goes through stdout."""
+    import os
+    import sys
+
+    from .errors import BROKEN_PIPE
+
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, sys.stdout.fileno())
+    raise typer.Exit(BROKEN_PIPE)
 
 
 def _internal(exc: BaseException) -> NoReturn:

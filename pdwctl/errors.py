@@ -10,7 +10,7 @@ PdwctlError
 ├── MissingExtraError    an optional dependency is not installed
 ├── ImageError           bytes that are not a valid controller image, or values it cannot hold
 ├── RunsFailedError      some runs of a sweep or a reproduction failed
-├── WriteError           a result that could not be written (disk full); the old file kept
+├── WriteError           a file that could not be written (disk full); the old file kept
 ├── FirmwareBuildError   the C firmware could not be built (no C compiler, or it failed)
 ├── SchedulerError       --scheduler: no Dask scheduler answers at that address
 └── LinkError            the serial link (deploy, flash, monitor)
@@ -29,6 +29,7 @@ INTERRUPTED = 130  # Ctrl-C: stopped cleanly, what was done is kept
 HUNG_UP = 129  # SIGHUP: as Ctrl-C
 TERMINATED = 143  # SIGTERM: as Ctrl-C
 INTERNAL = 70  # a bug in pdwctl (BSD's EX_SOFTWARE): one line, -v for the traceback
+BROKEN_PIPE = 141  # 128 + SIGPIPE: what a shell reports for a command a closed pipe stopped
 
 
 class PdwctlError(Exception):
@@ -158,8 +159,9 @@ EXIT_CODES: dict[int, str] = {
     ImageError.exit_code: "not a valid controller image, or a policy the image cannot hold",
     RunsFailedError.exit_code: "some runs of a sweep or a reproduction failed (summary.csv and "
     "the message say which)",
-    WriteError.exit_code: "a result could not be written (disk full, I/O error); the old file "
-    "is kept and no temporary file is left",
+    WriteError.exit_code: "a file could not be written (disk full, quota, I/O error, read-only "
+    "mount): a result, figure, image, summary or YAML; the old file is kept and no temporary "
+    "file is left",
     FirmwareBuildError.exit_code: "emulate --firmware: no C compiler on PATH (cc or gcc), or "
     "the firmware did not compile (the compiler's first error is shown)",
     NoAnswerError.exit_code: "the device did not answer, or the line dropped",
@@ -176,4 +178,6 @@ EXIT_CODES: dict[int, str] = {
     HUNG_UP: "hung up (SIGHUP: the terminal or session closed); as for 130",
     INTERRUPTED: "interrupted (Ctrl-C); what was done is kept, and the message says how to resume",
     TERMINATED: "terminated (SIGTERM); as for 130",
+    BROKEN_PIPE: "the reader of the output went away (`pdwctl show FILE` piped into `head`): "
+    "no message, as for any command a closed pipe stops",
 }

@@ -445,14 +445,25 @@ def check_tree(f: h5py.File, path: str | Path) -> None:
         _check_attrs(oid, name.decode(errors="replace"), attrs, path)
 
 
+def _type_name(aid: Any) -> str:
+    vlen = h5py.check_dtype(vlen=aid.dtype)
+    return f"a sequence of {vlen}" if vlen is not None else str(aid.dtype)
+
+
 def _check_attrs(oid: Any, owner: str, count: int, path: str | Path) -> None:
     for k in range(count):
         aid = h5py.h5a.open(oid, index=k)
         where = f"{path}: attribute {aid.name.decode(errors='replace')!r} of /{owner.strip('/')}"
         if aid.get_space().get_simple_extent_type() == h5py.h5s.NULL:
             raise ResultFileError(f"{where} is empty (no dataspace)")
-        if h5py.check_dtype(ref=aid.dtype) is not None:
+        dtype = aid.dtype
+        if h5py.check_dtype(ref=dtype) is not None:
             raise ResultFileError(f"{where} is a reference")
+        scales = aid.name in (b"DIMENSION_LIST", b"REFERENCE_LIST")  # HDF5's own, never read
+        if dtype.kind in "VO" and not scales and h5py.check_dtype(vlen=dtype) not in (str, bytes):
+            # no result holds one; a string whose type bits were flipped reads as a sequence,
+            # and reading it crashed HDF5 (found by tests/results/fuzz_campaign.py)
+            raise ResultFileError(f"{where} holds {_type_name(aid)}, not numbers or text")
 
 
 @contextlib.contextmanager

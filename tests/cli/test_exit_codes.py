@@ -674,3 +674,21 @@ def test_a_broken_image_is_an_image_error_naming_its_file(tmp_path, content, say
     assert result.exit_code == 6, result.output
     assert result.stderr.strip().endswith(says.split(": ", 1)[1]) or says in result.stderr
     assert str(path) in result.stderr and "HDF5" not in result.stderr
+
+
+def test_a_closed_pipe_ends_quietly_with_141(tmp_path):
+    """`pdwctl show FILE | head -1` was exit 70, "internal error: BrokenPipeError"."""
+    import subprocess
+    import sys
+
+    gait = tmp_path / "g.h5"
+    assert run("find-gait", PAPER, "-o", str(gait)).exit_code == 0
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "pdwctl", "show", str(gait)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
+    proc.stdout.close()  # the reader went away before the first line
+    err = proc.stderr.read().decode()
+    assert proc.wait(timeout=120) == errors.BROKEN_PIPE == 141, err
+    assert err == ""

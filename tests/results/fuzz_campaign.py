@@ -61,6 +61,8 @@ def mutate_files(valid: list[Path], count: int, rng: np.random.Generator, tmp: P
         for i, v in zip(at.tolist(), rng.integers(0, 256, flips).tolist(), strict=True):
             data[i] = v
         target.write_bytes(bytes(data))
+        if k % 500 == 0:  # where a crash of the process happened (its file is left in tmp)
+            print(f"file {k}", file=sys.stderr, flush=True)
         with contextlib.suppress(ResultFileError):
             READERS[k % len(READERS)](target)
         left = sorted(p.name for p in tmp.iterdir())

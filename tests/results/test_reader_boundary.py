@@ -297,3 +297,26 @@ def test_an_explicit_tag_on_text_it_cannot_read_is_a_config_error(text):
         with pytest.raises(ConfigError) as exc:
             read(text)
         assert len(exc.value.problems) == 1 and "\n" not in exc.value.problems[0]
+
+
+def test_a_string_attribute_whose_type_bits_flipped_is_refused_not_a_crash(gait, tmp_path):
+    """Found by tests/results/fuzz_campaign.py (seed 7): one flipped byte in the datatype
+    message of a variable-length string attribute makes it a sequence of bytes, and reading
+    it killed the process (SIGSEGV in HDF5). The tree check refuses it from its type."""
+    import subprocess
+    import sys
+
+    data = bytearray(gait.read_bytes())
+    vlen_string = b"\x19\x01\x01\x00\x10\x00\x00\x00"  # version 1, VLEN; string, UTF-8; 16 B
+    at = data.find(vlen_string)
+    assert at > 0
+    data[at + 1] = 0x79  # the flip the campaign found
+    bad = tmp_path / "flipped.h5"
+    bad.write_bytes(bytes(data))
+    code = (
+        "import sys\nfrom pdwctl import results\nfrom pdwctl.errors import ResultFileError\n"
+        "try:\n    results.describe(sys.argv[1])\nexcept ResultFileError as e:\n    print(e)\n"
+    )
+    run = subprocess.run([sys.executable, "-c", code, str(bad)], capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr  # -11 before
+    assert "holds a sequence of uint8, not numbers or text" in run.stdout
