@@ -436,13 +436,21 @@ def check_tree(f: h5py.File, path: str | Path) -> None:
         oid = h5py.h5o.open(f.id, name)
         if kind == h5py.h5o.TYPE_DATASET:
             dtype = oid.dtype
-            if h5py.check_dtype(ref=dtype) is not None or dtype.kind == "V":
+            if h5py.check_dtype(ref=dtype) is not None or dtype.kind == "V" or _wide(dtype):
                 raise ResultFileError(f"{where} holds {dtype}, not numbers or text")
             if dtype.kind == "O" and h5py.check_dtype(vlen=dtype) not in (str, bytes):
                 raise ResultFileError(f"{where} holds objects, not numbers or text")
         elif kind != h5py.h5o.TYPE_GROUP:
             raise ResultFileError(f"{where} is a named type, not data")
         _check_attrs(oid, name.decode(errors="replace"), attrs, path)
+
+
+def _wide(dtype: np.dtype) -> bool:
+    """A number wider than pdwctl writes (a long double: flipped type bits make one, and
+    NumPy has no Python value for it)."""
+    return (dtype.kind in "fiu" and dtype.itemsize > 8) or (
+        dtype.kind == "c" and dtype.itemsize > 16
+    )
 
 
 def _type_name(aid: Any) -> str:
@@ -460,7 +468,9 @@ def _check_attrs(oid: Any, owner: str, count: int, path: str | Path) -> None:
         if h5py.check_dtype(ref=dtype) is not None:
             raise ResultFileError(f"{where} is a reference")
         scales = aid.name in (b"DIMENSION_LIST", b"REFERENCE_LIST")  # HDF5's own, never read
-        if dtype.kind in "VO" and not scales and h5py.check_dtype(vlen=dtype) not in (str, bytes):
+        if _wide(dtype) or (
+            dtype.kind in "VO" and not scales and h5py.check_dtype(vlen=dtype) not in (str, bytes)
+        ):
             # no result holds one; a string whose type bits were flipped reads as a sequence,
             # and reading it crashed HDF5 (found by tests/results/fuzz_campaign.py)
             raise ResultFileError(f"{where} holds {_type_name(aid)}, not numbers or text")
@@ -563,7 +573,10 @@ def plain(v: Any) -> Any:
     if isinstance(v, np.ndarray):
         return [plain(x) for x in v.tolist()]
     if isinstance(v, np.generic):
-        return plain(v.item())
+        x = v.item()
+        if isinstance(x, np.generic):  # no Python equivalent (a long double): its nearest
+            return float(x) if isinstance(x, np.floating) else str(x)
+        return plain(x)
     if isinstance(v, complex):
         return [v.real, v.imag]
     return v

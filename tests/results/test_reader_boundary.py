@@ -320,3 +320,21 @@ def test_a_string_attribute_whose_type_bits_flipped_is_refused_not_a_crash(gait,
     run = subprocess.run([sys.executable, "-c", code, str(bad)], capture_output=True, text=True)
     assert run.returncode == 0, run.stderr  # -11 before
     assert "holds a sequence of uint8, not numbers or text" in run.stdout
+
+
+@pytest.mark.parametrize("where", ["attribute", "dataset"])
+def test_a_long_double_is_refused_not_a_recursion(gait, tmp_path, where):
+    """Found by tests/results/fuzz_campaign.py (seed 7, after 3,500 files): flipped type
+    bits made an attribute a long double, whose .item() is itself, and describe recursed
+    until RecursionError (exit 70)."""
+
+    def widen(f):
+        if where == "attribute":
+            f["gait"].attrs["x"] = np.longdouble(1.5)
+        else:
+            f["gait"].create_dataset("x", data=np.ones(3, dtype=np.longdouble))
+
+    p = crafted(gait, tmp_path, widen)
+    for reader in (results.describe, results.root_attrs, results.read_gait):
+        with pytest.raises(ResultFileError, match="float128, not numbers or text"):
+            reader(p)
