@@ -26,24 +26,16 @@ import h5py
 import numpy as np
 import pytest
 from conftest import EXPERIMENTS
+from fuzz_campaign import READERS
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from typer.testing import CliRunner
 
-from pdwctl import results
 from pdwctl.cli import app
 from pdwctl.config import ConfigError, apply_overrides, load_experiment, read_value, read_yaml
 from pdwctl.errors import ResultFileError
 
 PAPER = str(EXPERIMENTS / "paper-flat.yaml")
-READERS = (
-    results.read_gait,
-    results.read_fal,
-    results.read_learning,
-    results.read_trajectory,
-    results.describe,
-    results.root_attrs,
-)
 SCALE = float(os.environ.get("PDWCTL_FUZZ_SCALE", "1"))
 
 
