@@ -174,12 +174,27 @@ def reported(fn: F) -> F:
             _internal(exc)
         except (typer.Exit, typer.Abort, typer.TyperException):  # typer's own exits
             raise
-        except BrokenPipeError:
+        except BrokenPipeError as exc:
+            if not _stdout_closed():  # another pipe (a worker's, say): not the reader's doing
+                _internal(exc)
             _closed_pipe()
         except Exception as exc:  # a bug: one line, the traceback with -v
             _internal(exc)
 
     return wrapper  # type: ignore[return-value]
+
+
+def _stdout_closed() -> bool:
+    """Whether stdout is a pipe whose reader has gone (its write end polls as an error)."""
+    import select
+    import sys
+
+    try:
+        poll = select.poll()
+        poll.register(sys.stdout.fileno(), select.POLLERR)
+        return any(event & select.POLLERR for _, event in poll.poll(0))
+    except (OSError, ValueError, AttributeError):  # no such stream, or no poll here
+        return False
 
 
 def _closed_pipe() -> NoReturn:

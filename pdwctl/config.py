@@ -846,10 +846,11 @@ SafeDumper = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
 # true/false are the only booleans (not on, yes, y), numbers have no underscores, no
 # sexagesimal (1:30) and no leading-zero octal (012 is twelve), 1e3 is a number, and no merge
 # keys. Safe output (dump_yaml) quotes every string that either schema would read otherwise.
+CORE_INT = r"^(?:[-+]?[0-9]+|0o[0-7]+|0x[0-9a-fA-F]+)$"
 CORE_RESOLVERS = (
     ("tag:yaml.org,2002:bool", r"^(?:true|True|TRUE|false|False|FALSE)$", "tTfF"),
     ("tag:yaml.org,2002:null", r"^(?:~|null|Null|NULL|)$", ["~", "n", "N", ""]),
-    ("tag:yaml.org,2002:int", r"^(?:[-+]?[0-9]+|0o[0-7]+|0x[0-9a-fA-F]+)$", "-+0123456789"),
+    ("tag:yaml.org,2002:int", CORE_INT, "-+0123456789"),
     (
         "tag:yaml.org,2002:float",
         r"^(?:[-+]?(?:\.[0-9]+|[0-9]+(?:\.[0-9]*)?)(?:[eE][-+]?[0-9]+)?"
@@ -867,7 +868,7 @@ def _core(base: type) -> type:
 
         def construct_yaml_int(self, node: yaml.ScalarNode) -> int:
             text = self.construct_scalar(node)
-            if not isinstance(text, str) or not re.fullmatch(CORE_RESOLVERS[2][1], text):
+            if not re.fullmatch(CORE_INT, text):
                 raise yaml.constructor.ConstructorError(  # an explicit !!int on other text
                     None, None, f"!!int {text!r} is not an integer", node.start_mark
                 )

@@ -430,7 +430,7 @@ def check_tree(f: h5py.File, path: str | Path) -> None:
     h5py.h5o.visit(f.id, lambda name, i: objects.append((name, i.type, i.num_attrs)), info=True)
     if hard != len(objects):  # every object but the root is reached by exactly one link
         raise ResultFileError(f"{path}: an object is reached twice (a hard link)")
-    _check_attrs(f.id, "/", f.attrs.__len__(), path)
+    _check_attrs(f.id, "/", len(f.attrs), path)
     for name, kind, attrs in objects:
         where = f"{path}: /{name.decode(errors='replace')}"
         oid = h5py.h5o.open(f.id, name)
@@ -712,7 +712,7 @@ def read_sweep_summary(path: str | Path) -> dict[str, dict[str, np.ndarray]]:
                 if k not in ("run",) and getattr(g[name][k], "ndim", 0)
             }
 
-        status = g["status"].asstr()[()] if "status" in g else np.array([])
+        status = _table_column(f, "sweep/status", 1) if "status" in g else np.array([])
         return {"axes": columns("axes"), "headline": columns("headline"), "status": status}
 
 

@@ -14,6 +14,8 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from ..errors import WriteError
+from ..files import atomic_write
 from . import frames as fr
 from .image import FORMAT_MAJOR, HEADER_SIZE, ImageError, crc32, decode
 
@@ -47,8 +49,6 @@ class Flash:
 
     def save(self) -> None:
         if self.path is not None:
-            from ..files import atomic_write
-
             atomic_write(self.path, b"".join(self.mem))
 
     def _change(self, slot: int, sector: bytearray) -> None:
@@ -57,7 +57,7 @@ class Flash:
         self.mem[slot] = sector
         try:
             self.save()
-        except Exception as exc:  # WriteError: the file keeps the old flash, so does memory
+        except WriteError as exc:  # the file keeps the old flash, and so does memory
             self.mem[slot] = before
             raise FlashFailedError(str(exc)) from None
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import fcntl
 import functools
 import os
 import select
@@ -102,8 +103,6 @@ def _served(link: Path) -> bool:
     """Whether the pty that ``link`` points at is held by a live emulator: each holds an
     exclusive lock on its pty's slave while it serves (a host's port takes none). A dangling
     link, or a pty number since given to someone else, is not served."""
-    import fcntl
-
     try:
         fd = os.open(link, os.O_RDWR | os.O_NOCTTY | os.O_NONBLOCK)
     except OSError:
@@ -123,31 +122,28 @@ def _served(link: Path) -> bool:
 def _pty_at(link: Path) -> Iterator[int]:
     """A raw pty whose slave is symlinked at ``link``; the link goes at the end, SIGTERM
     included (in the main thread)."""
-    main = threading.current_thread() is threading.main_thread()
-    previous = signal.signal(signal.SIGTERM, _exit_on_sigterm) if main else None
-    import fcntl
-
     from ..errors import OutputPathError
 
+    main = threading.current_thread() is threading.main_thread()
     master, slave = os.openpty()
-    tty.setraw(slave)
-    fcntl.flock(slave, fcntl.LOCK_EX | fcntl.LOCK_NB)  # served: no second emulator takes it
-    name = os.ttyname(slave)
+    previous = signal.signal(signal.SIGTERM, _exit_on_sigterm) if main else None
     try:
-        with contextlib.suppress(FileNotFoundError):
-            link.unlink()
-        link.symlink_to(name)
-    except OSError as exc:  # a folder made read-only since check_link, say
-        os.close(master)
-        os.close(slave)
-        raise OutputPathError(f"--link {link}: cannot make the link ({exc.strerror})") from None
-    try:
-        yield master
+        tty.setraw(slave)
+        fcntl.flock(slave, fcntl.LOCK_EX | fcntl.LOCK_NB)  # served: no second emulator takes it
+        try:
+            with contextlib.suppress(FileNotFoundError):
+                link.unlink()
+            link.symlink_to(os.ttyname(slave))
+        except OSError as exc:  # a folder made read-only since check_link, say
+            raise OutputPathError(f"--link {link}: cannot make the link ({exc.strerror})") from None
+        try:
+            yield master
+        finally:
+            with contextlib.suppress(FileNotFoundError):
+                link.unlink()
     finally:
         if main:
             signal.signal(signal.SIGTERM, previous)
-        with contextlib.suppress(FileNotFoundError):
-            link.unlink()
         os.close(master)
         os.close(slave)
 

@@ -292,10 +292,9 @@ def monitor(
     heard = time.monotonic()
     done = span_ms <= 0
     problems: list[str] = []
+    first_wait = max(wait, FIRST_FRAME_WAIT)
     try:
-        while not done and time.monotonic() - heard < (
-            wait if first is not None else max(wait, FIRST_FRAME_WAIT)
-        ):
+        while not done and time.monotonic() - heard < (first_wait if first is None else wait):
             try:
                 data = host.port.read(max(1, host.port.in_waiting or 1))
             except OSError as exc:
@@ -328,9 +327,8 @@ def monitor(
         problems.append(f"the stop request went unanswered ({exc})")
     if not payloads:
         raise NoTelemetryError(
-            f"the device acknowledged TELEMETRY but sent no frame within "
-            f"{max(wait, FIRST_FRAME_WAIT):g} s: does the "
-            "firmware stream telemetry, and is an image active?"
+            f"the device acknowledged TELEMETRY but sent no frame within {first_wait:g} s: "
+            "does the firmware stream telemetry, and is an image active?"
             + (f" ({'; '.join(dict.fromkeys(problems))})" if problems else "")
         )
     return payloads, list(dict.fromkeys(problems))

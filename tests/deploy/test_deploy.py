@@ -679,8 +679,12 @@ def test_a_partial_frame_left_on_the_line_costs_the_next_flash_nothing(tmp_path,
     try:
         port = open_port(str(link), 115200, 1.0)
         port.write(fr.encode_frame(fr.DATA, 9, bytes(128))[:40])
+        while port.out_waiting:  # until the device side has taken the partial frame
+            time.sleep(0.01)
         port.close()
-        time.sleep(2 * fr.GAP_MS / 1000)
+        # then a pause well past the gap: ten times it, so a loaded machine that is slow to
+        # hand the bytes on (the C firmware sits behind a proxy) still sees the pause
+        time.sleep(10 * fr.GAP_MS / 1000)
         port = open_port(str(link), 115200, 1.0)
         try:
             host = Host(port, retries=0)  # no retry to hide a swallowed request
