@@ -43,7 +43,7 @@ from ..walker import hybrid as hy
 from ..walker import model as m
 from ..walker.simulate import Engine, section_of
 from ..walker.terrain import Terrain
-from .fuzzy import N_RULES, strong_memberships, truth_values
+from .fuzzy import N_RULES, memberships, truth_values
 from .train_fal import FALRun, apply_offsets, trial_floor
 
 FALL = -1.0  # a fall's value: an offset at or below it is not worth trying
@@ -102,7 +102,7 @@ class FocusedPolicy:
         alpha = truth_values(self.target.fixed_point - section, self.centres)
         if self.rise_centres is None:
             return alpha
-        rise = strong_memberships(float(heights[2] - heights[1]), self.rise_centres)
+        rise = memberships(float(heights[2] - heights[1]), self.rise_centres)
         return np.outer(rise, alpha).ravel()
 
     def values(

@@ -16,22 +16,9 @@ N_RULES = N_MF**N_INPUTS
 
 
 def memberships(x: float, centres: np.ndarray) -> np.ndarray:
-    """Degrees (low, zero, high) of one input in its strong partition."""
-    c0, c1, c2 = centres
-    v = min(max(x, c0), c2)
-    mu = np.zeros(3)
-    if v <= c1:
-        t = (v - c0) / (c1 - c0)
-        mu[0], mu[1] = 1.0 - t, t
-    else:
-        t = (v - c1) / (c2 - c1)
-        mu[1], mu[2] = 1.0 - t, t
-    return mu
-
-
-def strong_memberships(x: float, centres: np.ndarray) -> np.ndarray:
-    """Degrees of one input in a strong triangular partition of any number of sets (centres
-    increasing), clamped to the outer centres: at most two are non-zero, and they sum to 1."""
+    """Degrees of one input in a strong triangular partition with these centres (increasing;
+    Table II's three, low, zero, high, or the perceptive option's rise sets), clamped to the
+    outer centres: at most two are non-zero, and they sum to 1."""
     c = np.asarray(centres, dtype=float)
     v = min(max(x, c[0]), c[-1])
     j = min(int(np.searchsorted(c, v, side="right")) - 1, c.size - 2)
