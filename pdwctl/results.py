@@ -479,19 +479,52 @@ def _check_attrs(oid: Any, owner: str, count: int, path: str | Path) -> None:
 @contextlib.contextmanager
 def _reading(path: str | Path, need: str | None = None) -> Iterator[h5py.File]:
     """A result open for reading whose missing datasets and attributes are ResultFileError
-    naming the file, as every reader below promises."""
-    f = open_result(path, need)
+    naming the file, as every reader below promises; read within ``_memory_bound``."""
+    with _memory_bound(path):
+        f = open_result(path, need)
+        try:
+            yield f
+        except KeyError as exc:
+            what = exc.args[0] if exc.args else exc
+            raise ResultFileError(f"{path}: malformed result: {what}") from None
+        except (OSError, RuntimeError, ValueError, TypeError, MemoryError) as exc:
+            if not isinstance(exc, MemoryError) and not _raised_by_h5py(exc):
+                raise  # a reader's own bug is not the file's fault: exit 70
+            raise ResultFileError(f"{path}: damaged result file ({_one_line(exc)})") from None
+        finally:
+            f.close()
+
+
+READ_MARGIN = 128 << 20  # bytes a read may allocate beyond 64 times the file's size
+
+
+@contextlib.contextmanager
+def _memory_bound(path: str | Path) -> Iterator[None]:
+    """While a result is read, the process may map at most READ_MARGIN more than now, plus
+    64 times the file's size (what its data can hold even gzip-compressed), by lowering
+    RLIMIT_AS's soft limit and restoring it after. A damaged variable-length string can
+    declare gigabytes that HDF5 allocates before it finds the heap object shorter (3.4 GB
+    once); with the bound, its allocation fails and HDF5 reports it, which is exit 4.
+    Where the limit cannot be read or set (not Linux), the read is unbounded."""
+    import resource
+
     try:
-        yield f
-    except KeyError as exc:
-        what = exc.args[0] if exc.args else exc
-        raise ResultFileError(f"{path}: malformed result: {what}") from None
-    except (OSError, RuntimeError, ValueError, TypeError) as exc:
-        if not _raised_by_h5py(exc):  # a reader's own bug is not the file's fault: exit 70
-            raise
-        raise ResultFileError(f"{path}: damaged result file ({_one_line(exc)})") from None
+        soft, hard = resource.getrlimit(resource.RLIMIT_AS)
+        with open("/proc/self/statm") as statm:
+            mapped = int(statm.read().split()[0]) * resource.getpagesize()
+        cap = mapped + READ_MARGIN + 64 * Path(path).stat().st_size
+    except (OSError, ValueError, AttributeError):
+        yield
+        return
+    infinite = resource.RLIM_INFINITY
+    if (soft != infinite and soft <= cap) or (hard != infinite and cap > hard):
+        yield  # a tighter limit is in force already
+        return
+    resource.setrlimit(resource.RLIMIT_AS, (cap, hard))
+    try:
+        yield
     finally:
-        f.close()
+        resource.setrlimit(resource.RLIMIT_AS, (soft, hard))
 
 
 def _raised_by_h5py(exc: BaseException) -> bool:

@@ -338,3 +338,34 @@ def test_a_long_double_is_refused_not_a_recursion(gait, tmp_path, where):
     for reader in (results.describe, results.root_attrs, results.read_gait):
         with pytest.raises(ResultFileError, match="float128, not numbers or text"):
             reader(p)
+
+
+def test_a_string_that_declares_gigabytes_is_refused_within_the_memory_bound(gait, tmp_path):
+    """Found by tests/results/fuzz_campaign.py (seed 7, 10,200 files): a variable-length
+    string whose stored length was damaged declares 3 GB, and HDF5 allocated them (a 4 GB
+    peak) before it found the heap object shorter. Reads run under a bound on the memory
+    they may map (results._memory_bound): the allocation fails, HDF5 says so, exit 4."""
+    import struct
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    data = bytearray(gait.read_bytes())
+    heaps = [i for i in range(len(data)) if data.startswith(b"GCOL", i)]
+    ids = [data.find(struct.pack("<IQ", 4, g)) for g in heaps]  # a 4-byte string, "gait"
+    at = next(i for i in ids if i >= 0)
+    data[at : at + 4] = struct.pack("<I", 3_000_000_000)
+    bad = tmp_path / "long.h5"
+    bad.write_bytes(bytes(data))
+    campaign = Path(__file__).with_name("fuzz_campaign.py").parent
+    code = (
+        f"import sys\nsys.path.insert(0, {str(campaign)!r})\nimport fuzz_campaign\n"
+        "from pdwctl import results\nfrom pdwctl.errors import ResultFileError\n"
+        "try:\n    results.describe(sys.argv[1])\nexcept ResultFileError as e:\n    print(e)\n"
+        "print('peak', fuzz_campaign.peak_mb())\n"
+    )
+    run = subprocess.run([sys.executable, "-c", code, str(bad)], capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr
+    said, peak = run.stdout.strip().rsplit("\n", 1)
+    assert said.startswith(f"{bad}: damaged result file") and "allocation failed" in said
+    assert float(peak.split()[1]) < 200, run.stdout
