@@ -453,25 +453,33 @@ def learn_gait(
     _check_seeds(exp.learn_gait.seed, seeds)
     out = _output(exp, "learn-gait", output, exp.learn_gait.seed)  # after --resume's file
     one = partial(learn, exp, resume=previous)
-    runs = _seeded_runs(  # no trial total: learn-gait stops at its first stable gait
+    got = _seeded_runs(  # no trial total: learn-gait stops at its first stable gait
         None, exp.learn_gait.seed, seeds, one, partial(app.learn_many, exp, workers=workers)
     )
-    best, many, gaits = _selected(exp, runs, workers)
-    app.write_trained(out, exp, best, app.learned_episode(exp, best), many, gaits=gaits)
-    _finish_learn_gait(runs, best, exp, experiment, out)
+    best, many, gaits = _selected(exp, got, seeds, workers)
+    app.write_trained(out, exp, best, app.learned_episode(exp, best), many, gaits=gaits, seeds=got)
+    _finish_learn_gait(got, best, exp, experiment, out)
 
 
 def _selected(
-    exp: config.Experiment, runs: list[Any], workers: int
+    exp: config.Experiment, got: Any, seeds: int, workers: int
 ) -> tuple[Any, list[Any] | None, dict[str, Any] | None]:
     """The run whose gait becomes /gait and, with several seeds, the runs for /seeds and
-    /gaits (learn_gait.select), with one line per distinct gait and its measures."""
+    /gaits (learn_gait.select), with one line per distinct gait and its measures. After a
+    stop signal no gait is measured: /gait holds the first seed's gait, and /gaits is left
+    out."""
     from .run import chosen_gait
 
-    if len(runs) == 1:
+    runs = got.runs
+    if seeds == 1:
         return runs[0], None, None
+    if got.interrupted:
+        return next((r for r in runs if r.gait is not None), runs[0]), runs, None
     log.info(f"measuring each distinct gait on validation floors ({exp.learn_gait.select})")
     best, gaits = chosen_gait(exp, runs, workers)
+    if gaits is None:  # stopped while measuring: every seed is kept, no choice is made
+        got.selection_stopped = True
+        return best, runs, None
     for i, (group, m) in enumerate(zip(gaits["groups"], gaits["measures"], strict=True)):
         mark = "*" if i == gaits["chosen"] else " "
         _say(
@@ -521,14 +529,16 @@ def _resumed(
 
 
 def _finish_learn_gait(
-    runs: list[Any], best: Any, exp: config.Experiment, experiment: Path, out: Path
+    got: Any, best: Any, exp: config.Experiment, experiment: Path, out: Path
 ) -> None:
     """After the file is written: the report, how to resume an interrupted run (exit 130), or
     exit 3 if no gait was found."""
     from .run import seed_rows, trials_lines
 
-    _say("\n".join(trials_lines(runs, seed_rows, best)))
+    _say("\n".join(trials_lines(got.runs, seed_rows, best)))
     _json_result(out)
+    if got.many and got.interrupted:
+        _seeds_interrupted("learn-gait", got, experiment, out, "--seed")
     if best.interrupted:
         resume_with = f"pdwctl learn-gait {experiment} --resume {out} -o {out}"
         _interrupted(f"interrupted after {best.trials} trials; resume with: {resume_with}")
@@ -539,6 +549,21 @@ def _finish_learn_gait(
             f"{exp.learn_gait.trials} trials (learn_gait.trials); the file holds what was "
             f"learned, raise learn_gait.trials and continue with --resume {out}"
         )
+
+
+def _seeds_interrupted(command: str, got: Any, experiment: Path, out: Path, option: str) -> None:
+    """A multi-seed run that a stop signal cut short: what the file keeps, and the command
+    that runs the seeds it lacks (each seed is independent: the same numbers as unbroken)."""
+    say = got.account()
+    left = got.unfinished()
+    rest = ""
+    if left:
+        first, last = left[0], left[-1]
+        rest = (
+            f"; the seeds not finished run with: pdwctl {command} {experiment} {option} {first} "
+            f"--seeds {last - first + 1} -o OTHER.h5"
+        )
+    _interrupted(f"interrupted: {say}; {out} holds the seeds that ran, marked interrupted{rest}")
 
 
 def _interrupted(message: str) -> None:
@@ -555,12 +580,18 @@ def _seeded_runs(
     many: Callable[[list[int], Any], list[Any]],
 ) -> list[Any]:
     """One seed with a trial bar (``one(seed, on_trial)``), or several on a pool with a seed
-    bar (``many(seeds, on_done)``): learn-gait's and train-fal's way to run."""
+    bar (``many(seeds, on_done)``): learn-gait's and train-fal's way to run. The seeds that
+    ran (run.SeedRuns); ``_interrupted`` when a stop signal came before any seed ran."""
+    from .run import SeedRuns
+
     if seeds == 1:
         with _trial_progress(trials) as on_trial:
-            return [one(first, on_trial)]
+            return SeedRuns([one(first, on_trial)], [])
     with _seed_progress(seeds) as on_done:
-        return many(list(range(first, first + seeds)), on_done=on_done)
+        got = many(list(range(first, first + seeds)), on_done=on_done)
+    if not got.runs:
+        _interrupted("interrupted before any seed ran; nothing was written")
+    return got
 
 
 def _check_seeds(first: int, seeds: int, floors: bool = False) -> None:
@@ -621,20 +652,27 @@ def train_fal(
     out = _output(exp, "fal", output, exp.fal.seed)
     many = partial(app.fal_many, exp, target, workers=workers)
     one = partial(tf.train_fal, exp, target)
-    runs = _seeded_runs(exp.fal.trials, exp.fal.seed, seeds, one, many)
+    got = _seeded_runs(exp.fal.trials, exp.fal.seed, seeds, one, many)
+    runs = got.runs
     walk = tf.greedy_walk(exp, target, runs[0])  # over an uneven floor, for Figs. 9–10
-    app.write_trained(out, exp, runs[0], walk, runs if seeds > 1 else None, target=target)
-    _finish_fal(exp, target, runs, out)
+    many_runs = runs if seeds > 1 else None
+    app.write_trained(out, exp, runs[0], walk, many_runs, target=target, seeds=got)
+    _finish_fal(exp, target, got, out, experiment, gait)
 
 
-def _finish_fal(exp: config.Experiment, target: Any, runs: list[Any], out: Path) -> None:
+def _finish_fal(
+    exp: config.Experiment, target: Any, got: Any, out: Path, experiment: Path, gait: Path
+) -> None:
     """After the file is written: the report, a warning if the policy breaks the gait on flat
     floor, and exit 130 for an interrupted run."""
     from .learning.train_fal import flat_floor_check
 
+    runs = got.runs
     _echo_fal(exp, runs, out)
     flat = flat_floor_check(exp, target, runs[0].w, runs[0].policy)
     _warn_if_it_breaks_the_gait(flat, exp)
+    if got.many and got.interrupted:
+        _seeds_interrupted(f"train-fal --gait {gait}", got, experiment, out, "--seed")
     if runs[0].interrupted:
         _interrupted(f"interrupted after {runs[0].trials} trials; the file holds that policy")
 
@@ -646,9 +684,12 @@ def _echo_fal(exp: config.Experiment, runs: list[Any], out: Path) -> None:
     cfg = exp.fal
     window = cfg.learned_window
     for r in runs[1:]:
+        when = f"learned at trial {r.learned_at}" if r.learned_at else "not learned"
+        if r.interrupted:
+            when = f"stopped after {r.trials} trials, {when}"
         typer.echo(
-            f"seed {r.seed}: learned at {r.learned_at or 'never'}, last {window} trials mean "
-            f"steps {np.mean(r.steps[-window:]):.1f}"
+            f"seed {r.seed}: {when}, last {min(window, r.trials)} trials mean steps "
+            f"{np.mean(r.steps[-window:]):.1f}"
         )
     run = runs[0]
     learned = (
@@ -1165,21 +1206,27 @@ def sweep(
     scheduler: SchedulerOpt = None,
 ) -> None:
     """Run every combination of a sweep's axes; skip runs already complete (resume)."""
+    from .execution import executor
     from .files import check_folder
-    from .sweep import load_sweep, make_executor, run_sweep, runs_of
+    from .sweep import load_sweep, run_sweep, runs_of
 
     spec = load_sweep(sweep_file)
     out = outdir or Path("results") / "sweeps" / spec.name
     check_folder(out)
-    executor, client = make_executor(workers, scheduler)
+    resume_with = f"pdwctl sweep {sweep_file} -o {out}"
     try:
-        with _sweep_progress(len(runs_of(spec)), f"sweep {spec.name}") as (on_done, counts):
-            run_sweep(sweep_file, out, executor, on_done, counts["announce"])
-    finally:
-        executor.shutdown()
-        if client is not None:
-            client.close()
-    _echo_sweep(counts, out)
+        with (
+            executor(workers, scheduler) as ex,
+            _sweep_progress(len(runs_of(spec)), f"sweep {spec.name}") as (on_done, counts),
+        ):
+            outcomes = run_sweep(sweep_file, out, ex, on_done, counts["announce"])
+    except KeyboardInterrupt:  # a second Ctrl-C: at once, the run files written are kept
+        _interrupted(
+            f"stopped at once; the runs finished are kept in {out}/runs, with no summary; "
+            f"resume with: {resume_with}"
+        )
+    counts["not started"] = sum(o.status == "not started" for o in outcomes)
+    _echo_sweep(counts, out, resume_with)
 
 
 @contextmanager
@@ -1204,19 +1251,21 @@ def _sweep_progress(total: int, name: str) -> Iterator[tuple[Callable[[Any], Non
         yield on_done, counts
 
 
-def _echo_sweep(counts: dict[str, int], out: Path) -> None:
-    """The sweep's closing line, and its exit code: 7 when a run failed, 130 interrupted."""
+def _echo_sweep(counts: dict[str, int], out: Path, resume_with: str) -> None:
+    """The sweep's closing line, and its exit code: 7 when a run failed, 130 interrupted
+    (with the command that resumes)."""
     replaced = f" ({counts['replaced']} replaced stale or interrupted results)"
+    cut = [f", {counts[k]} {k}" for k in ("interrupted", "not started") if counts[k]]
     typer.echo(
         f"{counts['done']} done{replaced if counts['replaced'] else ''}, {counts['skipped']} "
         f"skipped (already complete), {counts['failed']} failed"
-        + (f", {counts['interrupted']} interrupted" if counts["interrupted"] else "")
+        + "".join(cut)
         + f" -> {out}/summary.csv"
     )
     if counts["failed"]:
         raise typer.Exit(RunsFailedError.exit_code)
-    if counts["interrupted"]:
-        raise typer.Exit(interrupt.exit_status())
+    if cut:
+        _interrupted(f"interrupted; resume with: {resume_with}")
 
 
 @app.command()
@@ -1229,19 +1278,24 @@ def reproduce(
 ) -> None:
     """The paper's pipeline (learn-gait, train-fal, evaluate) and REPORT.md beside its claims."""
     from . import files
+    from .execution import StoppedError, executor
     from .reproduce import reproduce as run_all
-    from .sweep import make_executor
 
     out = outdir or Path("results") / ("reproduction-quick" if quick else "reproduction")
     files.check_folder(out)
-    executor, client = make_executor(workers, scheduler)
+    resume_with = f"pdwctl reproduce{' --quick' if quick else ''} -o {out}"
     _compile_notice()
     try:
-        report = run_all(out, executor, quick, on_progress=log.info)
-    finally:
-        executor.shutdown()
-        if client is not None:
-            client.close()
+        with executor(workers, scheduler) as ex:
+            report = run_all(out, ex, quick, on_progress=log.info)
+    except StoppedError:
+        _interrupted(
+            f"interrupted; the runs finished are kept in {out}; resume with: {resume_with}"
+        )
+    except KeyboardInterrupt:  # a second Ctrl-C: at once
+        _interrupted(
+            f"stopped at once; the runs finished are kept in {out}; resume with: {resume_with}"
+        )
     typer.echo(f"wrote {report}")
 
 

@@ -18,17 +18,29 @@ import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
 from types import FrameType
+from typing import Any
 
 
 class StopRequest:
-    """Set by the first Ctrl-C; a second one interrupts at once."""
+    """Set by the first Ctrl-C; a second one interrupts at once. In a pool worker it is also
+    set by the driver's request (``become_worker``)."""
 
     def __init__(self) -> None:
-        self.requested = False
+        self._requested = False
+
+    @property
+    def requested(self) -> bool:
+        return self._requested or worker_stop_requested()
+
+    @requested.setter
+    def requested(self, value: bool) -> None:
+        self._requested = value
 
 
-# pool workers set this: the driver, not each of its workers, tells the user
-quiet = False
+# pool workers: the driver decides what a stop signal does, and tells the user
+_worker = False
+_worker_signalled = False
+_driver_stop: Any = None  # the driver's request to stop after the work in hand (an Event)
 
 STOP_SIGNALS = tuple(
     getattr(signal, name) for name in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, name)
@@ -59,6 +71,29 @@ def terminate_as_interrupt() -> None:
             signal.signal(sig, _raise_interrupt)
 
 
+def become_worker(driver_stop: Any) -> None:
+    """This process is a pool worker (its initializer): a stop signal of its own, like the
+    driver's ``driver_stop`` event, only asks it to stop after the trial in hand; it never
+    raises, and the worker says nothing. The driver alone kills its workers."""
+    global _worker, _driver_stop
+    _worker, _driver_stop = True, driver_stop
+
+    def asked(signum: int, frame: FrameType | None) -> None:
+        global received, _worker_signalled
+        received, _worker_signalled = signum, True
+
+    for sig in STOP_SIGNALS:
+        if _ours(sig):
+            signal.signal(sig, asked)
+
+
+def worker_stop_requested() -> bool:
+    """In a pool worker: whether the driver (or a signal to this worker) asked it to stop."""
+    if not _worker:
+        return False
+    return _worker_signalled or (_driver_stop is not None and _driver_stop.is_set())
+
+
 def _ours(sig: int) -> bool:
     """Whether pdwctl handles ``sig``: always SIGINT and SIGTERM; SIGHUP unless the process
     was started with it ignored (nohup), which is a request to outlive the terminal."""
@@ -73,8 +108,8 @@ def graceful_interrupt(
     """Within the block the first stop signal (Ctrl-C, SIGTERM, SIGHUP) sets ``requested``
     and says ``what`` on stderr; a second raises KeyboardInterrupt."""
     stop = StopRequest()
-    if threading.current_thread() is not threading.main_thread():
-        yield stop
+    if _worker or threading.current_thread() is not threading.main_thread():
+        yield stop  # a worker's stop comes from its driver (become_worker)
         return
 
     def handler(signum: int, frame: FrameType | None) -> None:
@@ -83,10 +118,9 @@ def graceful_interrupt(
         if stop.requested:
             raise KeyboardInterrupt
         stop.requested = True
-        if not quiet:
-            name = "" if signum == signal.SIGINT else f" ({signal.Signals(signum).name})"
-            sys.stderr.write(f"\npdwctl{name}: {what}\n")
-            sys.stderr.flush()
+        name = "" if signum == signal.SIGINT else f" ({signal.Signals(signum).name})"
+        sys.stderr.write(f"\npdwctl{name}: {what}\n")
+        sys.stderr.flush()
 
     previous = {s: signal.signal(s, handler) for s in STOP_SIGNALS if _ours(s)}
     try:

@@ -366,7 +366,13 @@ def _learning_curve(path: Path, outdir: Path, plt: Any) -> Path | None:
         )
     else:
         for sd, curve in zip(seeds, every, strict=True):
-            ax.plot(trials, moving_average(curve), lw=1.0, label=f"seed {sd} (20-trial average)")
+            ran = curve[np.isfinite(curve)]  # a seed stopped early is padded with NaN
+            ax.plot(
+                np.arange(1, ran.size + 1),
+                moving_average(ran),
+                lw=1.0,
+                label=f"seed {sd} (20-trial average)",
+            )
     if found > 0:
         ax.axvline(found, color="tab:green", ls="--", lw=1, label=f"learned (trial {found})")
     ax.set(xlabel="trial", ylabel="return", title=f"Learning curve — {caption(path)}")

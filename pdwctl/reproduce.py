@@ -20,6 +20,7 @@ import yaml
 
 from . import __version__, bundled, files, results
 from .errors import RunsFailedError
+from .execution import StoppedError, gather
 from .sweep import Outcome, run_sweep
 
 FULL = {
@@ -70,9 +71,27 @@ MODERATE_RANGE = ("uniform", -0.01, 0.01)
 MODERATE = "uniform_-0.01_0.01"
 
 
+def _all(
+    executor: Executor,
+    fn: Callable[..., Any],
+    arglist: list[tuple],
+    each: Callable[[], None] | None = None,
+) -> list[Any]:
+    """``fn(*args)`` for every args on the executor under the interrupt contract
+    (execution.gather), in order; ``each`` hears each one end. StoppedError when a stop signal
+    cut it short."""
+    got = gather(executor, [(fn, a) for a in arglist], (lambda i, f: each()) if each else None)
+    if got.stopped:
+        raise StoppedError
+    return [got.done[i].result() for i in range(len(arglist))]
+
+
 def _checked(stage: str, outcomes: list[Outcome]) -> list[Outcome]:
-    """A stage's outcomes, or the first failure as an error."""
-    failed = [o for o in outcomes if o.status in ("failed", "interrupted")]
+    """A stage's outcomes, or the first failure as an error; StoppedError when a stop signal cut
+    the stage short (its summary is written, its finished runs kept)."""
+    if any(o.status in ("interrupted", "not started") for o in outcomes):
+        raise StoppedError
+    failed = [o for o in outcomes if o.status == "failed"]
     if failed:
         raise RunsFailedError(f"{stage} run {failed[0].run.slug} failed: {failed[0].error}")
     return outcomes
@@ -288,16 +307,18 @@ def bound_task(exp_yaml: str, gait_file: str, kind: str, low: float, high: float
 def _bounds(base: Path, executor: Executor, size: dict, target: Path) -> dict[tuple, list[dict]]:
     """The search bounds on the first held-out floors of every range in BOUND_RANGES."""
     exp_yaml = base.read_text(encoding="utf-8")
-    jobs = {
-        (r, k): executor.submit(bound_task, exp_yaml, str(target), *r, k)
-        for r in BOUND_RANGES
-        for k in range(size["bound_floors"])
-    }
+    keys = [(r, k) for r in BOUND_RANGES for k in range(size["bound_floors"])]
     out: dict[tuple, list[dict]] = {r: [] for r in BOUND_RANGES}
-    _tell(f"search bounds: {len(jobs)} floors")
-    for n, ((r, _), job) in enumerate(jobs.items(), 1):
-        out[r].append(job.result())
-        _tell(f"search bounds: {n}/{len(jobs)} floors")
+    _tell(f"search bounds: {len(keys)} floors")
+    done = [0]
+
+    def one_more() -> None:
+        done[0] += 1
+        _tell(f"search bounds: {done[0]}/{len(keys)} floors")
+
+    args = [(exp_yaml, str(target), *r, k) for r, k in keys]
+    for (r, _), res in zip(keys, _all(executor, bound_task, args, one_more), strict=True):
+        out[r].append(res)
     return out
 
 
@@ -465,8 +486,7 @@ def _analyze(executor: Executor, exp_yaml: str, gait: Path, out: Path) -> dict:
     exp = parse_experiment(exp_yaml, "reproduce")
     names = ["open_loop", "baseline"]
     todo = jobs(exp, names)
-    futures = [executor.submit(robustness_task, exp_yaml, str(gait), None, j) for j in todo]
-    done = dict(f.result() for f in futures)
+    done = dict(_all(executor, robustness_task, [(exp_yaml, str(gait), None, j) for j in todo]))
     table = assemble(exp, names, done)
     target = target_from(results.read_gait(gait))
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -485,17 +505,9 @@ def _passage(executor: Executor, base: Path, gait: Path, policy: Path, floor: tu
         {"analyze.ranges": [list(floor)]},
     )
     exp_yaml, cfg, name = exp.to_yaml(), exp.analyze, range_name(*floor)
-    parts = [
-        executor.submit(
-            robustness_task,
-            exp_yaml,
-            str(gait),
-            str(policy),
-            ("passage", "fal", name, lo, min(cfg.walks, lo + PASSAGE_CHUNK)),
-        )
-        for lo in range(0, cfg.walks, PASSAGE_CHUNK)
-    ]
-    got = [f.result()[1] for f in parts]
+    chunks = [(lo, min(cfg.walks, lo + PASSAGE_CHUNK)) for lo in range(0, cfg.walks, PASSAGE_CHUNK)]
+    parts = [(exp_yaml, str(gait), str(policy), ("passage", "fal", name, *c)) for c in chunks]
+    got = [res[1] for res in _all(executor, robustness_task, parts)]
     steps, fell = np.concatenate([g[0] for g in got]), np.concatenate([g[1] for g in got])
     return first_passage(steps, fell, cfg.max_steps)
 
@@ -512,9 +524,7 @@ def _through_gaits(
     exp_yaml = base.read_text(encoding="utf-8")
     groups = _distinct(found)
     _tell(f"robust gait: measuring {len(groups)} distinct gaits on validation floors")
-    measures = [
-        f.result() for f in [executor.submit(measure_task, exp_yaml, str(g[0])) for g in groups]
-    ]
+    measures = _all(executor, measure_task, [(exp_yaml, str(g[0])) for g in groups])
     chosen = max(range(len(groups)), key=lambda i: (robustness_key(measures[i]), -i))
     robust = groups[chosen][0]
     out: dict[str, Any] = {"groups": groups, "measures": measures, "chosen": chosen, "gaits": {}}

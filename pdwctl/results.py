@@ -148,7 +148,8 @@ LAYOUT: tuple[tuple[str, str, tuple[str, ...]], ...] = (  # (path pattern, units
     (r"learning/return_all", "1", ("seed", "trial")),
     (r"learning/steps_all", "steps", ("seed", "trial")),
     (r"learning/learned_at_all", "trial", ("seed",)),
-    (r"seeds/(seed|found|max_multiplier|residual)", "1", ("seed",)),
+    (r"learning/trials_all", "trials", ("seed",)),
+    (r"seeds/(seed|found|max_multiplier|residual|interrupted)", "1", ("seed",)),
     (r"seeds/trials_to_gait", "trial", ("seed",)),
     (r"seeds/fixed_point", SECTION_UNITS, ("seed", "section")),
     (r"seeds/settled_distance", "rad or rad/s (∞-norm over the section)", ("seed",)),
@@ -712,7 +713,7 @@ def read_evaluation(path: str | Path) -> tuple[dict[str, dict[str, dict[str, Any
 
 def read_learning_curve(path: str | Path) -> dict[str, Any] | None:
     """``/learning``'s curves and attributes (None: the file has none): return, steps, and
-    with several seeds return_all and seeds."""
+    with several seeds return_all and seeds (a seed stopped early padded with NaN)."""
     with _reading(path) as f:
         if "learning" not in f:
             return None
@@ -723,7 +724,7 @@ def read_learning_curve(path: str | Path) -> dict[str, Any] | None:
             "attrs": dict(g.attrs),
             "return": ret,
             "steps": _array(f, "learning/steps", (n,)),
-            "return_all": _array(f, "learning/return_all", (None, n))
+            "return_all": _array(f, "learning/return_all", (None, None), finite=False)
             if "return_all" in g
             else None,
             "seeds": _array(f, "learning/seeds", (None,), kinds="iu") if "seeds" in g else None,
@@ -801,9 +802,18 @@ def read_learning(path: str | Path) -> dict[str, Any]:
         }
 
 
-def write_seed_table(f: h5py.File, rows: list[dict[str, Any]], stats: dict[str, float]) -> None:
-    """``/seeds``: one row per seed of a multi-seed learn-gait run, and the statistics."""
+def write_seed_table(
+    f: h5py.File,
+    rows: list[dict[str, Any]],
+    stats: dict[str, float],
+    not_started: list[int] | tuple = (),
+    interrupted: bool = False,
+) -> None:
+    """``/seeds``: one row per seed of a multi-seed learn-gait run, and the statistics; a
+    run that a stop signal cut short says which seeds never started."""
     g = f.create_group("seeds")
+    _mark_cut_short(g, not_started, interrupted)
+    g.create_dataset("interrupted", data=np.array([r["interrupted"] for r in rows], dtype=bool))
     g.create_dataset("seed", data=np.array([r["seed"] for r in rows], dtype=np.int64))
     g.create_dataset("trials_to_gait", data=np.array([r["trials_to_gait"] for r in rows]))
     g.create_dataset("found", data=np.array([r["found"] for r in rows], dtype=bool))
@@ -1130,8 +1140,30 @@ def read_fal(path: str | Path) -> dict[str, Any]:
         return _agree(path, fal)
 
 
-def write_fal_learning(f: h5py.File, run: Any, runs: list | None = None) -> None:
-    """``/learning`` of the policy's seed; with several seeds also every seed's curves."""
+def _mark_cut_short(g: h5py.Group, not_started: list[int] | tuple, interrupted: bool) -> None:
+    g.attrs["interrupted"] = bool(interrupted)
+    g.attrs["not_started"] = ", ".join(str(s) for s in not_started)
+
+
+def _padded(curves: list[list], fill: float, dtype: Any) -> np.ndarray:
+    """Per-seed curves as one (seeds, trials) table; a seed stopped early is padded with
+    ``fill`` after its last trial."""
+    n = max((len(c) for c in curves), default=0)
+    out = np.full((len(curves), n), fill, dtype=dtype)
+    for i, c in enumerate(curves):
+        out[i, : len(c)] = c
+    return out
+
+
+def write_fal_learning(
+    f: h5py.File,
+    run: Any,
+    runs: list | None = None,
+    not_started: list[int] | tuple = (),
+    interrupted: bool = False,
+) -> None:
+    """``/learning`` of the policy's seed; with several seeds also every seed's curves (a
+    seed stopped early padded: return NaN, steps −1) and which seeds never started."""
     g = f.create_group("learning")
     g.create_dataset("return", data=np.asarray(run.returns, dtype=float))
     g.create_dataset("steps", data=np.asarray(run.steps, dtype=np.int32))
@@ -1144,9 +1176,13 @@ def write_fal_learning(f: h5py.File, run: Any, runs: list | None = None) -> None
         g.create_dataset("validation", data=np.asarray(run.validation, dtype=float))
         g.attrs["kept_at"] = run.kept_at
     if runs:
+        g.attrs["interrupted"] = bool(interrupted or run.interrupted)
+        g.attrs["not_started"] = ", ".join(str(s) for s in not_started)
         g.create_dataset("seeds", data=np.array([r.seed for r in runs], dtype=np.int64))
-        g.create_dataset("return_all", data=np.array([r.returns for r in runs], dtype=float))
-        g.create_dataset("steps_all", data=np.array([r.steps for r in runs], dtype=np.int32))
+        returns = _padded([r.returns for r in runs], np.nan, float)
+        g.create_dataset("return_all", data=returns)
+        g.create_dataset("steps_all", data=_padded([r.steps for r in runs], -1, np.int32))
+        g.create_dataset("trials_all", data=np.array([r.trials for r in runs], dtype=np.int64))
         g.create_dataset("learned_at_all", data=np.array([r.learned_at or -1 for r in runs]))
 
 

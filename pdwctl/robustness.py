@@ -394,8 +394,9 @@ def analyze(
     stop: Callable[[], bool] | None = None,
 ) -> tuple[dict[str, Any], int]:
     """Every measure of the gait ``target`` and its controllers (open loop, the baseline and,
-    with a policy, FAL); on ``workers`` local processes. ``stop`` is asked after each job:
-    True ends it with the jobs done. Returns ``assemble``'s table and the jobs left undone."""
+    with a policy, FAL); on ``workers`` local processes. ``stop`` is asked after each job
+    on one worker: True ends it with the jobs done; on a pool the interrupt contract
+    (execution.gather) does the same. Returns ``assemble``'s table and the jobs left undone."""
     from .evaluate import controllers
 
     names = list(controllers(exp, target, fal))
@@ -411,24 +412,17 @@ def analyze(
                 on_done(key)
             if stop is not None and stop():
                 break
-    else:
-        from concurrent.futures import FIRST_COMPLETED, wait
+    else:  # the interrupt contract of execution.gather: queued jobs dropped at a stop
+        from .execution import executor, gather
 
-        from .pool import process_pool
+        def finished(_i: int, fut: Any) -> None:
+            key, res = fut.result()
+            done[key] = res
+            if on_done:
+                on_done(key)
 
-        with process_pool(workers) as pool:
-            pending = {pool.submit(run_job, exp, target, fal, job) for job in todo}
-            while pending:
-                finished, pending = wait(pending, timeout=0.5, return_when=FIRST_COMPLETED)
-                for fut in finished:
-                    key, res = fut.result()
-                    done[key] = res
-                    if on_done:
-                        on_done(key)
-                if stop is not None and stop():
-                    for fut in pending:
-                        fut.cancel()
-                    break
+        with executor(workers) as pool:
+            gather(pool, [(run_job, (exp, target, fal, job)) for job in todo], finished)
     return assemble(exp, names, done), len(todo) - len(done)
 
 

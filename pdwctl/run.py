@@ -107,7 +107,9 @@ def trials_lines(runs: list[Any], rows_of: Callable[..., Any], chosen: Any = Non
     rows, stats = rows_of(runs)
     lines = []
     for r in rows:
-        if r["found"]:
+        if r["interrupted"] and not r["found"]:
+            lines.append(f"seed {r['seed']}: stopped after {r['trials']} trials, no gait yet")
+        elif r["found"]:
             lines.append(
                 f"seed {r['seed']}: stable gait after {r['trials_to_gait']} trials, "
                 f"max |λ| {r['max_multiplier']:.3f}, residual {r['residual']:.1e}"
@@ -119,6 +121,7 @@ def trials_lines(runs: list[Any], rows_of: Callable[..., Any], chosen: Any = Non
             f"trials to gait over {stats['seeds']} seeds: mean {stats['mean']:.0f}, median "
             f"{stats['median']:.0f}, sd {stats['std']:.0f}, range {stats['min']:.0f}–"
             f"{stats['max']:.0f}, {stats['failures']} without a gait (the paper: about 2,000)"
+            + (f"; {stats['stopped']} stopped early, not counted" if stats["stopped"] else "")
         )
     best = chosen if chosen is not None else next((r for r in runs if r.gait is not None), None)
     if best is not None and best.gait is not None:
@@ -151,21 +154,80 @@ def learn_one(args: tuple[Experiment, int]) -> Any:
 
 def learn_many(
     exp: Experiment, seeds: list[int], workers: int, on_done: Callable[[Any], None] | None = None
-) -> list[Any]:
-    """Independent learn-gait seeds on a local process pool, in seed order."""
-    from concurrent.futures import as_completed
+) -> SeedRuns:
+    """Independent learn-gait seeds on a local process pool, in seed order, under the
+    interrupt contract (execution.gather)."""
+    return seeds_on_pool(learn_one, [(exp, s) for s in seeds], seeds, workers, on_done)
 
-    from .pool import process_pool
 
-    results = {}
-    with process_pool(workers) as pool:
-        futures = {pool.submit(learn_one, (exp, s)): s for s in seeds}
-        for fut in as_completed(futures):
-            res = fut.result()
-            results[futures[fut]] = res
-            if on_done:
-                on_done(res)
-    return [results[s] for s in seeds]
+@dataclass
+class SeedRuns:
+    """The seeds of a multi-seed run that ran (in seed order; an interrupted one is marked
+    so), and those that a stop signal kept from starting."""
+
+    runs: list[Any]
+    not_started: list[int]
+    selection_stopped: bool = False  # learn-gait: stopped while measuring the gaits
+
+    @property
+    def many(self) -> bool:
+        return len(self.runs) + len(self.not_started) > 1
+
+    @property
+    def interrupted(self) -> bool:
+        stopped = any(r.interrupted for r in self.runs)
+        return bool(self.not_started) or stopped or self.selection_stopped
+
+    def unfinished(self) -> list[int]:
+        """The seeds without a whole run: stopped in hand, or never started."""
+        return sorted([r.seed for r in self.runs if r.interrupted] + self.not_started)
+
+    def account(self) -> str:
+        """What ran, in words: ``seeds 0, 1 finished, seed 2 stopped after 40 trials, seeds
+        3–9 not started``."""
+        done = [r.seed for r in self.runs if not r.interrupted]
+        parts = [f"{_seeds_text(done)} finished"] if done else []
+        parts += [
+            f"seed {r.seed} stopped after {r.trials} trials" for r in self.runs if r.interrupted
+        ]
+        if self.not_started:
+            parts.append(f"{_seeds_text(self.not_started)} not started")
+        if self.selection_stopped:
+            parts.append("no gait measured")
+        return ", ".join(parts)
+
+
+def _seeds_text(seeds: list[int]) -> str:
+    """``seed 3``, ``seeds 0, 1`` or ``seeds 3–9`` (a run of consecutive seeds)."""
+    if len(seeds) == 1:
+        return f"seed {seeds[0]}"
+    if seeds == list(range(seeds[0], seeds[-1] + 1)) and len(seeds) > 2:
+        return f"seeds {seeds[0]}–{seeds[-1]}"
+    return "seeds " + ", ".join(str(s) for s in seeds)
+
+
+def seeds_on_pool(
+    fn: Callable[[Any], Any],
+    args: list[Any],
+    seeds: list[int],
+    workers: int,
+    on_done: Callable[[Any], None] | None = None,
+) -> SeedRuns:
+    """``fn(args[i])`` for every seed on a local pool (the seed runs of learn-gait and
+    train-fal); a worker's error is raised here, as one run's would be."""
+    from .execution import executor, gather
+
+    def done(_i: int, fut: Any) -> None:
+        if on_done is not None:
+            on_done(fut.result())
+
+    with executor(workers) as pool:
+        got = gather(pool, [(fn, (a,)) for a in args], done)
+        ran = {i: got.done[i].result() for i in sorted(got.done)}
+    # a seed that the stop reached before its first trial ran nothing: not started
+    empty = [i for i, r in ran.items() if r.interrupted and r.trials == 0]
+    runs = [r for i, r in ran.items() if i not in empty]
+    return SeedRuns(runs, [seeds[i] for i in sorted([*got.not_started, *empty])])
 
 
 def seed_rows(runs: list[Any]) -> tuple[list[dict[str, Any]], dict[str, float]]:
@@ -182,13 +244,17 @@ def seed_rows(runs: list[Any]) -> tuple[list[dict[str, Any]], dict[str, float]]:
                 "max_multiplier": float(np.max(np.abs(g.multipliers))) if g is not None else np.nan,
                 "residual": g.residual if g is not None else np.nan,
                 "settled_distance": r.settled_distance if g is not None else np.nan,
+                "interrupted": bool(r.interrupted),
+                "trials": int(r.trials),
             }
         )
     t = np.array([r["trials_to_gait"] for r in rows if r["found"]], dtype=float)
+    stopped = sum(r["interrupted"] and not r["found"] for r in rows)  # no verdict yet
     stats = {
         "seeds": len(rows),
         "found": int(t.size),
-        "failures": len(rows) - int(t.size),
+        "failures": len(rows) - int(t.size) - stopped,
+        "stopped": stopped,
         "mean": float(t.mean()) if t.size else float("nan"),
         "median": float(np.median(t)) if t.size else float("nan"),
         "std": float(t.std(ddof=1)) if t.size > 1 else float("nan"),
@@ -224,17 +290,10 @@ def fal_many(
     seeds: list[int],
     workers: int,
     on_done: Callable[[Any], None] | None = None,
-) -> list[Any]:
-    """Independent train-fal seeds on a local process pool, in seed order."""
-    from .pool import process_pool
-
-    with process_pool(workers) as pool:
-        runs = []
-        for res in pool.map(fal_one, [(exp, target, s) for s in seeds]):
-            runs.append(res)
-            if on_done:
-                on_done(res)
-    return runs
+) -> SeedRuns:
+    """Independent train-fal seeds on a local process pool, in seed order, under the
+    interrupt contract (execution.gather)."""
+    return seeds_on_pool(fal_one, [(exp, target, s) for s in seeds], seeds, workers, on_done)
 
 
 # --- The writers every path shares: the CLI command and the sweep's run write the same file.
@@ -299,6 +358,7 @@ def write_trained(
     run_attrs: RunAttrs = None,
     target: Any = None,
     gaits: dict[str, Any] | None = None,
+    seeds: SeedRuns | None = None,
 ) -> None:
     """A learned result: learn-gait's ``gait`` file (no ``target``: /gait when found,
     /learning) or train-fal's ``fal`` file (/fal with the target /gait, /learning); either
@@ -315,7 +375,7 @@ def write_trained(
                 results.write_gait(f, run.gait, extra)
             results.write_learning(f, run)
             if runs is not None:
-                results.write_seed_table(f, *seed_rows(runs))
+                results.write_seed_table(f, *seed_rows(runs), **_cut_short(seeds))
             if gaits is not None:
                 results.write_gaits(f, gaits, exp.learn_gait.select)
         else:
@@ -330,8 +390,16 @@ def write_trained(
                 results.write_focused(f, run.policy, cfg.output_values())
             else:
                 results.write_fal(f, centres, cfg.output_values(), run.w, gait)
-            results.write_fal_learning(f, run, runs)
+            results.write_fal_learning(f, run, runs, **_cut_short(seeds))
         _write_walk(f, exp, walk)
+
+
+def _cut_short(seeds: SeedRuns | None) -> dict[str, Any]:
+    """How a multi-seed file says a stop signal cut it short: the seeds never started, and
+    whether anything is missing."""
+    if seeds is None:
+        return {}
+    return {"not_started": seeds.not_started, "interrupted": seeds.interrupted}
 
 
 def write_telemetry_file(
@@ -586,9 +654,12 @@ def _measure_gait(args: tuple[Experiment, Any]) -> dict[str, float]:
     return gait_measures(exp, TargetGait(g.state, g.actions, g.fixed_point))
 
 
-def chosen_gait(exp: Experiment, runs: list[Any], workers: int) -> tuple[Any, dict[str, Any]]:
+def chosen_gait(
+    exp: Experiment, runs: list[Any], workers: int
+) -> tuple[Any, dict[str, Any] | None]:
     """learn_gait.select over a multi-seed run: the run whose gait becomes /gait, and /gaits:
-    every distinct gait with its seeds and its robustness measures (validation floors)."""
+    every distinct gait with its seeds and its robustness measures (validation floors); no
+    /gaits (None) when a stop signal came while they were measured."""
     from .robustness import SELECT_METRIC, robustness_key
 
     groups = distinct_gaits(runs)
@@ -597,10 +668,13 @@ def chosen_gait(exp: Experiment, runs: list[Any], workers: int) -> tuple[Any, di
         return first, {"groups": [], "measures": [], "chosen": -1, "metric": SELECT_METRIC}
     todo = [(exp, g[0].gait) for g in groups]
     if workers > 1 and len(todo) > 1:
-        from .pool import process_pool
+        from .execution import executor, gather
 
-        with process_pool(min(workers, len(todo))) as pool:
-            measures = list(pool.map(_measure_gait, todo))
+        with executor(min(workers, len(todo))) as pool:
+            got = gather(pool, [(_measure_gait, (t,)) for t in todo])
+            if got.stopped:  # a measure may be missing: no choice is made from the rest
+                return first, None
+            measures = [got.done[i].result() for i in range(len(todo))]
     else:
         measures = [_measure_gait(t) for t in todo]
     if exp.learn_gait.select == "robust":  # ties keep the earlier seed's gait

@@ -20,7 +20,7 @@ import json
 import re
 import traceback
 from collections.abc import Callable
-from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
+from concurrent.futures import Executor, ProcessPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
@@ -31,7 +31,7 @@ from pydantic import Field, ValidationError, field_validator, model_validator
 from . import files, results
 from .config import ConfigError, Experiment, Strict, apply_overrides, dump_yaml, load_experiment
 from .errors import PdwctlError
-from .pool import process_pool
+from .execution import gather
 
 # The experiment field that a sweep's ``seed`` axis sets: the one each command's --seed sets.
 # find-gait draws nothing at random: there the axis only labels the runs.
@@ -376,7 +376,8 @@ def run_sweep(
     (outdir / "runs").mkdir(parents=True, exist_ok=True)
     local = isinstance(executor, ProcessPoolExecutor)  # workers on this machine's disk
     outcomes: dict[int, Outcome] = {}
-    futures = {}
+    calls: list[tuple[Any, tuple]] = []
+    submitted: list[Run] = []
     prints: dict[int, str] = {}
     replaced: dict[int, str] = {}
     for run in runs:
@@ -394,9 +395,11 @@ def run_sweep(
             replaced[run.index] = state
         to = str(path) if local else None
         args = (to, prints[run.index], sweep.command, base_yaml, run.values, gait, policy)
-        futures[executor.submit(task_writing, *args)] = run
-    for fut in as_completed(futures):
-        run = futures[fut]
+        calls.append((task_writing, args))
+        submitted.append(run)
+
+    def finished(i: int, fut: Any) -> None:
+        run = submitted[i]
         try:
             res = fut.result()
             if not res.get("written"):
@@ -416,6 +419,10 @@ def run_sweep(
             outcomes[run.index] = Outcome(run, "failed", error=msg)
         if on_done:
             on_done(outcomes[run.index])
+
+    got = gather(executor, calls, finished)
+    for i in got.not_started:  # a stop signal came first: a re-run does them
+        outcomes[submitted[i].index] = Outcome(submitted[i], "not started")
     ordered = [outcomes[r.index] for r in runs]
     write_summary(outdir, sweep, ordered)
     return ordered
@@ -457,31 +464,3 @@ def write_summary(outdir: Path, sweep: SweepFile, outcomes: list[Outcome]) -> No
         dump_yaml(sweep.model_dump(mode="json")),
         columns,
     )
-
-
-def make_executor(workers: int, scheduler: str | None) -> tuple[Executor, Any]:
-    """A local process pool, or a Dask cluster's executor (returns the client to close)."""
-    if scheduler is None:
-        return process_pool(workers), None
-    try:
-        from distributed import Client
-    except ImportError:
-        from .errors import MissingExtraError
-
-        raise MissingExtraError(
-            "--scheduler needs dask.distributed: pip install 'pdwctl[cluster]'"
-        ) from None
-    from .errors import SchedulerError
-
-    try:
-        client = Client(scheduler)
-    except ValueError as exc:  # distributed's word for an address it cannot parse
-        raise SchedulerError(
-            f"--scheduler {scheduler}: not an address ({exc}); e.g. tcp://host:8786"
-        ) from None
-    except OSError as exc:  # nothing answered within distributed's connect timeout
-        raise SchedulerError(
-            f"--scheduler {scheduler}: no scheduler answers ({exc}); "
-            "is `dask scheduler` running there?"
-        ) from None
-    return client.get_executor(), client

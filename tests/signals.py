@@ -6,13 +6,16 @@ from __future__ import annotations
 
 import os
 import pty
+import re
 import select
 import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
+ANSI = re.compile(rb"\x1b\[[0-9;?]*[A-Za-z]")  # colour and cursor codes of the progress bars
 
 
 def child_defaults() -> None:
@@ -29,11 +32,17 @@ def signal_when(
     then: tuple[bytes, list[int]] | None = None,
     cwd: Path = ROOT,
     limit: float = 600,
+    group: bool = False,
+    timings: dict[str, float] | None = None,
 ) -> tuple[int, str, str]:
     """Run ``pdwctl args``; once ``marker`` shows on its stderr, send ``signals``, and once
     ``then``'s marker shows after that, its signals (two Ctrl-C sent back to back would
     arrive as one). Returns (exit code, stdout, stderr as the terminal got it). ``limit``
-    only ends a hung child; nothing depends on how fast it runs."""
+    only ends a hung child; nothing depends on how fast it runs.
+
+    With ``group`` the child leads its own process group and the signals go to the whole
+    group, as a terminal's Ctrl-C reaches a command and its pool workers. ``timings``, if
+    given, gets ``signalled`` (monotonic time of the last signal sent) and ``ended``."""
     master, slave = pty.openpty()
     proc = subprocess.Popen(
         [sys.executable, "-m", "pdwctl", *args],
@@ -42,7 +51,10 @@ def signal_when(
         stderr=slave,
         env={**os.environ, "COLUMNS": "120", "TERM": "xterm"},
         preexec_fn=child_defaults,
+        start_new_session=group,
     )
+    clock = timings if timings is not None else {}
+    clock["pid"] = proc.pid
     os.close(slave)
     seen, mark = b"", 0
     steps = [(marker, signals)] + ([then] if then else [])
@@ -61,15 +73,21 @@ def signal_when(
                 except OSError:  # the child closed the terminal: it has ended
                     chunk = b""
                 seen += chunk
-                if steps and steps[0][0] in seen[mark:]:
-                    mark = seen.index(steps[0][0], mark) + len(steps[0][0])
+                text = ANSI.sub(b"", seen)  # markers match the text as a person reads it
+                if steps and steps[0][0] in text[mark:]:
+                    mark = text.index(steps[0][0], mark) + len(steps[0][0])
                     for sig in steps.pop(0)[1]:
-                        proc.send_signal(sig)
+                        if group:
+                            os.killpg(proc.pid, sig)
+                        else:
+                            proc.send_signal(sig)
+                        clock["signalled"] = time.monotonic()
                 if not chunk:
                     break
         rest = proc.stdout.read()
         out_chunks.append(rest)
         proc.wait(timeout=limit)
+        clock["ended"] = time.monotonic()
     finally:
         os.close(master)
         if proc.poll() is None:
@@ -83,3 +101,14 @@ def signal_when(
 
 
 SIGINT = signal.SIGINT
+
+
+def group_alive(pgid: int) -> bool:
+    """Whether any process of the group ``pgid`` (a ``group`` child's) is still there."""
+    try:
+        os.killpg(pgid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # a process there, not ours to signal
+        return True
+    return True

@@ -62,7 +62,7 @@ def test_the_greedy_policy_walks_onto_the_gait_it_reports_on_untuned_seeds():
 
     exp = experiment("paper-flat")
     seeds = list(range(100, 110))
-    for r in learn_many(exp, seeds, 2):
+    for r in learn_many(exp, seeds, 2).runs:
         assert r.gait is not None, f"seed {r.seed}: no gait in {r.trials} trials"
         assert r.trials_to_gait == r.trials and r.gait.stable
         learner = GaitLearner(exp, r.seed)

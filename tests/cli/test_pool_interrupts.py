@@ -1,0 +1,171 @@
+"""Ctrl-C across worker pools (execution.gather), through real processes and real pools of 2
+workers, with the signal sent to the whole process group as a terminal's Ctrl-C is.
+
+One Ctrl-C: the queued work is cancelled, the runs in hand stop after their trial, what is
+done is written (a sweep's summary with statuses, a multi-seed file marked interrupted), the
+command that resumes is printed, exit 130, no traceback, no process left. Two: an exit within
+2 s of the second, and still no traceback and no process left."""
+
+from __future__ import annotations
+
+import re
+
+import h5py
+import pytest
+import yaml
+from conftest import EXPERIMENTS
+from signals import SIGINT, group_alive, signal_when
+
+SECOND_CTRL_C_EXIT_S = 2.0  # the issue's bound: the second Ctrl-C ends at once
+
+
+def _sweep_file(tmp_path, runs=8):
+    exp = yaml.safe_load((EXPERIMENTS / "paper-flat.yaml").read_text())
+    exp["learn_gait"] = {**exp.get("learn_gait", {}), "trials": 400}
+    (tmp_path / "exp.yaml").write_text(yaml.safe_dump(exp))
+    spec = {
+        "name": "pool-interrupt",
+        "experiment": "exp.yaml",
+        "command": "learn-gait",
+        "axes": {"seed": {"range": [0, runs]}},
+    }
+    path = tmp_path / "sweep.yaml"
+    path.write_text(yaml.safe_dump(spec))
+    return path
+
+
+def _gone_cleanly(code: int, err: str, pid: int) -> None:
+    assert code == 130, err
+    assert "Traceback" not in err, err
+    assert not group_alive(pid), "a pool worker outlived its command"
+
+
+def _statuses(summary) -> list[str]:
+    import csv
+
+    with open(summary, newline="", encoding="utf-8") as f:
+        return [row["status"] for row in csv.DictReader(f)]
+
+
+def test_one_ctrl_c_on_a_sweep_keeps_the_runs_done_and_its_resume_finishes_it(tmp_path):
+    sweep, out = _sweep_file(tmp_path), tmp_path / "out"
+    t: dict = {}
+    code, _, err = signal_when(
+        ["sweep", str(sweep), "-o", str(out), "--workers", "2"],
+        b"1/8",
+        [SIGINT],
+        group=True,
+        timings=t,
+    )
+    _gone_cleanly(code, err, t["pid"])
+    statuses = _statuses(out / "summary.csv")
+    assert len(statuses) == 8 and statuses.count("not started") >= 1, statuses
+    assert set(statuses) <= {"done", "interrupted", "not started"}, statuses
+    resume = re.search(r"resume with: (pdwctl sweep \S+ -o \S+)", err)
+    assert resume, err
+    kept = sorted(p.name for p in (out / "runs").iterdir())
+    assert len(kept) == statuses.count("done") + statuses.count("interrupted")
+
+    from typer.testing import CliRunner
+
+    from pdwctl.cli import app
+
+    again = CliRunner().invoke(app, resume.group(1).split()[1:])
+    assert again.exit_code in (0, 3), again.output  # 3: a seed with no gait in 400 trials
+    assert set(_statuses(out / "summary.csv")) <= {"done", "skipped"}
+    assert f"{statuses.count('done')} skipped" in again.output
+
+
+@pytest.mark.parametrize(
+    ("args", "marker"),
+    [
+        pytest.param(["sweep", "{sweep}", "-o", "{out}"], b"1/8", id="sweep"),
+        pytest.param(
+            ["learn-gait", "paper-flat", "--seeds", "6", "-o", "{out}.h5"], b"1/6", id="seeds"
+        ),
+    ],
+)
+def test_two_ctrl_c_end_at_once_with_no_traceback_and_no_worker_left(tmp_path, args, marker):
+    fill = {"sweep": str(_sweep_file(tmp_path)), "out": str(tmp_path / "out")}
+    t: dict = {}
+    code, _, err = signal_when(
+        [a.format(**fill) for a in args] + ["--workers", "2"],
+        marker,
+        [SIGINT],
+        then=(b"Ctrl-C again", [SIGINT]),
+        group=True,
+        timings=t,
+    )
+    _gone_cleanly(code, err, t["pid"])
+    assert t["ended"] - t["signalled"] < SECOND_CTRL_C_EXIT_S, err
+
+
+def test_one_ctrl_c_on_learn_gait_seeds_writes_the_seeds_that_ran(tmp_path):
+    out = tmp_path / "seeds.h5"
+    t: dict = {}
+    code, _, err = signal_when(
+        ["learn-gait", "paper-flat", "--seeds", "6", "--workers", "2", "-o", str(out)],
+        b"1/6",
+        [SIGINT],
+        group=True,
+        timings=t,
+    )
+    _gone_cleanly(code, err, t["pid"])
+    with h5py.File(out) as f:
+        g = f["seeds"]
+        assert g.attrs["interrupted"]
+        ran = [int(s) for s in g["seed"][()]]
+        left = [int(s) for s in str(g.attrs["not_started"]).split(", ") if s]
+        assert left and sorted(ran + left) == sorted(set(ran + left))
+        assert set(ran + left) <= set(range(6)) and len(ran) >= 1
+        assert g["interrupted"].shape == (len(ran),)
+    assert "the seeds not finished run with: pdwctl learn-gait" in err, err
+
+
+def test_one_ctrl_c_on_train_fal_seeds_writes_the_seeds_that_ran(tmp_path):
+    from typer.testing import CliRunner
+
+    from pdwctl.cli import app
+
+    gait = tmp_path / "gait.h5"
+    made = CliRunner().invoke(
+        app, ["find-gait", str(EXPERIMENTS / "paper-flat.yaml"), "-o", str(gait)]
+    )
+    assert made.exit_code == 0, made.output
+    out = tmp_path / "fal.h5"
+    args = ["train-fal", "paper-uneven", "--gait", str(gait), "--seeds", "5", "--workers", "2"]
+    t: dict = {}
+    code, _, err = signal_when(
+        [*args, "--set", "fal.trials=300", "-o", str(out)],
+        b"1/5",
+        [SIGINT],
+        group=True,
+        timings=t,
+    )
+    _gone_cleanly(code, err, t["pid"])
+    with h5py.File(out) as f:
+        g = f["learning"]
+        assert g.attrs["interrupted"] and g.attrs["not_started"]
+        trials = g["trials_all"][()]
+        steps = g["steps_all"][()]
+        assert steps.shape == (trials.size, trials.max())
+        for n, row in zip(trials, steps, strict=True):  # a seed stopped early is padded
+            assert (row[n:] == -1).all() and (row[:n] >= 0).all()
+    assert "the seeds not finished run with: pdwctl train-fal" in err, err
+
+
+def test_one_ctrl_c_on_reproduce_keeps_the_stage_and_says_how_to_resume(tmp_path):
+    out = tmp_path / "repro"
+    t: dict = {}
+    code, _, err = signal_when(
+        ["reproduce", "--quick", "--workers", "2", "-o", str(out)],
+        b"learn-gait: 1/3 runs",
+        [SIGINT],
+        group=True,
+        timings=t,
+    )
+    _gone_cleanly(code, err, t["pid"])
+    assert f"resume with: pdwctl reproduce --quick -o {out}" in err, err
+    statuses = _statuses(out / "learn-gait" / "summary.csv")
+    assert "done" in statuses and set(statuses) <= {"done", "interrupted", "not started"}
+    assert not (out / "REPORT.md").exists()
