@@ -406,18 +406,24 @@ MAX_OBJECTS = 100_000  # groups and datasets in one result: far beyond any pdwct
 
 def check_tree(f: h5py.File, path: str | Path) -> None:
     """Refuse, from the metadata alone, what no pdwctl result holds and readers must not
-    follow: soft or external links (a link loop, a file elsewhere), an object reached twice
-    (a hard-link cycle), references, attributes with no dataspace, and more than
-    MAX_OBJECTS objects. Nothing is read but names, types and shapes.
+    follow: soft or external links (a link loop, a file elsewhere), names that are not UTF-8
+    (h5py hands them over as bytes), an object reached twice (a hard-link cycle),
+    references, attributes with no dataspace, and more than MAX_OBJECTS objects. Nothing is
+    read but names, types and shapes.
 
     HDF5's own visitors walk the tree (links, then objects, each once: a cycle cannot loop
     them), at about 0.5 ms per object where h5py's groups took 2 ms."""
-    hard = 0
+    hard, unnamed = 0, False
 
     def on_link(name: bytes, info: Any) -> bytes | None:
-        nonlocal hard
+        nonlocal hard, unnamed
         if info.type != h5py.h5l.TYPE_HARD:
             return name  # stops the visit: this one is refused below
+        try:
+            name.decode("utf-8")
+        except UnicodeDecodeError:  # h5py then hands readers bytes where they expect str
+            unnamed = True
+            return name
         hard += 1
         return None if hard <= MAX_OBJECTS else name
 
@@ -425,6 +431,9 @@ def check_tree(f: h5py.File, path: str | Path) -> None:
     if stopped is not None:
         if hard > MAX_OBJECTS:
             raise ResultFileError(f"{path}: more than {MAX_OBJECTS:,} objects")
+        if unnamed:
+            shown = stopped.decode(errors="replace")
+            raise ResultFileError(f"{path}: /{shown} is not a UTF-8 name; result names are")
         raise ResultFileError(f"{path}: /{stopped.decode(errors='replace')} is a link; "
                               "result files hold none")  # fmt: skip
     objects: list[tuple[bytes, int, int]] = []
@@ -459,22 +468,34 @@ def _type_name(aid: Any) -> str:
     return f"a sequence of {vlen}" if vlen is not None else str(aid.dtype)
 
 
+# attribute types told from HDF5's type class alone: numbers of a width pdwctl writes, text
+_NUMBER_CLASSES = (h5py.h5t.INTEGER, h5py.h5t.FLOAT)
+
+
 def _check_attrs(oid: Any, owner: str, count: int, path: str | Path) -> None:
     for k in range(count):
         aid = h5py.h5a.open(oid, index=k)
-        where = f"{path}: attribute {aid.name.decode(errors='replace')!r} of /{owner.strip('/')}"
+
+        def where(aid: Any = aid) -> str:  # built only for a message
+            name = aid.name.decode(errors="replace")
+            return f"{path}: attribute {name!r} of /{owner.strip('/')}"
+
         if aid.get_space().get_simple_extent_type() == h5py.h5s.NULL:
-            raise ResultFileError(f"{where} is empty (no dataspace)")
+            raise ResultFileError(f"{where()} is empty (no dataspace)")
+        tid = aid.get_type()
+        kind = tid.get_class()
+        if kind == h5py.h5t.STRING or (kind in _NUMBER_CLASSES and tid.get_size() <= 8):
+            continue  # no reference, sequence or long double: the common case, without NumPy
         dtype = aid.dtype
         if h5py.check_dtype(ref=dtype) is not None:
-            raise ResultFileError(f"{where} is a reference")
+            raise ResultFileError(f"{where()} is a reference")
         scales = aid.name in (b"DIMENSION_LIST", b"REFERENCE_LIST")  # HDF5's own, never read
         if _wide(dtype) or (
             dtype.kind in "VO" and not scales and h5py.check_dtype(vlen=dtype) not in (str, bytes)
         ):
             # no result holds one; a string whose type bits were flipped reads as a sequence,
             # and reading it crashed HDF5 (found by tests/results/fuzz_campaign.py)
-            raise ResultFileError(f"{where} holds {_type_name(aid)}, not numbers or text")
+            raise ResultFileError(f"{where()} holds {_type_name(aid)}, not numbers or text")
 
 
 @contextlib.contextmanager

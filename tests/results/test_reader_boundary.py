@@ -322,6 +322,24 @@ def test_a_string_attribute_whose_type_bits_flipped_is_refused_not_a_crash(gait,
     assert "holds a sequence of uint8, not numbers or text" in run.stdout
 
 
+@pytest.mark.parametrize("kind", ["group", "dataset"])
+def test_a_name_that_is_not_utf8_is_refused_not_an_internal_error(gait, tmp_path, kind):
+    """Found by tests/results/fuzz_campaign.py (seed 3, 1,000 files): a flipped byte in a
+    link name made it invalid UTF-8; h5py's visitors then hand the name over as bytes, and
+    describe's str methods raised TypeError (exit 70)."""
+
+    def rename(f):
+        if kind == "group":
+            f.create_group(b"gait/\xffx")
+        else:
+            f.create_dataset(b"\xfe\xff", data=np.zeros(2))
+
+    p = crafted(gait, tmp_path, rename)
+    for reader in (results.describe, results.root_attrs, results.read_gait):
+        with pytest.raises(ResultFileError, match="is not a UTF-8 name"):
+            reader(p)
+
+
 @pytest.mark.parametrize("where", ["attribute", "dataset"])
 def test_a_long_double_is_refused_not_a_recursion(gait, tmp_path, where):
     """Found by tests/results/fuzz_campaign.py (seed 7, after 3,500 files): flipped type
