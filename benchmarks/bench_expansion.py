@@ -16,8 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
+from pdwctl.app.core import run_simulation
 from pdwctl.config import load_experiment
-from pdwctl.run import run_simulation
 from pdwctl.walker import simulate as sim
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -380,19 +380,20 @@ def simulate(
 ) -> None:
     """Walk the robot and write /trajectory and /events (docs/results.md)."""
     from . import results
-    from .run import run_simulation, summary_line, write_simulation
+    from .app.commands import Simulate
+    from .app.core import summary_line
 
     exp = _simulated_experiment(experiment, gait, steps, set_)
     n = exp.simulation.steps
     out = _output(exp, "simulation", output, exp.terrain.seed)
     message = "stopping after this step; Ctrl-C again to stop at once"
     with graceful_interrupt(message) as stop, _step_progress(n, "walking") as on_step:
-        sim = run_simulation(exp, n, on_step, lambda: stop.requested, overlap=True)
-    results.check_space(out, sim.walk.samples_t.size)
-    write_simulation(out, exp, sim)
-    typer.echo(f"{summary_line(sim.outcome)} -> {out}")
-    if sim.outcome["interrupted"]:
-        _interrupted(f"interrupted after {sim.walk.steps} of {n} steps; the file holds them")
+        done = Simulate(exp).run(on_step, lambda: stop.requested, overlap=True)
+    results.check_space(out, done.value.walk.samples_t.size)
+    done.write(out)
+    typer.echo(f"{summary_line(done.value.outcome)} -> {out}")
+    if done.interrupted:
+        _interrupted(f"interrupted after {done.value.walk.steps} of {n} steps; the file holds them")
 
 
 def _simulated_experiment(
@@ -401,7 +402,7 @@ def _simulated_experiment(
     """The experiment, with a result's /gait replayed and --steps applied (validated with the
     rest: the record must fit)."""
     from . import config, results
-    from .run import gait_overrides
+    from .app.core import gait_overrides
 
     exp = _overridden(experiment, {}, sets)
     if gait is not None:
@@ -419,14 +420,15 @@ def find_gait(
     experiment: ExpArg, output: OutOpt = None, set_: SetOpt = None, as_json: JsonOpt = False
 ) -> None:
     """Solve for the fixed point of the step map near the initial state; write /gait."""
-    from .run import gait_lines, run_find_gait, write_found_gait
+    from .app.commands import FindGait
+    from .app.core import gait_lines
 
     _as_json[0] = as_json
     exp = _overridden(experiment, {}, set_)
     out = _output(exp, "gait", output)
-    gait = run_find_gait(exp)
-    write_found_gait(out, exp, gait)
-    for line in [*gait_lines(gait), f"-> {out}"]:
+    done = FindGait(exp).run()
+    done.write(out)
+    for line in [*gait_lines(done.value), f"-> {out}"]:
         _say(line)
     _json_result(out)
 
@@ -444,7 +446,7 @@ def learn_gait(
     as_json: JsonOpt = False,
 ) -> None:
     """Stage 1: Q(λ) learns a stable gait on flat floor; writes /gait, /learning, /trajectory."""
-    from . import run as app
+    from .app import core as app
     from .learning.gait import learn_gait as learn
 
     _as_json[0] = as_json
@@ -468,7 +470,7 @@ def _selected(
     /gaits (learn_gait.select), with one line per distinct gait and its measures. After a
     stop signal no gait is measured: /gait holds the first seed's gait, and /gaits is left
     out."""
-    from .run import chosen_gait
+    from .app.core import chosen_gait
 
     runs = got.runs
     if seeds == 1:
@@ -514,7 +516,7 @@ def _resumed(
     continues; a seed asked for (``asked``: the seed and its option) that names another is
     refused."""
     from . import config
-    from .run import resumed_learning
+    from .app.core import resumed_learning
 
     if resume is None:
         return None, exp
@@ -533,7 +535,7 @@ def _finish_learn_gait(
 ) -> None:
     """After the file is written: the report, how to resume an interrupted run (exit 130), or
     exit 3 if no gait was found."""
-    from .run import seed_rows, trials_lines
+    from .app.core import seed_rows, trials_lines
 
     _say("\n".join(trials_lines(got.runs, seed_rows, best)))
     _json_result(out)
@@ -582,7 +584,7 @@ def _seeded_runs(
     """One seed with a trial bar (``one(seed, on_trial)``), or several on a pool with a seed
     bar (``many(seeds, on_done)``): learn-gait's and train-fal's way to run. The seeds that
     ran (run.SeedRuns); ``_interrupted`` when a stop signal came before any seed ran."""
-    from .run import SeedRuns
+    from .app.core import SeedRuns
 
     if seeds == 1:
         with _trial_progress(trials) as on_trial:
@@ -643,20 +645,19 @@ def train_fal(
     set_: SetOpt = None,
 ) -> None:
     """Stage 2: fuzzy advantage learning corrects the target gait on uneven floor; writes /fal."""
-    from . import run as app
+    from .app import core as app
+    from .app.commands import Inputs, TrainFal
     from .learning import train_fal as tf
 
     exp = _overridden(experiment, {"fal.seed": seed}, set_)
     _check_seeds(exp.fal.seed, seeds, floors=True)
-    target = app.target_of(gait)
+    target = TrainFal(exp, Inputs(gait=gait)).target  # a bad file fails before the run
     out = _output(exp, "fal", output, exp.fal.seed)
     many = partial(app.fal_many, exp, target, workers=workers)
-    one = partial(tf.train_fal, exp, target)
-    got = _seeded_runs(exp.fal.trials, exp.fal.seed, seeds, one, many)
-    runs = got.runs
-    walk = tf.greedy_walk(exp, target, runs[0])  # over an uneven floor, for Figs. 9–10
-    many_runs = runs if seeds > 1 else None
-    app.write_trained(out, exp, runs[0], walk, many_runs, target=target, seeds=got)
+    got = _seeded_runs(
+        exp.fal.trials, exp.fal.seed, seeds, partial(tf.train_fal, exp, target), many
+    )
+    app.write_fal_seeds(out, exp, target, got)
     _finish_fal(exp, target, got, out, experiment, gait)
 
 
@@ -729,20 +730,21 @@ def evaluate(
     as_json: JsonOpt = False,
 ) -> None:
     """Open loop, FAL and a feedback baseline on the same held-out floors, over floor ranges."""
-    from .run import read_policy, write_evaluation_file
+    from .app.commands import Evaluate, Inputs
 
     _as_json[0] = as_json
     exp = _overridden(experiment, {"evaluate.terrains": terrains, "evaluate.seed": seed}, set_)
-    controllers = read_policy(policy)  # a bad file fails before the run is announced
+    command = Evaluate(exp, Inputs(policy=policy))  # a bad file fails before the announcement
     out = _output(exp, "evaluation", output, exp.evaluate.seed)
-    table, attrs, left = _evaluated(exp, controllers)
-    if not table:
+    done = _evaluated(command)
+    e = done.value
+    if not e.table:
         _interrupted("interrupted before any evaluation finished; nothing was written")
-    write_evaluation_file(out, exp, table, attrs)
-    _echo_evaluation(table, attrs, out)
-    if left:
-        done = sum(len(c) for c in table.values())
-        _interrupted(f"interrupted after {done} evaluations, {left} left; the file holds them")
+    done.write(out)
+    _echo_evaluation(e.table, e.about, out)
+    if e.left:
+        n = sum(len(c) for c in e.table.values())
+        _interrupted(f"interrupted after {n} evaluations, {e.left} left; the file holds them")
 
 
 def _overridden(
@@ -778,16 +780,12 @@ def _overridden(
     return config.apply_overrides(exp, given, options) if given else exp
 
 
-def _evaluated(exp: config.Experiment, policy: tuple) -> tuple[dict, dict[str, Any], int]:
-    """evaluate_policy of ``read_policy``'s (target, FAL), with a bar, and Ctrl-C stopping
-    it after the (range, controller) in hand."""
-    from .run import evaluate_policy
-
+def _evaluated(command: Any) -> Any:
+    """An Evaluate command run with a bar, Ctrl-C stopping it after the (range, controller)
+    in hand."""
     message = "stopping after this floor range's controller; Ctrl-C again to stop at once"
     with graceful_interrupt(message) as stop, _bar(1, "evaluating") as (bar, task):
-        return evaluate_policy(
-            exp,
-            policy,
+        return command.run(
             lambda n: bar.update(task, total=n),
             lambda *_: bar.advance(task),
             lambda: stop.requested,
@@ -837,7 +835,7 @@ def analyze(
 ) -> None:
     """Robustness as the field measures it: gait sensitivity norm, largest single steps,
     mean first-passage times, and the search and trial bounds; writes /robustness."""
-    from .run import analysis_experiment, read_policy, write_robustness_file
+    from .app.core import analysis_experiment, read_policy, write_robustness_file
 
     _as_json[0] = as_json
     target, fal = read_policy(result)  # a bad file fails before the run is announced
@@ -1152,8 +1150,8 @@ def monitor(
     """Record the device's TELEMETRY stream, and the image it runs, into HDF5 (kind
     telemetry). Exit 15 if the device sends no frame."""
     from . import config, files
+    from .app.core import write_telemetry_file
     from .deploy.host import Host, open_port
-    from .run import write_telemetry_file
 
     exp = config.load_experiment(experiment or config.bundled_experiment("paper-flat"))
     files.check_writable(output)
@@ -1206,7 +1204,6 @@ def sweep(
     scheduler: SchedulerOpt = None,
 ) -> None:
     """Run every combination of a sweep's axes; skip runs already complete (resume)."""
-    from .execution import executor
     from .files import check_folder
     from .sweep import load_sweep, run_sweep, runs_of
 
@@ -1214,19 +1211,30 @@ def sweep(
     out = outdir or Path("results") / "sweeps" / spec.name
     check_folder(out)
     resume_with = f"pdwctl sweep {sweep_file} -o {out}"
-    try:
-        with (
-            executor(workers, scheduler) as ex,
-            _sweep_progress(len(runs_of(spec)), f"sweep {spec.name}") as (on_done, counts),
-        ):
-            outcomes = run_sweep(sweep_file, out, ex, on_done, counts["announce"])
-    except KeyboardInterrupt:  # a second Ctrl-C: at once, the run files written are kept
-        _interrupted(
-            f"stopped at once; the runs finished are kept in {out}/runs, with no summary; "
-            f"resume with: {resume_with}"
+    with _sweep_progress(len(runs_of(spec)), f"sweep {spec.name}") as (on_done, counts):
+        outcomes = _on_pool(
+            lambda ex: run_sweep(sweep_file, out, ex, on_done, counts["announce"]),
+            (workers, scheduler),
+            f"the runs finished are kept in {out}/runs",
+            resume_with,
         )
-    counts["not started"] = sum(o.status == "not started" for o in outcomes)
-    _echo_sweep(counts, out, resume_with)
+    _echo_sweep(counts, outcomes, out, resume_with)
+
+
+def _on_pool(work: Callable[[Any], Any], where: tuple, kept: str, resume_with: str) -> Any:
+    """``work(executor)`` on the executor of ``where`` (workers, scheduler) under the
+    interrupt contract (execution.gather). A pipeline the first Ctrl-C cut short
+    (StoppedError), or a second Ctrl-C, says what is ``kept`` and how to resume, and exits
+    128 + the signal."""
+    from .execution import StoppedError, executor
+
+    try:
+        with executor(*where) as ex:
+            return work(ex)
+    except StoppedError:
+        _interrupted(f"interrupted; {kept}; resume with: {resume_with}")
+    except KeyboardInterrupt:  # a second Ctrl-C: at once
+        _interrupted(f"stopped at once; {kept}; resume with: {resume_with}")
 
 
 @contextmanager
@@ -1251,9 +1259,10 @@ def _sweep_progress(total: int, name: str) -> Iterator[tuple[Callable[[Any], Non
         yield on_done, counts
 
 
-def _echo_sweep(counts: dict[str, int], out: Path, resume_with: str) -> None:
+def _echo_sweep(counts: dict[str, int], outcomes: list, out: Path, resume_with: str) -> None:
     """The sweep's closing line, and its exit code: 7 when a run failed, 130 interrupted
     (with the command that resumes)."""
+    counts["not started"] = sum(o.status == "not started" for o in outcomes)
     replaced = f" ({counts['replaced']} replaced stale or interrupted results)"
     cut = [f", {counts[k]} {k}" for k in ("interrupted", "not started") if counts[k]]
     typer.echo(
@@ -1278,24 +1287,18 @@ def reproduce(
 ) -> None:
     """The paper's pipeline (learn-gait, train-fal, evaluate) and REPORT.md beside its claims."""
     from . import files
-    from .execution import StoppedError, executor
     from .reproduce import reproduce as run_all
 
     out = outdir or Path("results") / ("reproduction-quick" if quick else "reproduction")
     files.check_folder(out)
     resume_with = f"pdwctl reproduce{' --quick' if quick else ''} -o {out}"
     _compile_notice()
-    try:
-        with executor(workers, scheduler) as ex:
-            report = run_all(out, ex, quick, on_progress=log.info)
-    except StoppedError:
-        _interrupted(
-            f"interrupted; the runs finished are kept in {out}; resume with: {resume_with}"
-        )
-    except KeyboardInterrupt:  # a second Ctrl-C: at once
-        _interrupted(
-            f"stopped at once; the runs finished are kept in {out}; resume with: {resume_with}"
-        )
+    report = _on_pool(
+        lambda ex: run_all(out, ex, quick, on_progress=log.info),
+        (workers, scheduler),
+        f"the runs finished are kept in {out}",
+        resume_with,
+    )
     typer.echo(f"wrote {report}")
 
 

@@ -43,6 +43,7 @@ from . import interrupt
 
 PR_SET_PDEATHSIG = 1
 POLL_S = 0.2  # how often the driver looks at a stop request while it waits for runs
+KILL_JOIN_S = 1.0  # at most this long for a killed pool's manager thread to wind up
 
 
 def _start_worker(parent: int, workers: int, stop_event: Any) -> None:
@@ -78,11 +79,17 @@ class LocalPool(ProcessPoolExecutor):
         self.stop_event.set()
 
     def kill(self) -> None:
-        """End every worker now (a second Ctrl-C): nothing of theirs is waited for."""
+        """End every worker now (a second Ctrl-C): nothing of theirs is waited for. The
+        pool's manager thread, which then finds its workers gone, is given a moment to close
+        its pipes: left to close them while the interpreter exits, it races
+        concurrent.futures' exit hook, which then prints a traceback (CPython 3.11)."""
         for proc in list((getattr(self, "_processes", None) or {}).values()):
             with suppress(OSError, ValueError, AttributeError):  # already gone
                 proc.kill()
+        manager = getattr(self, "_executor_manager_thread", None)
         self.shutdown(wait=False, cancel_futures=True)
+        if manager is not None:
+            manager.join(KILL_JOIN_S)
 
 
 def process_pool(workers: int) -> LocalPool:
@@ -126,14 +133,26 @@ def executor(workers: int, scheduler: str | None = None) -> Iterator[Executor]:
     ex, client = make_executor(workers, scheduler)
     try:
         yield ex
-    except BaseException:
+    except KeyboardInterrupt:  # a second Ctrl-C, or one outside gather: at once
         _drop(ex)
+        raise
+    except BaseException:  # an error, or a pipeline a stop cut short: nothing more to start
+        _cancel(ex)
         raise
     else:
         ex.shutdown(wait=True)
     finally:
         if client is not None:
             client.close()
+
+
+def _cancel(ex: Executor) -> None:
+    """Shut ``ex`` down with its queued work dropped, waiting only for work in hand (after
+    gather there is none)."""
+    if isinstance(ex, ProcessPoolExecutor | ThreadPoolExecutor):
+        ex.shutdown(wait=True, cancel_futures=True)
+    else:
+        ex.shutdown(wait=False)
 
 
 def _drop(ex: Executor) -> None:
@@ -190,7 +209,10 @@ def gather(
     its result or raises its error). A second stop signal kills the work and raises
     KeyboardInterrupt."""
     out = Gathered()
-    with interrupt.graceful_interrupt(what) as stop:
+    # the workers hear of a stop at once (an event: safe in a signal handler), not at the
+    # driver's next look
+    tell = ex.stop_after_work_in_hand if isinstance(ex, LocalPool) else None
+    with interrupt.graceful_interrupt(what, tell) as stop:
         futures = {ex.submit(_guarded, fn, *args): i for i, (fn, args) in enumerate(calls)}
         pending = set(futures)
         try:
@@ -208,8 +230,6 @@ def gather(
                     out.stopped = True
                     for fut in pending:
                         fut.cancel()
-                    if isinstance(ex, LocalPool):
-                        ex.stop_after_work_in_hand()
         except KeyboardInterrupt:
             _drop(ex)
             raise

@@ -15,7 +15,7 @@ from __future__ import annotations
 import signal
 import sys
 import threading
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from types import FrameType
 from typing import Any
@@ -104,9 +104,11 @@ def _ours(sig: int) -> bool:
 @contextmanager
 def graceful_interrupt(
     what: str = "stopping after the work in hand; Ctrl-C again to stop at once",
+    on_stop: Callable[[], None] | None = None,
 ) -> Iterator[StopRequest]:
-    """Within the block the first stop signal (Ctrl-C, SIGTERM, SIGHUP) sets ``requested``
-    and says ``what`` on stderr; a second raises KeyboardInterrupt."""
+    """Within the block the first stop signal (Ctrl-C, SIGTERM, SIGHUP) sets ``requested``,
+    calls ``on_stop`` (from the signal handler: it must only set flags) and says ``what`` on
+    stderr; a second raises KeyboardInterrupt."""
     stop = StopRequest()
     if _worker or threading.current_thread() is not threading.main_thread():
         yield stop  # a worker's stop comes from its driver (become_worker)
@@ -118,6 +120,8 @@ def graceful_interrupt(
         if stop.requested:
             raise KeyboardInterrupt
         stop.requested = True
+        if on_stop is not None:
+            on_stop()
         name = "" if signum == signal.SIGINT else f" ({signal.Signals(signum).name})"
         sys.stderr.write(f"\npdwctl{name}: {what}\n")
         sys.stderr.flush()

@@ -306,7 +306,7 @@ def _hip_phase_plane(j: dict[str, np.ndarray], title: str, plt: Any, start: bool
 def _limit_cycle(path: Path, outdir: Path, plt: Any) -> Path:
     """A gait's limit cycle: two steps walked from its fixed point s* with its actions, in
     the hip joints' phase plane, s* marked (one closed loop per leg when the gait is periodic)."""
-    from .run import gait_overrides, run_simulation
+    from .app.core import gait_overrides, run_simulation
 
     attrs = results.root_attrs(path)
     exp = results.stored_experiment(path, attrs["config_yaml"])

@@ -478,10 +478,10 @@ def _distinct(found: list[Path]) -> list[list[Path]]:
 
 def _analyze(executor: Executor, exp_yaml: str, gait: Path, out: Path) -> dict:
     """pdwctl analyze of a gait file through the executor; /robustness written to ``out``."""
+    from .app.core import write_robustness_file
     from .config import parse_experiment
     from .learning.train_fal import target_from
     from .robustness import assemble, jobs
-    from .run import write_robustness_file
 
     exp = parse_experiment(exp_yaml, "reproduce")
     names = ["open_loop", "baseline"]

@@ -217,68 +217,17 @@ def runs_of(sweep: SweepFile) -> list[Run]:
 def task(
     command: str, exp_yaml: str, values: dict[str, Any], gait: str | None, policy: str | None
 ) -> dict[str, Any]:
-    """One run, in a worker: returns what the driver writes (no file I/O but reading inputs)."""
+    """One run, in a worker, through the command's object (app.commands): returns what the
+    driver writes (no file I/O but reading inputs)."""
+    from .app.commands import COMMANDS, Inputs
     from .config import parse_experiment
 
     exp = parse_experiment(exp_yaml, "sweep")
     overrides = run_overrides(command, values)
     if overrides:
         exp = apply_overrides(exp, overrides)
-    seed = 0  # find-gait's: it draws nothing
-    if command in SEED_FIELD:  # the axis's value, or the experiment's own seed without one
-        section, name = SEED_FIELD[command].split(".")
-        seed = int(getattr(getattr(exp, section), name))
-    out: dict[str, Any] = {"command": command, "seed": seed, "config_yaml": exp.to_yaml()}
-    if command == "simulate":
-        from .run import run_simulation
-
-        sim = run_simulation(exp)
-        out["simulation"] = sim
-        out["headline"] = {k: sim.outcome[k] for k in ("steps", "failure", "distance")}
-    elif command == "find-gait":
-        from .run import run_find_gait
-
-        g = run_find_gait(exp)
-        out["gait"] = g
-        out["headline"] = {
-            "step_length": g.step_length,
-            "step_period": g.step_period,
-            "max_multiplier": float(np.max(np.abs(g.multipliers))),
-        }
-    elif command == "learn-gait":
-        from .learning.gait import learn_gait
-        from .run import learned_episode
-
-        r = learn_gait(exp, seed)
-        out["interrupted"] = r.interrupted
-        out.update(learning=r, episode=learned_episode(exp, r))
-        out["headline"] = {
-            "trials_to_gait": r.trials_to_gait or -1,
-            "found": r.gait is not None,
-            "max_multiplier": float(np.max(np.abs(r.gait.multipliers))) if r.gait else np.nan,
-        }
-    elif command == "train-fal":
-        from .learning.train_fal import greedy_walk, target_from, train_fal
-
-        target = target_from(results.read_gait(gait))
-        run = train_fal(exp, target, seed)
-        out["interrupted"] = run.interrupted
-        out.update(episode=greedy_walk(exp, target, run), fal=run, target=target)
-        out["headline"] = {
-            "learned_at": run.learned_at or -1,
-            "mean_steps_last20": float(np.mean(run.steps[-20:])),
-        }
-    else:  # evaluate
-        from .evaluate import evaluate
-        from .learning.train_fal import target_from
-
-        fal = results.read_fal(policy)
-        table = evaluate(exp, target_from(fal["gait"]), fal)
-        out["table"] = table
-        out["headline"] = {
-            f"{r}/{c}": v["success_rate"] for r, t in table.items() for c, v in t.items()
-        }
-    return out
+    done = COMMANDS[command](exp, Inputs(gait=gait, policy=policy)).run()
+    return {"done": done, "headline": done.headline, "interrupted": done.interrupted}
 
 
 def task_writing(
@@ -292,29 +241,14 @@ def task_writing(
     if path is None:
         return res
     write_run(Path(path), res)
-    return {"written": True, "headline": res["headline"], "interrupted": res.get("interrupted")}
+    return {"written": True, "headline": res["headline"], "interrupted": res["interrupted"]}
 
 
 def write_run(path: Path, res: dict[str, Any]) -> None:
-    """The driver's writer: one result file per run, through the writer its command uses."""
-    from . import run as app
-    from .config import parse_experiment
-
-    exp = parse_experiment(res["config_yaml"], "sweep")
-    marks = (res.get("fingerprint", ""), bool(res.get("interrupted", False)), res["headline"])
-    command = res["command"]
-    if command == "simulate":
-        app.write_simulation(path, exp, res["simulation"], marks)
-    elif command == "find-gait":
-        app.write_found_gait(path, exp, res["gait"], marks)
-    elif command == "learn-gait":
-        app.write_trained(path, exp, res["learning"], res["episode"], run_attrs=marks)
-    elif command == "train-fal":
-        app.write_trained(
-            path, exp, res["fal"], res["episode"], run_attrs=marks, target=res["target"]
-        )
-    else:
-        app.write_evaluation_file(path, exp, res["table"], app.evaluation_attrs(exp), marks)
+    """The driver's writer: one result file per run, through its command's own writer, with
+    the run's marks (fingerprint, interrupted, headline)."""
+    marks = (res.get("fingerprint", ""), bool(res["interrupted"]), res["headline"])
+    res["done"].write(path, marks)
 
 
 def fingerprint(command: str, resolved_yaml: str, values: dict[str, Any], inputs: dict) -> str:

@@ -27,9 +27,9 @@ def child_defaults() -> None:
 
 def signal_when(
     args: list[str],
-    marker: bytes,
+    marker: bytes | re.Pattern[bytes],
     signals: list[int],
-    then: tuple[bytes, list[int]] | None = None,
+    then: tuple[bytes | re.Pattern[bytes], list[int]] | None = None,
     cwd: Path = ROOT,
     limit: float = 600,
     group: bool = False,
@@ -63,7 +63,14 @@ def signal_when(
         while True:
             ready, _, _ = select.select([master, proc.stdout], [], [], limit)
             if not ready:
-                raise TimeoutError(f"pdwctl {' '.join(args)}: no output for {limit} s")
+                import subprocess as sp
+
+                ps = ["ps", "-o", "pid,stat,wchan:24,cmd", "-g", str(proc.pid)]
+                left = sp.run(ps, capture_output=True, text=True).stdout if group else ""
+                tail = ANSI.sub(b"", seen)[-600:].decode(errors="replace")
+                raise TimeoutError(
+                    f"pdwctl {' '.join(args)}: no output for {limit} s; it said {tail!r}; {left}"
+                )
             if proc.stdout in ready:
                 chunk = os.read(proc.stdout.fileno(), 65536)
                 out_chunks.append(chunk)
@@ -74,8 +81,9 @@ def signal_when(
                     chunk = b""
                 seen += chunk
                 text = ANSI.sub(b"", seen)  # markers match the text as a person reads it
-                if steps and steps[0][0] in text[mark:]:
-                    mark = text.index(steps[0][0], mark) + len(steps[0][0])
+                found = steps and _find(steps[0][0], text, mark)
+                if found:
+                    mark = found
                     for sig in steps.pop(0)[1]:
                         if group:
                             os.killpg(proc.pid, sig)
@@ -112,3 +120,13 @@ def group_alive(pgid: int) -> bool:
     except PermissionError:  # a process there, not ours to signal
         return True
     return True
+
+
+def _find(marker: bytes | re.Pattern[bytes], text: bytes, start: int) -> int:
+    """Where ``marker`` (bytes, or a pattern: a progress bar may skip a count) ends in
+    ``text`` after ``start``; 0 if it is not there."""
+    if isinstance(marker, re.Pattern):
+        m = marker.search(text, start)
+        return m.end() if m else 0
+    at = text.find(marker, start)
+    return at + len(marker) if at >= 0 else 0

@@ -421,12 +421,12 @@ def test_flash_and_deploy_are_one_command_over_an_image_or_a_result(tmp_path, ga
 def test_70_a_bug_is_one_line_and_v_shows_its_traceback(monkeypatch, tmp_path):
     """An exception pdwctl does not expect (a bug) is one line saying how to see more, and
     exit 70; with -v the traceback itself."""
-    import pdwctl.run
+    import pdwctl.app.core
 
     def broken(*_a, **_k):
         raise RuntimeError("an invariant broke\nover two lines")
 
-    monkeypatch.setattr(pdwctl.run, "run_find_gait", broken)
+    monkeypatch.setattr(pdwctl.app.core, "run_find_gait", broken)
     out = str(tmp_path / "g.h5")
     r = run("find-gait", PAPER, "-o", out)
     assert r.exit_code == errors.INTERNAL == 70

@@ -17,6 +17,13 @@ from conftest import EXPERIMENTS
 from signals import SIGINT, group_alive, signal_when
 
 SECOND_CTRL_C_EXIT_S = 2.0  # the issue's bound: the second Ctrl-C ends at once
+HANG_S = 180  # silence that only a hang explains: each of these runs for seconds
+
+
+def some_done(total: int) -> re.Pattern[bytes]:
+    """The progress bar once a run or seed has finished and most are still to come (a bar
+    may skip a count when two finish at once)."""
+    return re.compile(rb"\b[1-3]/%d\b" % total)
 
 
 def _sweep_file(tmp_path, runs=8):
@@ -52,9 +59,10 @@ def test_one_ctrl_c_on_a_sweep_keeps_the_runs_done_and_its_resume_finishes_it(tm
     t: dict = {}
     code, _, err = signal_when(
         ["sweep", str(sweep), "-o", str(out), "--workers", "2"],
-        b"1/8",
+        some_done(8),
         [SIGINT],
         group=True,
+        limit=HANG_S,
         timings=t,
     )
     _gone_cleanly(code, err, t["pid"])
@@ -79,9 +87,9 @@ def test_one_ctrl_c_on_a_sweep_keeps_the_runs_done_and_its_resume_finishes_it(tm
 @pytest.mark.parametrize(
     ("args", "marker"),
     [
-        pytest.param(["sweep", "{sweep}", "-o", "{out}"], b"1/8", id="sweep"),
+        pytest.param(["sweep", "{sweep}", "-o", "{out}"], some_done(8), id="sweep"),
         pytest.param(
-            ["learn-gait", "paper-flat", "--seeds", "6", "-o", "{out}.h5"], b"1/6", id="seeds"
+            ["learn-gait", "paper-flat", "--seeds", "8", "-o", "{out}.h5"], some_done(8), id="seeds"
         ),
     ],
 )
@@ -94,6 +102,7 @@ def test_two_ctrl_c_end_at_once_with_no_traceback_and_no_worker_left(tmp_path, a
         [SIGINT],
         then=(b"Ctrl-C again", [SIGINT]),
         group=True,
+        limit=HANG_S,
         timings=t,
     )
     _gone_cleanly(code, err, t["pid"])
@@ -104,10 +113,11 @@ def test_one_ctrl_c_on_learn_gait_seeds_writes_the_seeds_that_ran(tmp_path):
     out = tmp_path / "seeds.h5"
     t: dict = {}
     code, _, err = signal_when(
-        ["learn-gait", "paper-flat", "--seeds", "6", "--workers", "2", "-o", str(out)],
-        b"1/6",
+        ["learn-gait", "paper-flat", "--seeds", "8", "--workers", "2", "-o", str(out)],
+        some_done(8),
         [SIGINT],
         group=True,
+        limit=HANG_S,
         timings=t,
     )
     _gone_cleanly(code, err, t["pid"])
@@ -117,7 +127,7 @@ def test_one_ctrl_c_on_learn_gait_seeds_writes_the_seeds_that_ran(tmp_path):
         ran = [int(s) for s in g["seed"][()]]
         left = [int(s) for s in str(g.attrs["not_started"]).split(", ") if s]
         assert left and sorted(ran + left) == sorted(set(ran + left))
-        assert set(ran + left) <= set(range(6)) and len(ran) >= 1
+        assert set(ran + left) <= set(range(8)) and len(ran) >= 1
         assert g["interrupted"].shape == (len(ran),)
     assert "the seeds not finished run with: pdwctl learn-gait" in err, err
 
@@ -133,13 +143,14 @@ def test_one_ctrl_c_on_train_fal_seeds_writes_the_seeds_that_ran(tmp_path):
     )
     assert made.exit_code == 0, made.output
     out = tmp_path / "fal.h5"
-    args = ["train-fal", "paper-uneven", "--gait", str(gait), "--seeds", "5", "--workers", "2"]
+    args = ["train-fal", "paper-uneven", "--gait", str(gait), "--seeds", "8", "--workers", "2"]
     t: dict = {}
     code, _, err = signal_when(
         [*args, "--set", "fal.trials=300", "-o", str(out)],
-        b"1/5",
+        some_done(8),
         [SIGINT],
         group=True,
+        limit=HANG_S,
         timings=t,
     )
     _gone_cleanly(code, err, t["pid"])
@@ -162,6 +173,7 @@ def test_one_ctrl_c_on_reproduce_keeps_the_stage_and_says_how_to_resume(tmp_path
         b"learn-gait: 1/3 runs",
         [SIGINT],
         group=True,
+        limit=HANG_S,
         timings=t,
     )
     _gone_cleanly(code, err, t["pid"])

@@ -57,8 +57,8 @@ def test_the_greedy_policy_walks_onto_the_gait_it_reports_on_untuned_seeds():
     README reports 0–9): the greedy 15-step episode from the predefined initial state, walked
     here again from the learned Q-table, ends within 1e-3 of the reported s*; and learning
     stopped at the first trial where that held."""
+    from pdwctl.app.core import learn_many
     from pdwctl.learning.gait import GaitLearner
-    from pdwctl.run import learn_many
 
     exp = experiment("paper-flat")
     seeds = list(range(100, 110))

@@ -162,7 +162,7 @@ def test_select_robust_keeps_every_distinct_gait_and_takes_the_best_by_its_metri
 def test_distinct_gaits_groups_the_seeds_that_found_the_same_gait():
     from types import SimpleNamespace
 
-    from pdwctl.run import distinct_gaits
+    from pdwctl.app.core import distinct_gaits
 
     def run(seed, s, a=0.0):
         gait = SimpleNamespace(actions=np.full((3, 6), a), fixed_point=np.array(s, dtype=float))

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from conftest import engine, experiment
 
-from pdwctl.run import run_simulation
+from pdwctl.app.core import run_simulation
 from pdwctl.walker import hybrid as hy
 from pdwctl.walker.hybrid import FAILURES
 from pdwctl.walker.simulate import Stepper, phase_par

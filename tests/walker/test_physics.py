@@ -263,7 +263,7 @@ def test_expand_compiled_over_all_samples_equals_the_model_sample_by_sample():
     energies (which reuse the dynamics' cosines, cos(θi − θj) = ci cj + si sj) to rounding."""
     from conftest import experiment
 
-    from pdwctl.run import run_simulation
+    from pdwctl.app.core import run_simulation
     from pdwctl.walker import model as m
     from pdwctl.walker.simulate import phase_par
 

@@ -11,10 +11,10 @@ from typing import Any
 
 import numpy as np
 
-from .analysis import Gait, find_gait
-from .config import Experiment
-from .errors import ConfigError
-from .walker.simulate import (
+from ..analysis import Gait, find_gait
+from ..config import Experiment
+from ..errors import ConfigError
+from ..walker.simulate import (
     Engine,
     Expanded,
     Expansion,
@@ -146,7 +146,7 @@ def gait_lines(g: Gait) -> list[str]:
 
 def learn_one(args: tuple[Experiment, int]) -> Any:
     """One seed of learn-gait (a process-pool task)."""
-    from .learning.gait import learn_gait
+    from ..learning.gait import learn_gait
 
     exp, seed = args
     return learn_gait(exp, seed)
@@ -215,7 +215,7 @@ def seeds_on_pool(
 ) -> SeedRuns:
     """``fn(args[i])`` for every seed on a local pool (the seed runs of learn-gait and
     train-fal); a worker's error is raised here, as one run's would be."""
-    from .execution import executor, gather
+    from ..execution import executor, gather
 
     def done(_i: int, fut: Any) -> None:
         if on_done is not None:
@@ -278,7 +278,7 @@ def gait_overrides(gait: dict[str, np.ndarray]) -> dict[str, Any]:
 
 def fal_one(args: tuple[Experiment, Any, int]) -> Any:
     """One seed of train-fal (a process-pool task)."""
-    from .learning.train_fal import train_fal
+    from ..learning.train_fal import train_fal
 
     exp, target, seed = args
     return train_fal(exp, target, seed)
@@ -304,7 +304,7 @@ RunAttrs = tuple[str, bool, dict[str, Any]] | None
 
 @contextmanager
 def _result(out: Any, kind: str, seed: int, exp: Experiment, run_attrs: RunAttrs) -> Iterator[Any]:
-    from . import results
+    from .. import results
 
     with results.result_file(out, kind, seed, exp.to_yaml()) as f:
         if run_attrs is not None:
@@ -316,7 +316,7 @@ def write_simulation(
     out: Any, exp: Experiment, sim: Simulation, run_attrs: RunAttrs = None
 ) -> None:
     """A ``simulation`` file: /trajectory and /events."""
-    from . import results
+    from .. import results
 
     with _result(out, "simulation", exp.terrain.seed, exp, run_attrs) as f:  # its floor's
         results.write_trajectory(
@@ -326,7 +326,7 @@ def write_simulation(
 
 def write_found_gait(out: Any, exp: Experiment, gait: Gait, run_attrs: RunAttrs = None) -> None:
     """A find-gait ``gait`` file: /gait."""
-    from . import results
+    from .. import results
 
     with _result(out, "gait", 0, exp, run_attrs) as f:
         results.write_gait(f, gait)
@@ -334,7 +334,7 @@ def write_found_gait(out: Any, exp: Experiment, gait: Gait, run_attrs: RunAttrs 
 
 def learned_episode(exp: Experiment, run: Any) -> Walk:
     """The learned Q-table's greedy episode on flat floor, as learn-gait records it."""
-    from .learning.gait import GaitLearner
+    from ..learning.gait import GaitLearner
 
     learner = GaitLearner(exp, run.seed)
     learner.q.q_[...] = run.q
@@ -342,7 +342,7 @@ def learned_episode(exp: Experiment, run: Any) -> Walk:
 
 
 def _write_walk(f: Any, exp: Experiment, walk: Walk) -> None:
-    from . import results
+    from .. import results
 
     ex = Expansion(walk)
     done = outcome(Engine(exp.to_walker(), exp.to_settings()), walk, ex)
@@ -363,7 +363,7 @@ def write_trained(
     """A learned result: learn-gait's ``gait`` file (no ``target``: /gait when found,
     /learning) or train-fal's ``fal`` file (/fal with the target /gait, /learning); either
     with the greedy walk as /trajectory and, with several seeds, the per-seed table."""
-    from . import results
+    from .. import results
 
     with _result(out, "gait" if target is None else "fal", run.seed, exp, run_attrs) as f:
         if target is None:
@@ -394,6 +394,18 @@ def write_trained(
         _write_walk(f, exp, walk)
 
 
+def write_fal_seeds(out: Any, exp: Experiment, target: Any, got: SeedRuns) -> None:
+    """train-fal's file of one seed or several (``got``): /fal from the first seed that ran,
+    its greedy walk over an uneven floor (Figs. 9–10) and, with several, every seed's
+    curves."""
+    from ..learning.train_fal import greedy_walk
+
+    first = got.runs[0]
+    walk = greedy_walk(exp, target, first)
+    several = got.runs if got.many else None
+    write_trained(out, exp, first, walk, several, target=target, seeds=got if got.many else None)
+
+
 def _cut_short(seeds: SeedRuns | None) -> dict[str, Any]:
     """How a multi-seed file says a stop signal cut it short: the seeds never started, and
     whether anything is missing."""
@@ -406,7 +418,7 @@ def write_telemetry_file(
     out: Any, exp: Experiment, records: list, image: bytes | None = None
 ) -> None:
     """A ``telemetry`` file: what the device streamed, and the image it ran."""
-    from . import results
+    from .. import results
 
     with _result(out, "telemetry", 0, exp, None) as f:
         results.write_telemetry(f, records, image)
@@ -414,7 +426,7 @@ def write_telemetry_file(
 
 def evaluation_attrs(exp: Experiment) -> dict[str, Any]:
     """/evaluation's attributes: which floors, what counts as success, the baseline."""
-    from .evaluate import held_out_seed
+    from ..evaluate import held_out_seed
 
     cfg = exp.evaluate
     return {
@@ -430,7 +442,7 @@ def write_evaluation_file(
     out: Any, exp: Experiment, table: dict, attrs: dict[str, Any], run_attrs: RunAttrs = None
 ) -> None:
     """An ``evaluation`` file: /evaluation."""
-    from . import results
+    from .. import results
 
     with _result(out, "evaluation", exp.evaluate.seed, exp, run_attrs) as f:
         results.write_evaluation(f, table, attrs)
@@ -439,8 +451,8 @@ def write_evaluation_file(
 def resumed_learning(path: Any, exp: Experiment, seeds: int) -> Any:
     """The learn-gait state of an interrupted run's file, to continue exactly; ConfigError if
     it cannot be (several seeds, another experiment, a finished run)."""
-    from . import results
-    from .learning.gait import GaitLearning
+    from .. import results
+    from ..learning.gait import GaitLearning
 
     state = results.read_learning(path)
     _check_resume(path, state, exp, seeds)
@@ -461,8 +473,8 @@ def _check_resumed_state(path: Any, state: dict, exp: Experiment) -> None:
     its shape (a 1×24 table was stretched to 60×24) and a generator state of its kind (an
     empty one was skipped, and the run then diverged from a real resume). ResultFileError
     naming the file if not."""
-    from .errors import ResultFileError
-    from .learning.gait import GaitLearner
+    from ..errors import ResultFileError
+    from ..learning.gait import GaitLearner
 
     fresh = GaitLearner(exp, state["seed"])
     want = fresh.q.q_.shape
@@ -495,8 +507,8 @@ def _check_resume(path: Any, state: dict, exp: Experiment, seeds: int) -> None:
                 f"{state['trials_to_gait']}"
             ]
         )
-    from . import results
-    from .config import apply_overrides
+    from .. import results
+    from ..config import apply_overrides
 
     before = results.stored_experiment(path, state["config_yaml"])
     same = apply_overrides(  # the trial cap may be raised; the seed is the file's own
@@ -523,8 +535,8 @@ def _check_resume(path: Any, state: dict, exp: Experiment, seeds: int) -> None:
 def read_policy(path: Any) -> tuple[Any, dict[str, Any] | None]:
     """A policy file's target gait (TargetGait) and its FAL: a train-fal file's, or None for
     a learn-gait or find-gait file (open loop and the baseline only)."""
-    from . import results
-    from .learning.train_fal import target_from
+    from .. import results
+    from ..learning.train_fal import target_from
 
     fal = results.read_fal(path) if "fal" in results.groups(path) else None
     return (target_from(fal["gait"]) if fal else target_of(path)), fal
@@ -541,7 +553,7 @@ def evaluate_policy(
     is one, else open loop and the baseline of its gait) on held-out floors. Returns the
     table of what was done (ranges with no controller done left out), /evaluation's
     attributes, and how many (range, controller) evaluations a ``stop`` left undone."""
-    from .evaluate import evaluate
+    from ..evaluate import evaluate
 
     target, fal = policy
     jobs = len(exp.evaluate.ranges) * (3 if fal else 2)
@@ -555,15 +567,15 @@ def evaluate_policy(
 
 def target_of(path: Any) -> Any:
     """The target gait (TargetGait) that a learn-gait or find-gait file holds."""
-    from . import results
-    from .learning.train_fal import target_from
+    from .. import results
+    from ..learning.train_fal import target_from
 
     return target_from(results.read_gait(path))
 
 
 def analysis_experiment(path: Any) -> Experiment:
     """The experiment a result file ran (its config_yaml): what analyze measures under."""
-    from . import results
+    from .. import results
 
     text = results.root_attrs(path).get("config_yaml")
     if not isinstance(text, str) or not text:
@@ -573,7 +585,7 @@ def analysis_experiment(path: Any) -> Experiment:
 
 def robustness_attrs(exp: Experiment, left: int, source: str) -> dict[str, Any]:
     """/robustness's attributes: the file measured, which floors, the caps, the indicator."""
-    from .evaluate import range_name
+    from ..evaluate import range_name
 
     cfg = exp.analyze
     return {
@@ -591,7 +603,7 @@ def robustness_attrs(exp: Experiment, left: int, source: str) -> dict[str, Any]:
 
 def bounds_attrs(exp: Experiment) -> dict[str, Any]:
     """/robustness/bounds's attributes: the floors and the searches' settings."""
-    from .evaluate import range_name
+    from ..evaluate import range_name
 
     cfg = exp.analyze
     return {
@@ -615,7 +627,7 @@ def write_robustness_file(
     run_attrs: RunAttrs = None,
 ) -> None:
     """A ``robustness`` file: /robustness, and the gait it measured as /gait."""
-    from . import results
+    from .. import results
 
     with _result(out, "robustness", exp.analyze.seed, exp, run_attrs) as f:
         results.write_robustness(
@@ -629,7 +641,7 @@ def write_robustness_file(
 def distinct_gaits(runs: list[Any]) -> list[list[Any]]:
     """The runs that found a gait, grouped by gait (the same actions and a fixed point within
     1e-6), in seed order of each group's first run."""
-    from .robustness import same_gait
+    from ..robustness import same_gait
 
     def key(g: Any) -> dict[str, np.ndarray]:
         return {"actions": g.actions, "fixed_point": g.fixed_point}
@@ -647,8 +659,8 @@ def distinct_gaits(runs: list[Any]) -> list[list[Any]]:
 
 
 def _measure_gait(args: tuple[Experiment, Any]) -> dict[str, float]:
-    from .learning.train_fal import TargetGait
-    from .robustness import gait_measures
+    from ..learning.train_fal import TargetGait
+    from ..robustness import gait_measures
 
     exp, g = args
     return gait_measures(exp, TargetGait(g.state, g.actions, g.fixed_point))
@@ -660,7 +672,7 @@ def chosen_gait(
     """learn_gait.select over a multi-seed run: the run whose gait becomes /gait, and /gaits:
     every distinct gait with its seeds and its robustness measures (validation floors); no
     /gaits (None) when a stop signal came while they were measured."""
-    from .robustness import SELECT_METRIC, robustness_key
+    from ..robustness import SELECT_METRIC, robustness_key
 
     groups = distinct_gaits(runs)
     first = next((r for r in runs if r.gait is not None), runs[0])
@@ -668,7 +680,7 @@ def chosen_gait(
         return first, {"groups": [], "measures": [], "chosen": -1, "metric": SELECT_METRIC}
     todo = [(exp, g[0].gait) for g in groups]
     if workers > 1 and len(todo) > 1:
-        from .execution import executor, gather
+        from ..execution import executor, gather
 
         with executor(min(workers, len(todo))) as pool:
             got = gather(pool, [(_measure_gait, (t,)) for t in todo])
