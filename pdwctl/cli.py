@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING, Annotated, Any, NoReturn, TypeVar
 import typer
 
 from . import interrupt
+from .app import inputs
 from .bundled import SCHEMA_PATH
 from .errors import NoGaitError, PdwctlError, RunsFailedError
 from .interrupt import graceful_interrupt
@@ -345,7 +346,7 @@ def _step_progress(total: int, what: str) -> Iterator[Callable[[int, str], None]
 @reported
 def validate(experiment: ExpArg, set_: SetOpt = None) -> None:
     """Validate an experiment and print it resolved, every default filled in."""
-    exp = _overridden(experiment, {}, set_)
+    exp = inputs.overridden(experiment, {}, set_)
     typer.echo(exp.to_yaml(), nl=False)
 
 
@@ -383,7 +384,7 @@ def simulate(
     from .app.commands import Simulate
     from .app.core import summary_line
 
-    exp = _simulated_experiment(experiment, gait, steps, set_)
+    exp = inputs.simulated_experiment(experiment, gait, steps, set_)
     n = exp.simulation.steps
     out = _output(exp, "simulation", output, exp.terrain.seed)
     message = "stopping after this step; Ctrl-C again to stop at once"
@@ -396,24 +397,6 @@ def simulate(
         _interrupted(f"interrupted after {done.value.walk.steps} of {n} steps; the file holds them")
 
 
-def _simulated_experiment(
-    experiment: Path, gait: Path | None, steps: int | None, sets: list[str] | None
-) -> Any:
-    """The experiment, with a result's /gait replayed and --steps applied (validated with the
-    rest: the record must fit)."""
-    from . import config, results
-    from .app.core import gait_overrides
-
-    exp = _overridden(experiment, {}, sets)
-    if gait is not None:
-        exp = config.apply_overrides(exp, gait_overrides(results.read_gait(gait)))
-    if steps is not None:
-        exp = config.apply_overrides(
-            exp, {"simulation.steps": steps}, {"simulation.steps": "--steps"}
-        )
-    return exp
-
-
 @app.command("find-gait")
 @reported
 def find_gait(
@@ -424,7 +407,7 @@ def find_gait(
     from .app.core import gait_lines
 
     _as_json[0] = as_json
-    exp = _overridden(experiment, {}, set_)
+    exp = inputs.overridden(experiment, {}, set_)
     out = _output(exp, "gait", output)
     done = FindGait(exp).run()
     done.write(out)
@@ -450,9 +433,9 @@ def learn_gait(
     from .learning.gait import learn_gait as learn
 
     _as_json[0] = as_json
-    exp = _overridden(experiment, {"learn_gait.seed": seed}, set_)
-    previous, exp = _resumed(resume, exp, seeds, _asked_seed(exp, seed, set_))
-    _check_seeds(exp.learn_gait.seed, seeds)
+    exp = inputs.overridden(experiment, {"learn_gait.seed": seed}, set_)
+    previous, exp = inputs.resumed(resume, exp, seeds, inputs.asked_seed(exp, seed, set_))
+    inputs.check_seeds(exp.learn_gait.seed, seeds)
     out = _output(exp, "learn-gait", output, exp.learn_gait.seed)  # after --resume's file
     one = partial(learn, exp, resume=previous)
     got = _seeded_runs(  # no trial total: learn-gait stops at its first stable gait
@@ -492,42 +475,6 @@ def _selected(
             f"{m['validation_walked']:.0f}/{exp.analyze.bound_floors} validation floors"
         )
     return best, runs, gaits
-
-
-def _asked_seed(
-    exp: config.Experiment, seed: int | None, sets: list[str] | None
-) -> tuple[int, str] | None:
-    """The learn-gait seed the command line asked for, by --seed or --set learn_gait.seed,
-    and the option that asked (its name, to drop); None when neither did."""
-    if seed is not None:
-        return seed, "--seed"
-    if any(s.partition("=")[0].strip() == "learn_gait.seed" for s in sets or []):
-        return exp.learn_gait.seed, "--set learn_gait.seed"
-    return None
-
-
-def _resumed(
-    resume: Path | None,
-    exp: config.Experiment,
-    seeds: int,
-    asked: tuple[int, str] | None,
-) -> tuple[Any, config.Experiment]:
-    """--resume's run (None without it), and the experiment with that run's seed, the one it
-    continues; a seed asked for (``asked``: the seed and its option) that names another is
-    refused."""
-    from . import config
-    from .app.core import resumed_learning
-
-    if resume is None:
-        return None, exp
-    previous = resumed_learning(resume, exp, seeds)
-    if asked is not None and asked[0] != previous.seed:
-        seed, option = asked
-        shown = f"{option}={seed}" if option.startswith("--set") else f"{option} {seed}"
-        raise config.ConfigError(
-            [f"{shown}: {resume} continues seed {previous.seed}; drop {option}"]
-        )
-    return previous, config.apply_overrides(exp, {"learn_gait.seed": previous.seed})
 
 
 def _finish_learn_gait(
@@ -596,22 +543,6 @@ def _seeded_runs(
     return got
 
 
-def _check_seeds(first: int, seeds: int, floors: bool = False) -> None:
-    """ConfigError, before the run is announced, when ``--seeds`` runs past the last seed a
-    file can keep or, where the seeds draw training floors, past config.MAX_FLOOR_SEED."""
-    from . import config
-
-    last, top = first + seeds - 1, config.MAX_FLOOR_SEED if floors else config.MAX_SEED
-    if last > top:
-        meets = "where training floors would meet held-out ones (docs/learning.md)"
-        raise config.ConfigError(
-            [
-                f"--seed {first} --seeds {seeds}: the last seed, {last}, is past {top}, "
-                + (meets if floors else "the largest a result file keeps")
-            ]
-        )
-
-
 @contextmanager
 def _trial_progress(total: int | None) -> Iterator[Callable[[int, float, int, bool], None]]:
     """Trials, the best walk so far and the time left (no total: a run that stops when it
@@ -649,8 +580,8 @@ def train_fal(
     from .app.commands import Inputs, TrainFal
     from .learning import train_fal as tf
 
-    exp = _overridden(experiment, {"fal.seed": seed}, set_)
-    _check_seeds(exp.fal.seed, seeds, floors=True)
+    exp = inputs.overridden(experiment, {"fal.seed": seed}, set_)
+    inputs.check_seeds(exp.fal.seed, seeds, floors=True)
     target = TrainFal(exp, Inputs(gait=gait)).target  # a bad file fails before the run
     out = _output(exp, "fal", output, exp.fal.seed)
     many = partial(app.fal_many, exp, target, workers=workers)
@@ -733,10 +664,17 @@ def evaluate(
     from .app.commands import Evaluate, Inputs
 
     _as_json[0] = as_json
-    exp = _overridden(experiment, {"evaluate.terrains": terrains, "evaluate.seed": seed}, set_)
+    exp = inputs.overridden(
+        experiment, {"evaluate.terrains": terrains, "evaluate.seed": seed}, set_
+    )
     command = Evaluate(exp, Inputs(policy=policy))  # a bad file fails before the announcement
     out = _output(exp, "evaluation", output, exp.evaluate.seed)
-    done = _evaluated(command)
+    _finish_evaluation(_evaluated(command), out)
+
+
+def _finish_evaluation(done: Any, out: Path) -> None:
+    """Write what was evaluated (nothing at all: exit 130 with nothing written), report it,
+    and exit 130 if a stop left evaluations undone."""
     e = done.value
     if not e.table:
         _interrupted("interrupted before any evaluation finished; nothing was written")
@@ -745,39 +683,6 @@ def evaluate(
     if e.left:
         n = sum(len(c) for c in e.table.values())
         _interrupted(f"interrupted after {n} evaluations, {e.left} left; the file holds them")
-
-
-def _overridden(
-    experiment: Path | config.Experiment, over: dict[str, Any], sets: list[str] | None = None
-) -> config.Experiment:
-    """The experiment with ``--set FIELD=VALUE`` applied, then the command's own options
-    (None: not given); validated again, each problem naming the option it came from."""
-    from . import config
-
-    exp = (
-        experiment
-        if isinstance(experiment, config.Experiment)
-        else config.load_experiment(experiment)
-    )
-    parsed: dict[str, Any] = {}
-    where: dict[str, str] = {}
-    for item in sets or []:
-        field, eq, text = item.partition("=")
-        field = field.strip()
-        shown = item if len(item) <= 80 else item[:77] + "..."
-        if not eq or not field:
-            raise config.ConfigError([f"--set {shown}: expected FIELD=VALUE (a dotted path)"])
-        if field in parsed:
-            raise config.ConfigError(
-                [f"--set {shown}: {field} is set twice ({where[field]}); give it once"]
-            )
-        parsed[field] = config.read_value(text, f"--set {shown}")
-        where[field] = f"--set {shown}"
-    if parsed:
-        exp = config.apply_overrides(exp, parsed, where)
-    given = {k: v for k, v in over.items() if v is not None}
-    options = {k: f"--{k.rsplit('.', 1)[-1]} {v}" for k, v in given.items()}  # fal.seed: --seed
-    return config.apply_overrides(exp, given, options) if given else exp
 
 
 def _evaluated(command: Any) -> Any:
@@ -839,7 +744,7 @@ def analyze(
 
     _as_json[0] = as_json
     target, fal = read_policy(result)  # a bad file fails before the run is announced
-    exp = _overridden(analysis_experiment(result), {}, set_)
+    exp = inputs.overridden(analysis_experiment(result), {}, set_)
     out = output if output is not None else Path("results") / f"{result.stem}-robustness.h5"
     out = _output(exp, "robustness", out, exp.analyze.seed)
     table, left = _analysed(exp, (target, fal), workers)
