@@ -382,7 +382,7 @@ def simulate(
     """Walk the robot and write /trajectory and /events (docs/results.md)."""
     from . import results
     from .app.commands import Simulate
-    from .app.core import summary_line
+    from .app.report import summary_line
 
     exp = inputs.simulated_experiment(experiment, gait, steps, set_)
     n = exp.simulation.steps
@@ -404,7 +404,7 @@ def find_gait(
 ) -> None:
     """Solve for the fixed point of the step map near the initial state; write /gait."""
     from .app.commands import FindGait
-    from .app.core import gait_lines
+    from .app.report import gait_lines
 
     _as_json[0] = as_json
     exp = inputs.overridden(experiment, {}, set_)
@@ -482,7 +482,8 @@ def _finish_learn_gait(
 ) -> None:
     """After the file is written: the report, how to resume an interrupted run (exit 130), or
     exit 3 if no gait was found."""
-    from .app.core import seed_rows, trials_lines
+    from .app.core import seed_rows
+    from .app.report import trials_lines
 
     _say("\n".join(trials_lines(got.runs, seed_rows, best)))
     _json_result(out)
@@ -611,32 +612,10 @@ def _finish_fal(
 
 def _echo_fal(exp: config.Experiment, runs: list[Any], out: Path) -> None:
     """train-fal's report: every further seed in a line, then the first seed's outcome."""
-    import numpy as np
+    from .app.report import fal_lines
 
-    cfg = exp.fal
-    window = cfg.learned_window
-    for r in runs[1:]:
-        when = f"learned at trial {r.learned_at}" if r.learned_at else "not learned"
-        if r.interrupted:
-            when = f"stopped after {r.trials} trials, {when}"
-        typer.echo(
-            f"seed {r.seed}: {when}, last {min(window, r.trials)} trials mean steps "
-            f"{np.mean(r.steps[-window:]):.1f}"
-        )
-    run = runs[0]
-    learned = (
-        f"walking learned at trial {run.learned_at}"
-        if run.learned_at
-        else (
-            f"walking not learned in {run.trials} trials (criterion: {cfg.learned_success:.0%} "
-            f"of {window} consecutive trials walk {cfg.steps_per_trial} steps)"
-        )
-    )
-    typer.echo(
-        f"{learned}; last {window} trials: mean return {np.mean(run.returns[-window:]):.3f}, "
-        f"mean steps {np.mean(run.steps[-window:]):.1f} (the paper: within 100 trials)"
-    )
-    typer.echo(f"-> {out}")
+    for line in [*fal_lines(exp, runs), f"-> {out}"]:
+        typer.echo(line)
 
 
 def _warn_if_it_breaks_the_gait(flat: Any, exp: config.Experiment) -> None:
@@ -699,27 +678,10 @@ def _evaluated(command: Any) -> Any:
 
 def _echo_evaluation(table: dict, attrs: dict[str, Any], out: Path) -> None:
     """evaluate's table: a line per floor range and controller, and where it went."""
-    _say(
-        f"held-out floors: seeds {attrs['floor_seeds']} (training floors are below 1e9); "
-        f"success = {attrs['steps_required']} steps"
-    )
-    _say(
-        f"{'floor':22s} {'controller':10s} {'success':>8s} {'mean steps (95% CI)':>22s} "
-        f"{'speed':>7s} {'CoT':>6s}  failures"
-    )
-    for rng_name, controllers in table.items():
-        for cname, r in controllers.items():
-            lo, hi = r["mean_steps_ci"]
-            fails = ", ".join(
-                f"{k} {v}"
-                for k, v in sorted(r["failure_counts"].items(), key=lambda kv: -kv[1])[:3]
-            )
-            _say(
-                f"{rng_name:22s} {cname:10s} {r['success_rate']:8.1%} "
-                f"{r['mean_steps']:8.2f} ({lo:5.2f}–{hi:5.2f}) {r['speed']:7.3f} "
-                f"{r['cost_of_transport']:6.3f}  {fails}"
-            )
-    _say(f"-> {out}")
+    from .app.report import evaluation_lines
+
+    for line in [*evaluation_lines(table, attrs), f"-> {out}"]:
+        _say(line)
     _json_result(out)
 
 
@@ -774,41 +736,10 @@ def _analysed(exp: config.Experiment, policy: tuple, workers: int) -> tuple[dict
 
 def _echo_robustness(out: Path) -> None:
     """analyze's report: a line per controller, one per first-passage range, the bounds."""
-    from . import results
-    from .plots import range_label
+    from .app.report import robustness_lines
 
-    rb = results.read_robustness(out)
-    a = rb["attrs"]
-    _say(
-        f"floors: {a['floors']}; first passage over {a['walks']} walks of at most "
-        f"{a['max_steps']} steps; single steps walked for {a['step_steps']} steps"
-    )
-    _say(f"{'controller':10s} {'GSN (s/m)':>10s} {'step down':>10s} {'step up':>8s}")
-    for cname, c in rb["controllers"].items():
-        _say(
-            f"{cname:10s} {c['gait_sensitivity_norm']:10.2f} "
-            f"{100 * c['largest_step_down']:8.2f}cm {100 * c['largest_step_up']:6.2f}cm"
-        )
-    _say("mean first-passage time, steps (95% CI):")
-    names = list(next(iter(rb["controllers"].values()), {}).get("first_passage", {}))
-    for name in names:
-        cells = []
-        for cname, c in rb["controllers"].items():
-            p = c["first_passage"].get(name)
-            if p is not None:
-                lo, hi = p["mean_ci"]
-                cells.append(f"{cname} {p['mean']:.1f} ({lo:.1f}–{hi:.1f})")
-        _say(f"  {range_label(name):24s} " + "; ".join(cells))
-    b = rb["bounds"]
-    if b:
-        n = b["floors"]
-        _say(
-            f"bounds on {n} {range_label(b['range'])} floors, {b['steps']} steps, "
-            f"{b['offsets']} offsets: search with foresight {b['greedy_walked']}/{n}, "
-            f"without {b['reactive_walked']}/{n}; trial bound (B = {b['trial_branch']}) "
-            f"{b['trial_walked']}/{n} within {b['trial_budget']} trials"
-        )
-    _say(f"-> {out}")
+    for line in [*robustness_lines(out), f"-> {out}"]:
+        _say(line)
     _json_result(out)
 
 

@@ -44,6 +44,7 @@ def signal_when(
     group, as a terminal's Ctrl-C reaches a command and its pool workers. ``timings``, if
     given, gets ``signalled`` (monotonic time of the last signal sent) and ``ended``."""
     master, slave = pty.openpty()
+    tty = os.ttyname(slave)
     proc = subprocess.Popen(
         [sys.executable, "-m", "pdwctl", *args],
         cwd=cwd,
@@ -67,6 +68,7 @@ def signal_when(
 
                 ps = ["ps", "-o", "pid,stat,wchan:24,cmd", "-g", str(proc.pid)]
                 left = sp.run(ps, capture_output=True, text=True).stdout if group else ""
+                left += f"; holding {tty}: {_holders(tty)}"
                 tail = ANSI.sub(b"", seen)[-600:].decode(errors="replace")
                 raise TimeoutError(
                     f"pdwctl {' '.join(args)}: no output for {limit} s; it said {tail!r}; {left}"
@@ -130,3 +132,18 @@ def _find(marker: bytes | re.Pattern[bytes], text: bytes, start: int) -> int:
         return m.end() if m else 0
     at = text.find(marker, start)
     return at + len(marker) if at >= 0 else 0
+
+
+def _holders(tty: str) -> list[str]:
+    """The processes that hold ``tty`` open, with their command lines (a hang's witness)."""
+    found = []
+    for proc in Path("/proc").iterdir():
+        if not proc.name.isdigit():
+            continue
+        try:
+            if any(os.readlink(fd) == tty for fd in (proc / "fd").iterdir()):
+                cmd = (proc / "cmdline").read_bytes().replace(b"\0", b" ").decode()[:120]
+                found.append(f"{proc.name} {cmd}")
+        except OSError:
+            continue
+    return found

@@ -94,56 +94,6 @@ def run_find_gait(exp: Experiment) -> Gait:
     return find_gait(engine, exp.actions.array(), exp.initial.section())
 
 
-def summary_line(o: dict[str, Any]) -> str:
-    tail = (
-        f"failure: {o['failure']} in phase {o['failure_phase']}" if o["failure"] else "no failure"
-    )
-    return f"{o['steps']} steps, {o['distance']:.3f} m in {o['duration']:.3f} s, {tail}"
-
-
-def trials_lines(runs: list[Any], rows_of: Callable[..., Any], chosen: Any = None) -> list[str]:
-    """The terminal report of a learn-gait run (one or many seeds); the gait described is
-    ``chosen``'s (learn_gait.select), else the first seed's that found one."""
-    rows, stats = rows_of(runs)
-    lines = []
-    for r in rows:
-        if r["interrupted"] and not r["found"]:
-            lines.append(f"seed {r['seed']}: stopped after {r['trials']} trials, no gait yet")
-        elif r["found"]:
-            lines.append(
-                f"seed {r['seed']}: stable gait after {r['trials_to_gait']} trials, "
-                f"max |λ| {r['max_multiplier']:.3f}, residual {r['residual']:.1e}"
-            )
-        else:
-            lines.append(f"seed {r['seed']}: no gait")
-    if len(rows) > 1:
-        lines.append(
-            f"trials to gait over {stats['seeds']} seeds: mean {stats['mean']:.0f}, median "
-            f"{stats['median']:.0f}, sd {stats['std']:.0f}, range {stats['min']:.0f}–"
-            f"{stats['max']:.0f}, {stats['failures']} without a gait (the paper: about 2,000)"
-            + (f"; {stats['stopped']} stopped early, not counted" if stats["stopped"] else "")
-        )
-    best = chosen if chosen is not None else next((r for r in runs if r.gait is not None), None)
-    if best is not None and best.gait is not None:
-        if len(rows) > 1:
-            lines.append(f"/gait holds seed {best.seed}'s gait:")
-        lines.extend(gait_lines(best.gait))
-    return lines
-
-
-def gait_lines(g: Gait) -> list[str]:
-    s = np.round(g.fixed_point, 5).tolist()
-    mods = ", ".join(f"{abs(z):.4f}" for z in g.multipliers)
-    return [
-        f"fixed point s* = (θ1, θ3, θ̇1, θ̇3) = {s}  (residual {g.residual:.1e})",
-        f"multipliers |λ| = {mods}: {'stable' if g.stable else 'UNSTABLE'}",
-        f"step {g.step_length:.4f} m, period {g.step_period:.4f} s, speed {g.speed:.4f} m/s, "
-        f"cost of transport {g.cost_of_transport:.3f} (net {g.cost_of_transport_net:.3f})",
-        f"normal force >= {g.min_normal_force:.2f} N, friction demand <= "
-        f"{g.max_friction_demand:.3f}",
-    ]
-
-
 def learn_one(args: tuple[Experiment, int]) -> Any:
     """One seed of learn-gait (a process-pool task)."""
     from ..learning.gait import learn_gait
