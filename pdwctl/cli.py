@@ -812,7 +812,9 @@ def _upload(
 ) -> None:
     """flash and deploy: one command under two names, an image sent as it is and a train-fal
     policy or gait file exported first."""
-    data = _image_or_export(source)
+    from .app.deploy import image_or_export
+
+    data = image_or_export(source)
     _flash_bytes(data, port, baud, dry_run, no_commit, retries, timeout, trace)
 
 
@@ -821,36 +823,6 @@ flash = app.command(
     help="Flash an image over the serial line: HELLO, BEGIN, DATA, END, READ-back, COMMIT.",
 )(reported(_upload))
 deploy = app.command("deploy", help="Export a result's controller and flash it.")(reported(_upload))
-
-
-def _image_or_export(path: Path) -> bytes:
-    """The bytes of an image file, or the image exported from a result file."""
-    from . import config
-    from .deploy.export import export_image
-    from .deploy.image import MAGIC, decode
-    from .errors import ImageError
-
-    if not path.exists():
-        raise config.ConfigError([f"{path}: no such file"])
-    if path.is_dir():
-        raise config.ConfigError([f"{path}: is a folder; give an image (.pdwc) or a result file"])
-    if not path.is_file():
-        raise config.ConfigError([f"{path}: not a regular file; give an image or a result file"])
-    with path.open("rb") as fh:
-        head = fh.read(8)
-    if head[: len(MAGIC)] == MAGIC:
-        data = path.read_bytes()
-        try:
-            decode(data)
-        except ImageError as exc:  # the image's own fault, named by its file
-            raise ImageError(f"{path}: {exc}") from None
-        return data
-    if head != b"\x89HDF\r\n\x1a\n":
-        raise ImageError(
-            f"{path}: not a controller image (no PDWC magic)"
-            + ("" if path.suffix == ".pdwc" else " and not a result file (no HDF5 signature)")
-        )
-    return export_image(path)[0]
 
 
 def _flash_bytes(
@@ -863,43 +835,21 @@ def _flash_bytes(
     timeout: float,
     trace: bool,
 ) -> None:
-    from .deploy import frames as fr
-    from .deploy.host import DATA_CHUNK, Host, open_port
-    from .deploy.image import decode, stamp
+    from .app import deploy
 
-    decode(image)
     if dry_run:
-        stamped = stamp(image, 1)
-        n_data = -(-len(stamped) // DATA_CHUNK)
-        typer.echo(
-            f"dry run: {port} at {baud} baud would get HELLO, BEGIN ({len(stamped)} bytes), "
-            f"{n_data} DATA frames, END, {-(-len(stamped) // 120)} READs"
-            + ("" if no_commit else ", COMMIT")
-            + " (generation: one above the device's)"
-        )
-        if trace:
-            typer.echo(fr.hexdump(">", fr.encode_frame(fr.HELLO, 1)))
+        for line in deploy.dry_run_lines(image, port, baud, no_commit, trace):
+            typer.echo(line)
         return
-    link = open_port(port, baud, timeout)
-    host = Host(
-        link,
-        baud=baud,
-        timeout=timeout,
-        retries=retries,
-        trace=(lambda line: typer.echo(line, err=True)) if trace else None,
-    )
+    say = (lambda line: typer.echo(line, err=True)) if trace else None
+    host = deploy.connect(port, baud, timeout, retries, say)
     with _bar(len(image), "flashing") as (bar, task):
         res = host.flash(
             image,
             commit=not no_commit,
             progress=lambda done, total: bar.update(task, completed=done),
         )
-    state = f"active slot {res['active']}" if res["active"] is not None else "not committed"
-    typer.echo(
-        f"flashed {res['bytes']} bytes to slot {res['slot']}, generation "
-        f"{res['generation']}, CRC-32 {res['crc32']:08x}, verified; {state}; "
-        f"{res['resends']} resends"
-    )
+    typer.echo(deploy.flashed_line(res))
 
 
 @app.command()
@@ -940,21 +890,11 @@ def emulate(
     ] = False,
 ) -> None:
     """The device side of docs/protocol.md on a pseudo-terminal, with fault injection."""
-    from .deploy.device import Device, Faults, Flash, check_flash_file
-    from .deploy.emulator import check_link, load_robot, serve, serve_firmware
+    from .app.deploy import emulate as serve
 
-    exp = load_robot(experiment)  # a given robot is checked now, the default at the first stream
-    check_link(link)
-    if flash_file is not None:
-        check_flash_file(flash_file)
-    faults = Faults(set(drop or ()), set(corrupt or ()), delay, cut_after, silent)
-    if firmware:  # built (or found in the cache) before the link appears
-        typer.echo(f"emulating the controller at {link} with the C firmware", err=True)
-        serve_firmware(link, faults, flash_file, stop_after=duration, experiment=exp, speed=speed)
-        return
-    typer.echo(f"emulating the controller at {link}", err=True)
-    device = Device(Flash(path=flash_file))
-    serve(link, faults, device, stop_after=duration, experiment=exp, speed=speed)
+    faults = (set(drop or ()), set(corrupt or ()), delay, cut_after, silent)
+    say = partial(typer.echo, err=True)
+    serve(link, faults, flash_file, duration, experiment, speed, firmware, say)
 
 
 @app.command()
@@ -987,11 +927,11 @@ def monitor(
     telemetry). Exit 15 if the device sends no frame."""
     from . import config, files
     from .app.core import write_telemetry_file
-    from .deploy.host import Host, open_port
+    from .app.deploy import connect
 
     exp = config.load_experiment(experiment or config.bundled_experiment("paper-flat"))
     files.check_writable(output)
-    host = Host(open_port(port, baud, timeout), baud=baud, timeout=timeout, retries=retries)
+    host = connect(port, baud, timeout, retries)
     image = host.active_image()
     records, problems = _recorded(host, period, duration, wait)
     write_telemetry_file(output, exp, records, image)

@@ -113,6 +113,17 @@ def signal_when(
 SIGINT = signal.SIGINT
 
 
+def group_gone(pgid: int, within: float = 30.0) -> bool:
+    """Whether the group ``pgid`` (a ``group`` child's) is gone, waiting up to ``within`` s:
+    a killed worker takes a moment to die and be reaped, one left behind stays."""
+    end = time.monotonic() + within
+    while group_alive(pgid):
+        if time.monotonic() > end:
+            return False
+        time.sleep(0.05)
+    return True
+
+
 def group_alive(pgid: int) -> bool:
     """Whether any process of the group ``pgid`` (a ``group`` child's) is still there."""
     try:

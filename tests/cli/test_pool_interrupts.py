@@ -14,7 +14,7 @@ import h5py
 import pytest
 import yaml
 from conftest import EXPERIMENTS
-from signals import SIGINT, group_alive, signal_when
+from signals import SIGINT, group_gone, signal_when
 
 SECOND_CTRL_C_EXIT_S = 2.0  # the bound: the second Ctrl-C ends at once
 HANG_S = 180  # silence that only a hang explains: each of these runs for seconds
@@ -44,7 +44,7 @@ def _sweep_file(tmp_path, runs=8):
 def _gone_cleanly(code: int, err: str, pid: int) -> None:
     assert code == 130, err
     assert "Traceback" not in err, err
-    assert not group_alive(pid), "a pool worker outlived its command"
+    assert group_gone(pid), "a pool worker outlived its command"
 
 
 def _statuses(summary) -> list[str]:
