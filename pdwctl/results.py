@@ -359,6 +359,7 @@ def open_result(path: str | Path, need: str | None = None) -> h5py.File:
         raise ResultFileError(f"{p}: is a folder, not a result file")
     if not p.is_file():  # h5py would block on a FIFO until a writer came
         raise ResultFileError(f"{p}: not a regular file (a device, FIFO or socket)")
+    _check_global_heaps(p)
     try:
         f = h5py.File(p, "r")
     except OSError as exc:  # HDF5's messages can run over several lines: one line here
@@ -373,6 +374,46 @@ def open_result(path: str | Path, need: str | None = None) -> h5py.File:
     except (OSError, RuntimeError, KeyError, ValueError, TypeError) as exc:
         f.close()
         raise ResultFileError(f"{p}: damaged result file ({_one_line(exc)})") from None
+
+
+GCOL = b"GCOL"  # a global heap collection's signature: where HDF5 keeps variable-length text
+GCOL_HEADER = 16  # signature, version, 3 reserved bytes, the collection's size (8 bytes)
+HEAP_OBJECT_HEADER = 16  # index (2), references (2), reserved (4), size (8)
+MIN_GCOL = 4096  # HDF5's smallest collection: four bytes "GCOL" in data are not one
+
+
+def _check_global_heaps(p: Path) -> None:
+    """Refuse a global heap collection that HDF5 would never finish reading: its free-space
+    object (index 0) of size 0 leaves HDF5 1.14's parser on the same byte for ever (the
+    fuzz campaign at seed 31 found a read of one text attribute still running after 30
+    minutes). Every collection in the file is walked as HDF5 walks it, from the bytes,
+    before HDF5 sees the file; a collection that runs past the file is HDF5's to refuse."""
+    import mmap
+    import struct
+
+    with p.open("rb") as fh:
+        if p.stat().st_size < GCOL_HEADER:
+            return
+        with mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ) as data:
+            at = data.find(GCOL)
+            while at >= 0:
+                head = data[at + 4 : at + GCOL_HEADER]
+                (size,) = struct.unpack_from("<Q", head, 4) if len(head) == 12 else (0,)
+                if head[:4] != b"\x01\x00\x00\x00" or size < MIN_GCOL or at + size > len(data):
+                    at = data.find(GCOL, at + len(GCOL))  # not a collection HDF5 would read
+                    continue
+                end, q = at + size, at + GCOL_HEADER
+                while q + HEAP_OBJECT_HEADER <= end:
+                    (index,) = struct.unpack_from("<H", data, q)
+                    (length,) = struct.unpack_from("<Q", data, q + 8)
+                    step = HEAP_OBJECT_HEADER + (-(-length // 8) * 8) if index else length
+                    if step == 0:
+                        raise ResultFileError(
+                            f"{p}: a damaged global heap at byte {at} (an empty free-space "
+                            "object: HDF5 would never finish reading it)"
+                        )
+                    q += step
+                at = data.find(GCOL, at + len(GCOL))
 
 
 def _checked(f: h5py.File, p: Path, need: str | None) -> h5py.File:

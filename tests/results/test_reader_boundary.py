@@ -322,6 +322,39 @@ def test_a_string_attribute_whose_type_bits_flipped_is_refused_not_a_crash(gait,
     assert "holds a sequence of uint8, not numbers or text" in run.stdout
 
 
+def test_a_global_heap_that_hdf5_would_read_for_ever_is_refused(gait, tmp_path):
+    """Found by tests/results/fuzz_campaign.py (seed 31, 10,000 files): a global heap
+    collection whose free-space object has size 0 leaves HDF5's parser on the same byte for
+    ever (a read of one text attribute ran for 30 minutes). The heaps are walked from the
+    bytes before HDF5 opens the file. In a fresh process with a time limit: without the
+    check this test would hang, not fail."""
+    import struct
+    import subprocess
+    import sys
+
+    data = bytearray(gait.read_bytes())
+    at = data.find(b"GCOL")
+    size = struct.unpack_from("<Q", data, at + 8)[0]
+    q = at + 16
+    while struct.unpack_from("<H", data, q)[0] != 0:  # to the free-space object, index 0
+        q += 16 + -(-struct.unpack_from("<Q", data, q + 8)[0] // 8) * 8
+        assert q < at + size
+    data[q + 8 : q + 16] = struct.pack("<Q", 0)
+    bad = tmp_path / "heap.h5"
+    bad.write_bytes(bytes(data))
+    code = (
+        "import sys\nfrom pdwctl import results\nfrom pdwctl.errors import ResultFileError\n"
+        "for read in (results.describe, results.root_attrs, results.read_gait):\n"
+        "    try:\n        read(sys.argv[1])\n    except ResultFileError as e:\n"
+        "        print(e)\n"
+    )
+    run = subprocess.run(
+        [sys.executable, "-c", code, str(bad)], capture_output=True, text=True, timeout=120
+    )
+    assert run.returncode == 0, run.stderr
+    assert run.stdout.count("a damaged global heap") == 3, run.stdout
+
+
 @pytest.mark.parametrize("kind", ["group", "dataset"])
 def test_a_name_that_is_not_utf8_is_refused_not_an_internal_error(gait, tmp_path, kind):
     """Found by tests/results/fuzz_campaign.py (seed 3, 1,000 files): a flipped byte in a
