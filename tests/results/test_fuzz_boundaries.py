@@ -8,11 +8,11 @@ within its time on 2 cores:
 - hypothesis, for the shrinking: 50 byte-mutated and 50 structurally mutated result files
   (each through six readers), 1,000 YAML documents and 500 --set values;
 - tests/results/fuzz_campaign.py in a fresh process, for the volume and the memory bound:
-  300 byte-mutated files (one reader each) and 10,000 YAML documents with alias trees, at
-  a peak under 200 MB.
-PDWCTL_FUZZ_SCALE multiplies every count for a longer campaign on demand (34 gives 10,200
-campaign files). Memory is bounded by construction: readers refuse from metadata what is
-larger than MAX_READ, and the loader counts expanded nodes before building any.
+  10,000 byte-mutated files (one reader each) and 10,000 YAML documents with alias trees,
+  at a peak under 200 MB.
+PDWCTL_FUZZ_SCALE multiplies every count for a longer campaign on demand. Memory is bounded
+by construction: readers refuse from metadata what is larger than MAX_READ, and the loader
+counts expanded nodes before building any.
 """
 
 from __future__ import annotations
@@ -180,7 +180,7 @@ def test_alias_trees_under_the_alias_guard_are_refused_by_their_size(depth, widt
 
 
 CAMPAIGN = {
-    "files": max(1, round(300 * SCALE)),
+    "files": max(1, round(10_000 * SCALE)),
     "yaml": max(1, round(10_000 * SCALE)),
 }
 
