@@ -52,6 +52,21 @@ def learned_gait(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 @pytest.fixture(scope="session")
+def found_gait(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """find-gait on paper-flat, through the CLI: a target gait in a second (no learning)."""
+    from typer.testing import CliRunner
+
+    from pdwctl.cli import app
+
+    gait = tmp_path_factory.mktemp("found") / "gait.h5"
+    result = CliRunner().invoke(
+        app, ["find-gait", str(EXPERIMENTS / "paper-flat.yaml"), "-o", str(gait)]
+    )
+    assert result.exit_code == 0, result.output
+    return gait
+
+
+@pytest.fixture(scope="session")
 def walking_policy(tmp_path_factory: pytest.TempPathFactory, learned_gait: Path) -> Path:
     """A FAL policy that walks some uneven floors: reproduce's first fal-moderate run (train-fal
     seed 0 of experiments/fal-moderate.yaml, 400 trials on ±1 cm floors, on the learned gait),

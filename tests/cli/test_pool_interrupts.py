@@ -54,18 +54,18 @@ def _statuses(summary) -> list[str]:
         return [row["status"] for row in csv.DictReader(f)]
 
 
+def one_ctrl_c(args: list[str], marker: re.Pattern[bytes] | bytes = some_done(8)) -> str:
+    """``pdwctl args`` on a pty, one Ctrl-C to its group once ``marker`` shows: it must end
+    with 130, no traceback and no process left. Returns what it said."""
+    t: dict = {}
+    code, _, err = signal_when(args, marker, [SIGINT], group=True, limit=HANG_S, timings=t)
+    _gone_cleanly(code, err, t["pid"])
+    return err
+
+
 def test_one_ctrl_c_on_a_sweep_keeps_the_runs_done_and_its_resume_finishes_it(tmp_path):
     sweep, out = _sweep_file(tmp_path), tmp_path / "out"
-    t: dict = {}
-    code, _, err = signal_when(
-        ["sweep", str(sweep), "-o", str(out), "--workers", "2"],
-        some_done(8),
-        [SIGINT],
-        group=True,
-        limit=HANG_S,
-        timings=t,
-    )
-    _gone_cleanly(code, err, t["pid"])
+    err = one_ctrl_c(["sweep", str(sweep), "-o", str(out), "--workers", "2"])
     statuses = _statuses(out / "summary.csv")
     assert len(statuses) == 8 and statuses.count("not started") >= 1, statuses
     assert set(statuses) <= {"done", "interrupted", "not started"}, statuses
@@ -111,16 +111,7 @@ def test_two_ctrl_c_end_at_once_with_no_traceback_and_no_worker_left(tmp_path, a
 
 def test_one_ctrl_c_on_learn_gait_seeds_writes_the_seeds_that_ran(tmp_path):
     out = tmp_path / "seeds.h5"
-    t: dict = {}
-    code, _, err = signal_when(
-        ["learn-gait", "paper-flat", "--seeds", "8", "--workers", "2", "-o", str(out)],
-        some_done(8),
-        [SIGINT],
-        group=True,
-        limit=HANG_S,
-        timings=t,
-    )
-    _gone_cleanly(code, err, t["pid"])
+    err = one_ctrl_c(["learn-gait", "paper-flat", "--seeds", "8", "--workers", "2", "-o", str(out)])
     with h5py.File(out) as f:
         g = f["seeds"]
         assert g.attrs["interrupted"]
@@ -132,28 +123,10 @@ def test_one_ctrl_c_on_learn_gait_seeds_writes_the_seeds_that_ran(tmp_path):
     assert "the seeds not finished run with: pdwctl learn-gait" in err, err
 
 
-def test_one_ctrl_c_on_train_fal_seeds_writes_the_seeds_that_ran(tmp_path):
-    from typer.testing import CliRunner
-
-    from pdwctl.cli import app
-
-    gait = tmp_path / "gait.h5"
-    made = CliRunner().invoke(
-        app, ["find-gait", str(EXPERIMENTS / "paper-flat.yaml"), "-o", str(gait)]
-    )
-    assert made.exit_code == 0, made.output
+def test_one_ctrl_c_on_train_fal_seeds_writes_the_seeds_that_ran(tmp_path, found_gait):
     out = tmp_path / "fal.h5"
-    args = ["train-fal", "paper-uneven", "--gait", str(gait), "--seeds", "8", "--workers", "2"]
-    t: dict = {}
-    code, _, err = signal_when(
-        [*args, "--set", "fal.trials=300", "-o", str(out)],
-        some_done(8),
-        [SIGINT],
-        group=True,
-        limit=HANG_S,
-        timings=t,
-    )
-    _gone_cleanly(code, err, t["pid"])
+    args = ["train-fal", "paper-uneven", "--gait", str(found_gait), "--seeds", "8"]
+    err = one_ctrl_c([*args, "--workers", "2", "--set", "fal.trials=300", "-o", str(out)])
     with h5py.File(out) as f:
         g = f["learning"]
         assert g.attrs["interrupted"] and g.attrs["not_started"]
@@ -167,16 +140,9 @@ def test_one_ctrl_c_on_train_fal_seeds_writes_the_seeds_that_ran(tmp_path):
 
 def test_one_ctrl_c_on_reproduce_keeps_the_stage_and_says_how_to_resume(tmp_path):
     out = tmp_path / "repro"
-    t: dict = {}
-    code, _, err = signal_when(
-        ["reproduce", "--quick", "--workers", "2", "-o", str(out)],
-        b"learn-gait: 1/3 runs",
-        [SIGINT],
-        group=True,
-        limit=HANG_S,
-        timings=t,
+    err = one_ctrl_c(
+        ["reproduce", "--quick", "--workers", "2", "-o", str(out)], b"learn-gait: 1/3 runs"
     )
-    _gone_cleanly(code, err, t["pid"])
     assert f"resume with: pdwctl reproduce --quick -o {out}" in err, err
     statuses = _statuses(out / "learn-gait" / "summary.csv")
     assert "done" in statuses and set(statuses) <= {"done", "interrupted", "not started"}

@@ -81,14 +81,9 @@ def _swept(tmp_path, command: str, axes: dict, **inputs) -> tuple:
     return out / "runs" / f"{outcome.run.slug}.h5", row
 
 
-@pytest.fixture(scope="module")
-def gait(tmp_path_factory):
-    path = tmp_path_factory.mktemp("gait") / "gait.h5"
-    made = CliRunner().invoke(
-        app, ["find-gait", str(EXPERIMENTS / "paper-flat.yaml"), "-o", str(path)]
-    )
-    assert made.exit_code == 0, made.output
-    return path
+@pytest.fixture
+def gait(found_gait):
+    return found_gait
 
 
 EVALUATE = {"evaluate.terrains": 2, "evaluate.steps": 8, "evaluate.seed": 3}
