@@ -64,10 +64,20 @@ def _main(
         ),
     ] = False,
     quiet: Annotated[
-        bool, typer.Option("-q", "--quiet", help="Only warnings and errors; no progress bars.")
+        bool,
+        typer.Option(
+            "-q",
+            "--quiet",
+            help="Only warnings and errors; no progress bars (before or after the command).",
+        ),
     ] = False,
     verbose: Annotated[
-        bool, typer.Option("-v", "--verbose", help="Say more, and show tracebacks of bugs.")
+        bool,
+        typer.Option(
+            "-v",
+            "--verbose",
+            help="Say more, and show tracebacks of bugs (before or after the command).",
+        ),
     ] = False,
 ) -> None:
     """Simulate, teach and deploy quasi-passive dynamic walking robots."""
@@ -1202,9 +1212,44 @@ def animate(
     typer.echo(f"wrote {out}")
 
 
+GLOBAL_FLAGS = ("-v", "--verbose", "-q", "--quiet")  # _main's flags: taken anywhere
+
+
+def _globals_first(args: list[str]) -> list[str]:
+    """``args`` with the global flags that follow the command moved before it, so that
+    ``pdwctl find-gait paper-flat -q`` is ``pdwctl -q find-gait paper-flat``. A token that
+    is an option's value (``-o -q``: a file named ``-q``) or follows ``--`` stays."""
+    group = typer.main.get_command(app)
+    at = next((i for i, a in enumerate(args) if not a.startswith("-")), None)
+    command = group.commands.get(args[at]) if at is not None else None  # type: ignore[attr-defined]
+    if command is None:
+        return args
+    takes_value = {
+        name
+        for param in command.params
+        if param.param_type_name == "option" and not param.is_flag and not param.count
+        for name in param.opts + param.secondary_opts
+    }
+    moved, kept, i = [], args[: at + 1], at + 1
+    while i < len(args):
+        a = args[i]
+        if a == "--":
+            kept.extend(args[i:])
+            break
+        if a in GLOBAL_FLAGS:
+            moved.append(a)
+        else:
+            kept.append(a)
+            if a in takes_value and i + 1 < len(args):  # its value, whatever it looks like
+                kept.append(args[i + 1])
+                i += 1
+        i += 1
+    return moved + kept
+
+
 def main() -> None:
     interrupt.terminate_as_interrupt()
-    app()
+    app(args=_globals_first(sys.argv[1:]))
 
 
 if __name__ == "__main__":

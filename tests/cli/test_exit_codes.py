@@ -692,3 +692,24 @@ def test_a_closed_pipe_ends_quietly_with_141(tmp_path):
     err = proc.stderr.read().decode()
     assert proc.wait(timeout=120) == errors.BROKEN_PIPE == 141, err
     assert err == ""
+
+
+def test_global_flags_work_after_the_command_but_an_options_value_stays_its_value(tmp_path):
+    """`-q` and `-v` worked only before the command (issue 33, Unix manners). After it they
+    are the same flags; a token that is an option's value (`-o -q`) is still that value."""
+    import subprocess
+    import sys
+
+    def pdwctl(*args):
+        return subprocess.run(
+            [sys.executable, "-m", "pdwctl", *args], capture_output=True, text=True, cwd=tmp_path
+        )
+
+    loud = pdwctl("find-gait", PAPER, "-o", "a.h5")
+    quiet = pdwctl("find-gait", PAPER, "-o", "b.h5", "-q")
+    assert loud.returncode == quiet.returncode == 0, loud.stderr + quiet.stderr
+    assert "gait: experiment paper-flat" in loud.stderr and quiet.stderr == ""
+    assert quiet.stdout.replace("b.h5", "a.h5") == loud.stdout
+    named = pdwctl("find-gait", PAPER, "-o", "-q")
+    assert named.returncode == 0, named.stderr
+    assert (tmp_path / "-q").is_file() and "gait: experiment" in named.stderr
