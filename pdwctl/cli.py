@@ -236,16 +236,22 @@ def _internal(exc: BaseException) -> NoReturn:
     raise typer.Exit(INTERNAL) from None
 
 
-def _output(exp: config.Experiment, kind: str, given: Path | None, seed: int | None = None) -> Path:
+def _output(
+    exp: config.Experiment,
+    kind: str,
+    given: Path | None,
+    seed: int | None = None,
+    what: str = "",
+) -> Path:
     """The result file to write (``results/<experiment>-<kind>.h5`` unless given), checked
     before any work starts, so a long run never ends unable to write; and the line that says
-    what is starting: the experiment, its seed, where the result goes."""
+    what is starting: the experiment, its seed, ``what`` it runs on, where the result goes."""
     from . import files
 
     out = given if given is not None else Path("results") / f"{exp.name}-{kind}.h5"
     files.check_writable(out)
     seeded = "" if seed is None else f", seed {seed}"
-    log.info(f"{kind}: experiment {exp.name}{seeded} -> {out}")
+    log.info(f"{kind}: experiment {exp.name}{seeded}{', ' + what if what else ''} -> {out}")
     _compile_notice()
     return out
 
@@ -589,12 +595,13 @@ def train_fal(
     """Stage 2: fuzzy advantage learning corrects the target gait on uneven floor; writes /fal."""
     from .app import core as app
     from .app.commands import Inputs, TrainFal
+    from .app.report import training_floors
     from .learning import train_fal as tf
 
     exp = inputs.overridden(experiment, {"fal.seed": seed}, set_)
     inputs.check_seeds(exp.fal.seed, seeds, floors=True)
     target = TrainFal(exp, Inputs(gait=gait)).target  # a bad file fails before the run
-    out = _output(exp, "fal", output, exp.fal.seed)
+    out = _output(exp, "fal", output, exp.fal.seed, training_floors(exp))
     many = partial(app.fal_many, exp, target, workers=workers)
     got = _seeded_runs(
         exp.fal.trials, exp.fal.seed, seeds, partial(tf.train_fal, exp, target), many

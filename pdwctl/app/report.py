@@ -47,6 +47,16 @@ def fal_lines(exp: Experiment, runs: list[Any]) -> list[str]:
     return lines
 
 
+def training_floors(exp: Experiment) -> str:
+    """The floors train-fal trains on, in words: they come from ``fal.kind``, ``fal.low``,
+    ``fal.high`` and ``fal.floors``, whatever the experiment's ``terrain:`` says."""
+    cfg = exp.fal
+    span = f"{cfg.kind} {100 * cfg.low:+g}…{100 * cfg.high:+g} cm"
+    if cfg.floors == "fixed":
+        return f"training on one {span} floor (seed {cfg.fixed_floor_seed}) every trial"
+    return f"training on a fresh {span} floor every trial"
+
+
 def evaluation_lines(table: dict, attrs: dict[str, Any]) -> list[str]:
     """evaluate's table: which floors, then a line per floor range and controller."""
     lines = [

@@ -355,3 +355,15 @@ def test_the_compiled_trial_is_the_python_trial_bit_for_bit(
     assert compiled.validation == python.validation and compiled.kept_at == python.kept_at
     for a, b in zip(compiled.w, python.w, strict=True):
         np.testing.assert_array_equal(a, b)
+
+
+def test_the_start_line_names_the_training_floors_whatever_terrain_says(tmp_path, gait_file):
+    """train-fal trains on fal.kind/low/high (and fal.floors), not on `terrain:`; the start
+    line said neither, so `train-fal paper-flat` looked like training on flat floor."""
+    out = tmp_path / "f.h5"
+    args = ["train-fal", "paper-flat", "--gait", str(gait_file), "-o", str(out)]
+    sets = ["--set", "fal.trials=1", "--set", "fal.kind=uniform", "--set", "fal.low=-0.01"]
+    r = CliRunner().invoke(app, [*args, *sets, "--set", "fal.floors=fixed"])
+    assert r.exit_code == 0, r.output
+    start = next(line for line in r.stderr.splitlines() if line.startswith("fal: experiment"))
+    assert "training on one uniform -1…+2 cm floor (seed 0) every trial" in start, start
