@@ -440,7 +440,9 @@ def learn_gait(
     seed: Annotated[int | None, typer.Option(help="Seed (default: the experiment's).")] = None,
     seeds: Annotated[int, typer.Option(min=1, help="Independent seeds from --seed on.")] = 1,
     workers: SeedWorkersOpt = 2,
-    resume: Annotated[Path | None, typer.Option(help="Continue an interrupted run.")] = None,
+    resume: Annotated[
+        Path | None, typer.Option(help="Continue an interrupted run; written back (without -o).")
+    ] = None,
     set_: SetOpt = None,
     as_json: JsonOpt = False,
 ) -> None:
@@ -452,7 +454,7 @@ def learn_gait(
     exp = inputs.overridden(experiment, {"learn_gait.seed": seed}, set_)
     previous, exp = inputs.resumed(resume, exp, seeds, inputs.asked_seed(exp, seed, set_))
     inputs.check_seeds(exp.learn_gait.seed, seeds)
-    out = _output(exp, "learn-gait", output, exp.learn_gait.seed)  # after --resume's file
+    out = _output(exp, "learn-gait", output or resume, exp.learn_gait.seed)  # resume: in place
     one = partial(learn, exp, resume=previous)
     got = _seeded_runs(  # no trial total: learn-gait stops at its first stable gait
         None, exp.learn_gait.seed, seeds, one, partial(app.learn_many, exp, workers=workers)
@@ -506,7 +508,7 @@ def _finish_learn_gait(
     if got.many and got.interrupted:
         _seeds_interrupted("learn-gait", got, experiment, out, "--seed")
     if best.interrupted:
-        resume_with = f"pdwctl learn-gait {experiment} --resume {out} -o {out}"
+        resume_with = f"pdwctl learn-gait {experiment} --resume {out}"
         _interrupted(f"interrupted after {best.trials} trials; resume with: {resume_with}")
     _say(f"-> {out}")
     if best.gait is None:

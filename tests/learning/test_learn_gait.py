@@ -289,3 +289,22 @@ def test_learn_gait_on_the_compass_gait_reports_the_phase_it_never_runs_as_minus
         index = f["gait"].attrs["action_index"]
         assert index[1] == -1 and index[0] >= 0 and index[2] >= 0
         assert f["gait"].attrs["stable"]
+
+
+def test_resume_without_o_writes_back_to_the_file_it_continues(tmp_path, monkeypatch):
+    """`--resume FILE` without -o wrote to the default results/ path, where it replaced
+    another run's gait (issue 33); it now continues FILE in place."""
+    from typer.testing import CliRunner
+
+    from pdwctl.cli import app
+
+    monkeypatch.chdir(tmp_path)
+    part = tmp_path / "part.h5"
+    first = ["learn-gait", "paper-flat", "--set", "learn_gait.trials=40", "-o", str(part)]
+    assert CliRunner().invoke(app, first).exit_code == 3  # the cap, no gait yet
+    more = ["learn-gait", "paper-flat", "--set", "learn_gait.trials=80", "--resume", str(part)]
+    result = CliRunner().invoke(app, more)
+    assert result.exit_code == 3, result.output
+    assert not (tmp_path / "results").exists()
+    with h5py.File(part) as f:
+        assert f["learning"].attrs["trials"] == 80
