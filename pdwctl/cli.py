@@ -250,6 +250,8 @@ def _output(
 
     out = given if given is not None else Path("results") / f"{exp.name}-{kind}.h5"
     files.check_writable(out)
+    if out.is_file():  # said before the work, so a run that would clobber can be stopped
+        log.info(f"{out} exists: it is replaced when this run ends")
     seeded = "" if seed is None else f", seed {seed}"
     log.info(f"{kind}: experiment {exp.name}{seeded}{', ' + what if what else ''} -> {out}")
     _compile_notice()

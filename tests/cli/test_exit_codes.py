@@ -713,3 +713,20 @@ def test_global_flags_work_after_the_command_but_an_options_value_stays_its_valu
     named = pdwctl("find-gait", PAPER, "-o", "-q")
     assert named.returncode == 0, named.stderr
     assert (tmp_path / "-q").is_file() and "gait: experiment" in named.stderr
+
+
+def test_a_run_that_replaces_a_file_says_so_before_the_work():
+    """Default names clobbered silently (issue 33): a run whose output exists says so on
+    stderr when it starts, beside the start line (-q keeps both back, as it does the rest)."""
+    import subprocess
+    import sys
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        args = [sys.executable, "-m", "pdwctl", "find-gait", PAPER, "-o", "g.h5"]
+        fresh = subprocess.run(args, capture_output=True, text=True, cwd=tmp)
+        again = subprocess.run(args, capture_output=True, text=True, cwd=tmp)
+    assert fresh.returncode == again.returncode == 0, fresh.stderr + again.stderr
+    notice = "g.h5 exists: it is replaced when this run ends"
+    assert notice not in fresh.stderr
+    assert again.stderr.splitlines().count(notice) == 1, again.stderr
