@@ -1135,7 +1135,23 @@ def _write_config(described: dict[str, Any], out: Path) -> None:
         typer.echo(text, nl=False)
         return
     _atomic_write(out, text.encode("utf-8"))
-    typer.echo(f"wrote {out}: repeat the run with `pdwctl <command> {out}`", err=True)
+    typer.echo(f"wrote {out}: repeat the run with `{_repeat_with(described, out)}`", err=True)
+
+
+def _repeat_with(described: dict[str, Any], experiment: Path) -> str:
+    """The command that repeats a result's run from its experiment written to
+    ``experiment``: the command the file records, with the input files it named."""
+    argv = str(described["provenance"].get("command", "")).split()
+    names = typer.main.get_command(app).commands  # type: ignore[attr-defined]
+    at = next((i for i, a in enumerate(argv) if a in names), None)
+    if at is None:  # a file from elsewhere, or made by a sweep
+        return f"pdwctl COMMAND {experiment}"
+    inputs = [
+        f"{a} {argv[i + 1]}"
+        for i, a in enumerate(argv[:-1])
+        if i > at and a in ("--gait", "--policy", "--seed")
+    ]
+    return " ".join(["pdwctl", argv[at], str(experiment), *inputs])
 
 
 def _json(value: Any) -> str:

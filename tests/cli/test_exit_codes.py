@@ -730,3 +730,31 @@ def test_a_run_that_replaces_a_file_says_so_before_the_work():
     notice = "g.h5 exists: it is replaced when this run ends"
     assert notice not in fresh.stderr
     assert again.stderr.splitlines().count(notice) == 1, again.stderr
+
+
+def test_show_config_names_the_command_that_repeats_the_run(tmp_path):
+    """`show --config` said "repeat the run with `pdwctl <command> FILE`", a literal
+    placeholder (issue 33): it names the file's own command and its input files."""
+    import subprocess
+    import sys
+
+    def pdwctl(*args):
+        run = subprocess.run(
+            [sys.executable, "-m", "pdwctl", "-q", *args],
+            capture_output=True,
+            text=True,
+            cwd=tmp_path,
+        )
+        assert run.returncode == 0, run.stderr
+        return run
+
+    pdwctl("find-gait", PAPER, "-o", "g.h5")
+    pdwctl("train-fal", "paper-uneven", "--gait", "g.h5", "--set", "fal.trials=1", "-o", "f.h5")
+    said = pdwctl("show", "f.h5", "--config", "again.yaml").stderr.strip()
+    assert said == "wrote again.yaml: repeat the run with `pdwctl train-fal again.yaml --gait g.h5`"
+    pdwctl("train-fal", "again.yaml", "--gait", "g.h5", "-o", "f2.h5")  # the command it said
+    import h5py
+
+    with h5py.File(tmp_path / "f.h5") as a, h5py.File(tmp_path / "f2.h5") as b:
+        assert a["learning/return"][()].tolist() == b["learning/return"][()].tolist()
+        assert a.attrs["config_yaml"] == b.attrs["config_yaml"]
