@@ -37,3 +37,17 @@ def experiment_names() -> list[str]:
 def experiment(name: str) -> Path:
     """A bundled experiment's file by its name (``paper-flat``)."""
     return experiments() / f"{name}.yaml"
+
+
+def sweep_names() -> list[str]:
+    """The bundled sweeps, by the name ``pdwctl sweep NAME`` takes."""
+    return sorted(p.stem for p in (experiments() / "sweeps").glob("*.yaml"))
+
+
+def sweep_file(given: Path) -> Path:
+    """``given`` as a sweep file: the path itself when it exists or looks like a path, else
+    the bundled sweep of that name (``pdwctl sweep learn-gait-seeds``)."""
+    if given.exists() or given.suffix or len(given.parts) > 1:
+        return given
+    bundled = experiments() / "sweeps" / f"{given}.yaml"
+    return bundled if bundled.is_file() else given

@@ -995,18 +995,17 @@ def _echo_monitor(
 @app.command()
 @reported
 def sweep(
-    sweep_file: Annotated[Path, typer.Argument(help="A sweep YAML file.")],
+    sweep_file: Annotated[
+        Path, typer.Argument(help="A sweep YAML file, or a bundled sweep's name.")
+    ],
     outdir: Annotated[Path | None, typer.Option("-o", "--outdir", help="Result folder.")] = None,
     workers: PoolOpt = 2,
     scheduler: SchedulerOpt = None,
 ) -> None:
     """Run every combination of a sweep's axes; skip runs already complete (resume)."""
-    from .files import check_folder
-    from .sweep import load_sweep, run_sweep, runs_of
+    from .sweep import run_sweep, runs_of
 
-    spec = load_sweep(sweep_file)
-    out = outdir or Path("results") / "sweeps" / spec.name
-    check_folder(out)
+    sweep_file, spec, out = _sweep_target(sweep_file, outdir)
     resume_with = f"pdwctl sweep {sweep_file} -o {out}"
     with _sweep_progress(len(runs_of(spec)), f"sweep {spec.name}") as (on_done, counts):
         outcomes = _on_pool(
@@ -1016,6 +1015,20 @@ def sweep(
             resume_with,
         )
     _echo_sweep(counts, outcomes, out, resume_with)
+
+
+def _sweep_target(given: Path, outdir: Path | None) -> tuple[Path, Any, Path]:
+    """The sweep file (a path, or a bundled sweep's name), its validated spec, and its
+    result folder (``results/sweeps/<name>`` unless given), checked before any run."""
+    from .bundled import sweep_file
+    from .files import check_folder
+    from .sweep import load_sweep
+
+    path = sweep_file(given)
+    spec = load_sweep(path)
+    out = outdir or Path("results") / "sweeps" / spec.name
+    check_folder(out)
+    return path, spec, out
 
 
 def _on_pool(work: Callable[[Any], Any], where: tuple, kept: str, resume_with: str) -> Any:

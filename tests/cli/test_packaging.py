@@ -8,6 +8,7 @@ from __future__ import annotations
 import subprocess
 import sys
 import tomllib
+from pathlib import Path
 
 import pytest
 from conftest import ROOT
@@ -37,6 +38,26 @@ def test_bundled_experiments_are_found_by_name(tmp_path, monkeypatch):
     assert result.exit_code == 1 and "bundled: compass-gait" in result.stderr
     assert CliRunner().invoke(app, ["schema"]).exit_code == 0
     assert (tmp_path / "schemas" / "experiment.schema.json").is_file()  # not inside the package
+
+
+def test_the_bundled_sweep_is_found_by_name(tmp_path, monkeypatch):
+    """`pdwctl sweep learn-gait-seeds` named no file (issue 33); the bundled sweep is found
+    as bundled experiments are. The run is refused at its -o (a file, not a folder), which
+    is checked only once the sweep has been read and validated."""
+    from typer.testing import CliRunner
+
+    from pdwctl.bundled import sweep_file, sweep_names
+    from pdwctl.cli import app
+
+    monkeypatch.chdir(tmp_path)  # nowhere near the tree
+    assert "learn-gait-seeds" in sweep_names()
+    assert sweep_file(Path("learn-gait-seeds")).is_file()
+    (tmp_path / "taken").write_text("a file")
+    result = CliRunner().invoke(app, ["sweep", "learn-gait-seeds", "-o", "taken"])
+    assert result.exit_code == 1 and "taken" in result.stderr, result.output
+    assert "cannot read the sweep" not in result.stderr
+    result = CliRunner().invoke(app, ["sweep", "no-such-sweep", "-o", "x"])
+    assert result.exit_code == 1 and "no-such-sweep: cannot read the sweep" in result.stderr
 
 
 def test_help_validate_and_schema_load_neither_numba_nor_scipy():
