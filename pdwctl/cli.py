@@ -252,6 +252,8 @@ def _output(
     files.check_writable(out)
     if out.is_file():  # said before the work, so a run that would clobber can be stopped
         log.info(f"{out} exists: it is replaced when this run ends")
+    elif given is not None and not out.parent.exists():  # results/ is the default's own
+        log.info(f"{out.parent} does not exist: it is made when the result is written")
     seeded = "" if seed is None else f", seed {seed}"
     log.info(f"{kind}: experiment {exp.name}{seeded}{', ' + what if what else ''} -> {out}")
     _compile_notice()

@@ -732,6 +732,17 @@ def test_a_run_that_replaces_a_file_says_so_before_the_work():
     assert again.stderr.splitlines().count(notice) == 1, again.stderr
 
 
+def test_an_output_folder_that_does_not_exist_is_named_before_the_work(tmp_path):
+    """`-o` made missing folders silently, even at the filesystem root (issue 33): the run
+    says which folder it will make, when it starts; a refused run makes none."""
+    out = tmp_path / "new" / "sub" / "g.h5"
+    result = run("find-gait", PAPER, "-o", str(out))
+    assert result.exit_code == 0, result.output
+    assert f"{out.parent} does not exist: it is made when the result is written" in result.stderr
+    refused = run("find-gait", PAPER, "-o", str(tmp_path / "other" / "g.h5"), "--set", "x=1")
+    assert refused.exit_code == 1 and not (tmp_path / "other").exists()
+
+
 def test_show_config_names_the_command_that_repeats_the_run(tmp_path):
     """`show --config` said "repeat the run with `pdwctl <command> FILE`", a literal
     placeholder (issue 33): it names the file's own command and its input files."""
