@@ -143,11 +143,38 @@ def _gait_headline(r: Any) -> dict[str, Any]:
     }
 
 
+ROBOT_SECTIONS = ("robot", "actuators")  # what makes a gait or a policy this robot's
+
+
+def same_robot(exp: Experiment, path: Any, option: str) -> None:
+    """ConfigError when the result at ``path`` was made for another robot than ``exp``'s
+    (compared by the resolved experiment the file stores), naming the fields that differ."""
+    from .. import results
+    from ..errors import ConfigError
+
+    text = results.root_attrs(path).get("config_yaml")
+    if not isinstance(text, str) or not text:
+        return  # a file without its experiment: nothing to compare
+    theirs = results.stored_experiment(path, text)
+    differ = [
+        f"{section}.{field}"
+        for section in ROBOT_SECTIONS
+        for field, value in getattr(exp, section).model_dump().items()
+        if getattr(theirs, section).model_dump().get(field) != value
+    ]
+    if differ:
+        shown = ", ".join(differ[:6]) + (f" and {len(differ) - 6} more" if len(differ) > 6 else "")
+        raise ConfigError(
+            [f"{option} {path}: made for another robot ({theirs.name}): {shown} differ"]
+        )
+
+
 class TrainFal(Command):
     name, kind, seed_field, needs = "train-fal", "fal", "fal.seed", "gait"
 
     def __init__(self, exp: Experiment, inputs: Inputs | None = None) -> None:
         super().__init__(exp, inputs)
+        same_robot(exp, self.inputs.gait, "--gait")
         self.target = core.target_of(self.inputs.gait)  # a bad file fails before the run
 
     def run(self, on_trial: Callable[..., None] | None = None) -> Done:
@@ -177,6 +204,7 @@ class Evaluate(Command):
 
     def __init__(self, exp: Experiment, inputs: Inputs | None = None) -> None:
         super().__init__(exp, inputs)
+        same_robot(exp, self.inputs.policy, "--policy")
         self.policy = core.read_policy(self.inputs.policy)  # a train-fal or a gait file
 
     def run(

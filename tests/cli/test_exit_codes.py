@@ -769,3 +769,18 @@ def test_show_config_names_the_command_that_repeats_the_run(tmp_path):
     with h5py.File(tmp_path / "f.h5") as a, h5py.File(tmp_path / "f2.h5") as b:
         assert a["learning/return"][()].tolist() == b["learning/return"][()].tolist()
         assert a.attrs["config_yaml"] == b.attrs["config_yaml"]
+
+
+@pytest.mark.parametrize(
+    "args",
+    [["evaluate", "compass-gait", "--policy"], ["train-fal", "compass-gait", "--gait"]],
+    ids=["evaluate", "train-fal"],
+)
+def test_a_gait_of_another_robot_is_refused_naming_what_differs(found_gait, tmp_path, args):
+    """Evaluating a paper-robot policy on compass-gait ran without a word (issue 33): the
+    file's stored experiment is compared with the run's robot, before any work."""
+    result = run(*args, str(found_gait), "-o", str(tmp_path / "x.h5"))
+    assert result.exit_code == 1, result.output
+    (line,) = result.stderr.strip().splitlines()
+    assert "made for another robot (paper-flat)" in line and "robot.trunk" in line
+    assert not (tmp_path / "x.h5").exists()
