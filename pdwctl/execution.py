@@ -92,15 +92,10 @@ class LocalPool(ProcessPoolExecutor):
             manager.join(KILL_JOIN_S)
 
 
-def process_pool(workers: int) -> LocalPool:
-    """A local pool of ``workers`` processes that end when this process does."""
-    return LocalPool(workers)
-
-
 def make_executor(workers: int, scheduler: str | None) -> tuple[Executor, Any]:
     """A local process pool, or a Dask cluster's executor (returns the client to close)."""
     if scheduler is None:
-        return process_pool(workers), None
+        return LocalPool(workers), None
     try:
         from distributed import Client
     except ImportError:
@@ -127,9 +122,11 @@ def make_executor(workers: int, scheduler: str | None) -> tuple[Executor, Any]:
 
 @contextmanager
 def executor(workers: int, scheduler: str | None = None) -> Iterator[Executor]:
-    """``make_executor`` for the length of a command: closed with a wait when the command
-    ends normally, and at once (workers killed, queued work dropped) when anything else ends
-    it, so that no Ctrl-C waits for work nobody will read."""
+    """``make_executor`` for the length of a command, closed when it ends: normally, with a
+    wait; by KeyboardInterrupt (a second Ctrl-C), at once, workers killed; by any other
+    exception (an error, a pipeline a stop cut short), with queued work dropped and only
+    the work in hand waited for (after ``gather`` there is none). No Ctrl-C waits for work
+    nobody will read."""
     ex, client = make_executor(workers, scheduler)
     try:
         yield ex
