@@ -1,26 +1,23 @@
-"""The ``pdwctl`` command line: parse, load, call, write, exit code; nothing else."""
+"""The ``pdwctl`` command line: the commands' declarations, what they show, and how an error
+becomes a message and an exit code. The work is the application layer's (``pdwctl.app``);
+the display is ``terminal``'s."""
 
 from __future__ import annotations
 
 import functools
-import logging
 import sys
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
-from functools import partial
+from collections.abc import Callable
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated, Any, NoReturn, TypeVar
+from typing import Annotated, Any, NoReturn, TypeVar
 
 import typer
 
-from . import interrupt
-from .app import inputs
+from . import interrupt, terminal
+from .app import flows, inputs
 from .bundled import SCHEMA_PATH
-from .errors import NoGaitError, PdwctlError, RunsFailedError
+from .errors import PdwctlError, RunInterruptedError
 from .interrupt import graceful_interrupt
-
-if TYPE_CHECKING:  # imported where used: --help need not build the experiment's models
-    from . import config
+from .terminal import log, say
 
 app = typer.Typer(
     name="pdwctl",
@@ -31,20 +28,7 @@ app = typer.Typer(
 )
 
 
-def _no_flag_metavar() -> None:
-    """A flag takes no value, so its help shows none (typer prints ``<bool>`` beside every
-    flag, --help included)."""
-    from typer import core
-
-    shown = core.TyperOption.display_type_rich
-
-    def display(self: Any, ctx: Any) -> str | None:
-        return None if getattr(self, "is_flag", False) else shown(self, ctx)
-
-    core.TyperOption.display_type_rich = display  # type: ignore[method-assign]
-
-
-_no_flag_metavar()
+terminal.no_flag_metavar()
 
 
 def _print_version(value: bool) -> None:
@@ -81,38 +65,8 @@ def _main(
     ] = False,
 ) -> None:
     """Simulate, teach and deploy quasi-passive dynamic walking robots."""
-    _set_verbosity(-1 if quiet else 1 if verbose else 0)
-    _as_json[0] = False  # a command's --json sets it again
-
-
-log = logging.getLogger("pdwctl")
-_verbosity = [0]  # −1 quiet, 0 normal, 1 verbose: set once per invocation by _main
-
-
-def _set_verbosity(level: int) -> None:
-    """pdwctl's messages on stderr, through rich's logging handler on a terminal: INFO by
-    default, WARNING with -q, DEBUG with -v."""
-    from rich.console import Console
-    from rich.logging import RichHandler
-
-    _verbosity[0] = level
-    log.handlers.clear()
-    handler: logging.Handler
-    if sys.stderr.isatty():
-        handler = RichHandler(
-            console=Console(stderr=True),
-            show_time=False,
-            show_path=False,
-            show_level=level > 0,
-            markup=False,
-            highlighter=None,
-        )
-    else:  # a log file or a pipe: plain lines, neither wrapped nor padded
-        handler = logging.StreamHandler(sys.stderr)
-    handler.setFormatter(logging.Formatter("%(message)s"))
-    log.addHandler(handler)
-    log.setLevel({-1: logging.WARNING, 0: logging.INFO, 1: logging.DEBUG}[level])
-    log.propagate = False
+    terminal.set_verbosity(-1 if quiet else 1 if verbose else 0)
+    terminal.as_json[0] = False  # a command's --json sets it again
 
 
 F = TypeVar("F", bound=Callable[..., Any])
@@ -135,20 +89,12 @@ JsonOpt = Annotated[
         "--json", help="Print the written result as `pdwctl show --json` does; the text to stderr."
     ),
 ]
-_as_json = [False]  # set by a command's --json: its text report goes to stderr
 
 
-def _say(text: str) -> None:
-    """A line of a command's report: stdout, or stderr when stdout carries --json."""
-    typer.echo(text, err=_as_json[0])
-
-
-def _json_result(out: Path) -> None:
+def _json_result(out: Path | None) -> None:
     """With --json, the result just written, described, on stdout."""
-    from . import results
-
-    if _as_json[0]:
-        typer.echo(_json(results.describe(out)))
+    if terminal.as_json[0] and out is not None:
+        typer.echo(terminal.json_text(flows.described(out)))
 
 
 SetOpt = Annotated[
@@ -169,6 +115,9 @@ def reported(fn: F) -> F:
     def wrapper(*args: Any, **kwargs: Any) -> Any:
         try:
             return fn(*args, **kwargs)
+        except RunInterruptedError as exc:  # what a stop signal kept, said as it is
+            typer.echo(str(exc), err=True)
+            raise typer.Exit(interrupt.exit_status()) from None
         except PdwctlError as exc:
             for line in str(exc).splitlines():
                 typer.echo(line if ":" in line else f"pdwctl: {line}", err=True)
@@ -186,47 +135,22 @@ def reported(fn: F) -> F:
         except (typer.Exit, typer.Abort, typer.TyperException):  # typer's own exits
             raise
         except BrokenPipeError as exc:
-            if not _stdout_closed():  # another pipe (a worker's, say): not the reader's doing
+            if (
+                not terminal.stdout_closed()
+            ):  # another pipe (a worker's, say): not the reader's doing
                 _internal(exc)
-            _closed_pipe()
+            terminal.closed_pipe()
         except Exception as exc:  # a bug: one line, the traceback with -v
             _internal(exc)
 
     return wrapper  # type: ignore[return-value]
 
 
-def _stdout_closed() -> bool:
-    """Whether stdout is a pipe whose reader has gone (its write end polls as an error)."""
-    import select
-    import sys
-
-    try:
-        poll = select.poll()
-        poll.register(sys.stdout.fileno(), select.POLLERR)
-        return any(event & select.POLLERR for _, event in poll.poll(0))
-    except (OSError, ValueError, AttributeError):  # no such stream, or no poll here
-        return False
-
-
-def _closed_pipe() -> NoReturn:
-    """The reader of stdout went away (``| head``): end quietly, as a command that SIGPIPE
-    stopped, with nothing more to stdout (whose buffer Python would flush, and fail, at exit).
-    Anything written to a file is whole already: no write goes through stdout."""
-    import os
-    import sys
-
-    from .errors import BROKEN_PIPE
-
-    devnull = os.open(os.devnull, os.O_WRONLY)
-    os.dup2(devnull, sys.stdout.fileno())
-    raise typer.Exit(BROKEN_PIPE)
-
-
 def _internal(exc: BaseException) -> NoReturn:
     """A bug in pdwctl: its traceback with -v, else one line saying how to see it."""
     from .errors import INTERNAL
 
-    if _verbosity[0] > 0:
+    if terminal.verbosity[0] > 0:
         raise exc
     what = " ".join(str(exc).split()) or "no message"
     typer.echo(
@@ -236,130 +160,20 @@ def _internal(exc: BaseException) -> NoReturn:
     raise typer.Exit(INTERNAL) from None
 
 
-def _output(
-    exp: config.Experiment,
-    kind: str,
-    given: Path | None,
-    seed: int | None = None,
-    what: str = "",
-) -> Path:
-    """The result file to write (``results/<experiment>-<kind>.h5`` unless given), checked
-    before any work starts, so a long run never ends unable to write; and the line that says
-    what is starting: the experiment, its seed, ``what`` it runs on, where the result goes."""
-    from . import files
-
-    out = given if given is not None else Path("results") / f"{exp.name}-{kind}.h5"
-    files.check_writable(out)
-    if out.is_file():  # said before the work, so a run that would clobber can be stopped
-        log.info(f"{out} exists: it is replaced when this run ends")
-    elif given is not None and not out.parent.exists():  # results/ is the default's own
-        log.info(f"{out.parent} does not exist: it is made when the result is written")
-    seeded = "" if seed is None else f", seed {seed}"
-    log.info(f"{kind}: experiment {exp.name}{seeded}{', ' + what if what else ''} -> {out}")
-    _compile_notice()
-    return out
-
-
-def _compile_notice() -> None:
-    """Say so when the physics is about to be compiled (a cold cache: the first run)."""
-    from .walker import COMPILE_SECONDS, cache_is_cold
-
-    if cache_is_cold():
-        log.info(
-            "compiling the physics for this machine (first run only: about "
-            f"{COMPILE_SECONDS['simulate']} s, learn-gait about {COMPILE_SECONDS['learn-gait']} s, "
-            f"train-fal about {COMPILE_SECONDS['train-fal']} s)"
-        )
-
-
-@contextmanager
-def _bar(total: int | None, what: str, time_left: bool = False) -> Iterator[tuple[Any, Any]]:
-    """Progress on stderr: a rich bar on a terminal; elsewhere (a log, CI) a line every few
-    seconds; nothing with -q."""
-    from rich.console import Console
-    from rich.progress import (
-        BarColumn,
-        MofNCompleteColumn,
-        Progress,
-        TimeElapsedColumn,
-        TimeRemainingColumn,
-    )
-
-    if not sys.stderr.isatty():
-        lines = _ProgressLines(what, total, quiet=_verbosity[0] < 0)
-        yield lines, 0
-        lines.finish()
-        return
-    clock = TimeRemainingColumn() if time_left else TimeElapsedColumn()
-    with Progress(
-        "[progress.description]{task.description}",
-        BarColumn(),
-        MofNCompleteColumn(),
-        clock,
-        transient=True,
-        console=Console(stderr=True),  # rich's default is stdout, which a user may redirect
-        disable=_verbosity[0] < 0,
-    ) as bar:
-        yield bar, bar.add_task(what, total=total)
-
-
-class _ProgressLines:
-    """rich.Progress's update/advance, as a log line at most every ``every`` seconds: what a
-    bar would show, for output that is not a terminal."""
-
-    def __init__(self, what: str, total: float | None, quiet: bool, every: float = 5.0) -> None:
-        import time
-
-        self.what, self.total, self.done, self.quiet, self.every = what, total, 0.0, quiet, every
-        self.clock = time.monotonic
-        self.start = self.last = self.clock()
-        self.said = ""
-
-    def update(
-        self,
-        _task: Any,
-        completed: float | None = None,
-        total: float | None = None,
-        description: str | None = None,
-    ) -> None:  # (total None leaves it as it was, as rich's does)
-        self.done = self.done if completed is None else completed
-        self.total = self.total if total is None else total
-        self.what = self.what if description is None else description
-        self._say()
-
-    def advance(self, _task: Any, by: float = 1.0) -> None:
-        self.done += by
-        self._say()
-
-    def _say(self, final: bool = False) -> None:
-        now = self.clock()
-        if self.quiet or (not final and now - self.last < self.every):
-            return
-        self.last = now
-        of = "" if self.total is None else f"/{self.total:g}"
-        self.said = f"{self.what}: {self.done:g}{of}"
-        log.info(f"{self.said} ({now - self.start:.0f} s)")
-
-    def finish(self) -> None:
-        """A long task says where it ended (unless its last line said just that)."""
-        of = "" if self.total is None else f"/{self.total:g}"
-        if (
-            self.clock() - self.start >= self.every
-            and self.said != f"{self.what}: {self.done:g}{of}"
-        ):
-            self._say(final=True)
-
-
-@contextmanager
-def _step_progress(total: int, what: str) -> Iterator[Callable[[int, str], None]]:
-    """Steps walked, and the failure if there is one."""
-    with _bar(total, what) as (bar, task):
-
-        def on_step(k: int, failure: str) -> None:
-            label = f"{what} ({failure})" if failure else what
-            bar.update(task, completed=k + 1, description=label)
-
-        yield on_step
+def _finish(done: flows.Finished) -> None:
+    """A command's end: its report, its warnings, --json's description, then what a stop
+    signal left (exit 128 + the signal), the error to raise or its exit code."""
+    for line in done.lines:
+        say(line)
+    for warning in done.warnings:
+        log.warning(warning)
+    _json_result(done.json)
+    if done.stopped:
+        raise RunInterruptedError(done.stopped)
+    if done.error is not None:
+        raise done.error
+    if done.code:
+        raise typer.Exit(done.code)
 
 
 @app.command()
@@ -378,10 +192,7 @@ def schema(
     ] = SCHEMA_PATH,
 ) -> None:
     """Write the experiment JSON schema (for editors and validation elsewhere)."""
-    from . import config, files
-
-    files.check_writable(output)
-    files.atomic_write(output, config.json_schema().encode("utf-8"))
+    flows.write_schema(output)
     typer.echo(f"wrote {output}")
 
 
@@ -400,21 +211,21 @@ def simulate(
     set_: SetOpt = None,
 ) -> None:
     """Walk the robot and write /trajectory and /events (docs/results.md)."""
-    from . import results
     from .app.commands import Simulate
     from .app.report import summary_line
 
     exp = inputs.simulated_experiment(experiment, gait, steps, set_)
     n = exp.simulation.steps
-    out = _output(exp, "simulation", output, exp.terrain.seed)
+    out = flows.output(exp, "simulation", output, exp.terrain.seed)
     message = "stopping after this step; Ctrl-C again to stop at once"
-    with graceful_interrupt(message) as stop, _step_progress(n, "walking") as on_step:
+    with graceful_interrupt(message) as stop, terminal.step_progress(n, "walking") as on_step:
         done = Simulate(exp).run(on_step, lambda: stop.requested, overlap=True)
-    results.check_space(out, done.value.walk.samples_t.size)
     done.write(out)
     typer.echo(f"{summary_line(done.value.outcome)} -> {out}")
     if done.interrupted:
-        _interrupted(f"interrupted after {done.value.walk.steps} of {n} steps; the file holds them")
+        raise RunInterruptedError(
+            f"interrupted after {done.value.walk.steps} of {n} steps; the file holds them"
+        )
 
 
 @app.command("find-gait")
@@ -426,14 +237,12 @@ def find_gait(
     from .app.commands import FindGait
     from .app.report import gait_lines
 
-    _as_json[0] = as_json
+    terminal.as_json[0] = as_json
     exp = inputs.overridden(experiment, {}, set_)
-    out = _output(exp, "gait", output)
+    out = flows.output(exp, "gait", output)
     done = FindGait(exp).run()
     done.write(out)
-    for line in [*gait_lines(done.value), f"-> {out}"]:
-        _say(line)
-    _json_result(out)
+    _finish(flows.Finished([*gait_lines(done.value), f"-> {out}"], json=out))
 
 
 @app.command("learn-gait")
@@ -451,140 +260,14 @@ def learn_gait(
     as_json: JsonOpt = False,
 ) -> None:
     """Stage 1: Q(λ) learns a stable gait on flat floor; writes /gait, /learning, /trajectory."""
-    from .app import core as app
-    from .learning.gait import learn_gait as learn
-
-    _as_json[0] = as_json
+    terminal.as_json[0] = as_json
     exp = inputs.overridden(experiment, {"learn_gait.seed": seed}, set_)
     previous, exp = inputs.resumed(resume, exp, seeds, inputs.asked_seed(exp, seed, set_))
     inputs.check_seeds(exp.learn_gait.seed, seeds)
-    out = _output(exp, "learn-gait", output or resume, exp.learn_gait.seed)  # resume: in place
-    one = partial(learn, exp, resume=previous)
-    got = _seeded_runs(  # no trial total: learn-gait stops at its first stable gait
-        None, exp.learn_gait.seed, seeds, one, partial(app.learn_many, exp, workers=workers)
-    )
-    best, many, gaits = _selected(exp, got, seeds, workers)
-    app.write_trained(out, exp, best, app.learned_episode(exp, best), many, gaits=gaits, seeds=got)
-    _finish_learn_gait(got, best, exp, experiment, out)
-
-
-def _selected(
-    exp: config.Experiment, got: Any, seeds: int, workers: int
-) -> tuple[Any, list[Any] | None, dict[str, Any] | None]:
-    """The run whose gait becomes /gait and, with several seeds, the runs for /seeds and
-    /gaits (learn_gait.select), with one line per distinct gait and its measures. After a
-    stop signal no gait is measured: /gait holds the first seed's gait, and /gaits is left
-    out."""
-    from .app.core import chosen_gait
-
-    runs = got.runs
-    if seeds == 1:
-        return runs[0], None, None
-    if got.interrupted:
-        return next((r for r in runs if r.gait is not None), runs[0]), runs, None
-    log.info(f"measuring each distinct gait on validation floors ({exp.learn_gait.select})")
-    best, gaits = chosen_gait(exp, runs, workers)
-    if gaits is None:  # stopped while measuring: every seed is kept, no choice is made
-        got.selection_stopped = True
-        return best, runs, None
-    for i, (group, m) in enumerate(zip(gaits["groups"], gaits["measures"], strict=True)):
-        mark = "*" if i == gaits["chosen"] else " "
-        _say(
-            f"{mark} gait of seeds {', '.join(str(r.seed) for r in group)}: step "
-            f"{group[0].gait.step_length:.3f} m, GSN {m['gait_sensitivity_norm']:.1f} s/m, "
-            f"step down {100 * m['largest_step_down']:.1f} cm, up "
-            f"{100 * m['largest_step_up']:.1f} cm, search with foresight "
-            f"{m['validation_walked']:.0f}/{exp.analyze.bound_floors} validation floors"
-        )
-    return best, runs, gaits
-
-
-def _finish_learn_gait(
-    got: Any, best: Any, exp: config.Experiment, experiment: Path, out: Path
-) -> None:
-    """After the file is written: the report, how to resume an interrupted run (exit 130), or
-    exit 3 if no gait was found."""
-    from .app.core import seed_rows
-    from .app.report import trials_lines
-
-    _say("\n".join(trials_lines(got.runs, seed_rows, best)))
-    _json_result(out)
-    if got.many and got.interrupted:
-        _seeds_interrupted("learn-gait", got, experiment, out, "--seed")
-    if best.interrupted:
-        resume_with = f"pdwctl learn-gait {experiment} --resume {out}"
-        _interrupted(f"interrupted after {best.trials} trials; resume with: {resume_with}")
-    _say(f"-> {out}")
-    if best.gait is None:
-        raise NoGaitError(
-            f"no gait: the greedy policy did not settle onto a stable gait within "
-            f"{exp.learn_gait.trials} trials (learn_gait.trials); the file holds what was "
-            f"learned, raise learn_gait.trials and continue with --resume {out}"
-        )
-
-
-def _seeds_interrupted(command: str, got: Any, experiment: Path, out: Path, option: str) -> None:
-    """A multi-seed run that a stop signal cut short: what the file keeps, and the command
-    that runs the seeds it lacks (each seed is independent: the same numbers as unbroken)."""
-    say = got.account()
-    left = got.unfinished()
-    rest = ""
-    if left:
-        first, last = left[0], left[-1]
-        rest = (
-            f"; the seeds not finished run with: pdwctl {command} {experiment} {option} {first} "
-            f"--seeds {last - first + 1} -o OTHER.h5"
-        )
-    _interrupted(f"interrupted: {say}; {out} holds the seeds that ran, marked interrupted{rest}")
-
-
-def _interrupted(message: str) -> None:
-    """Say what an interrupted command kept, and exit 128 + the signal (130 for Ctrl-C)."""
-    typer.echo(message, err=True)
-    raise typer.Exit(interrupt.exit_status())
-
-
-def _seeded_runs(
-    trials: int | None,
-    first: int,
-    seeds: int,
-    one: Callable[[int, Any], Any],
-    many: Callable[[list[int], Any], list[Any]],
-) -> list[Any]:
-    """One seed with a trial bar (``one(seed, on_trial)``), or several on a pool with a seed
-    bar (``many(seeds, on_done)``): learn-gait's and train-fal's way to run. The seeds that
-    ran (run.SeedRuns); ``_interrupted`` when a stop signal came before any seed ran."""
-    from .app.core import SeedRuns
-
-    if seeds == 1:
-        with _trial_progress(trials) as on_trial:
-            return SeedRuns([one(first, on_trial)], [])
-    with _seed_progress(seeds) as on_done:
-        got = many(list(range(first, first + seeds)), on_done=on_done)
-    if not got.runs:
-        _interrupted("interrupted before any seed ran; nothing was written")
-    return got
-
-
-@contextmanager
-def _trial_progress(total: int | None) -> Iterator[Callable[[int, float, int, bool], None]]:
-    """Trials, the best walk so far and the time left (no total: a run that stops when it
-    has learned, whose cap is no promise)."""
-    best = [0]
-    with _bar(total, "trials", time_left=total is not None) as (bar, task):
-
-        def on_trial(n: int, ret: float, steps: int, found: bool) -> None:
-            best[0] = max(best[0], steps)
-            bar.update(task, completed=n, description=f"trials (best walk {best[0]} steps)")
-
-        yield on_trial
-
-
-@contextmanager
-def _seed_progress(total: int) -> Iterator[Callable[[Any], None]]:
-    """Seeds finished."""
-    with _bar(total, "seeds") as (bar, task):
-        yield lambda _res: bar.advance(task)
+    out = flows.output(exp, "learn-gait", output or resume, exp.learn_gait.seed)  # resume: in place
+    with terminal.seed_runs(seeds, None) as hooks:  # no trial total: it stops at its first gait
+        got = flows.learn_gait_runs(exp, seeds, workers, previous, *hooks)
+    _finish(flows.learned_gait(exp, got, workers, experiment, out))
 
 
 @app.command("train-fal")
@@ -599,56 +282,16 @@ def train_fal(
     set_: SetOpt = None,
 ) -> None:
     """Stage 2: fuzzy advantage learning corrects the target gait on uneven floor; writes /fal."""
-    from .app import core as app
     from .app.commands import Inputs, TrainFal
     from .app.report import training_floors
-    from .learning import train_fal as tf
 
     exp = inputs.overridden(experiment, {"fal.seed": seed}, set_)
     inputs.check_seeds(exp.fal.seed, seeds, floors=True)
     target = TrainFal(exp, Inputs(gait=gait)).target  # a bad file fails before the run
-    out = _output(exp, "fal", output, exp.fal.seed, training_floors(exp))
-    many = partial(app.fal_many, exp, target, workers=workers)
-    got = _seeded_runs(
-        exp.fal.trials, exp.fal.seed, seeds, partial(tf.train_fal, exp, target), many
-    )
-    app.write_fal_seeds(out, exp, target, got)
-    _finish_fal(exp, target, got, out, experiment, gait)
-
-
-def _finish_fal(
-    exp: config.Experiment, target: Any, got: Any, out: Path, experiment: Path, gait: Path
-) -> None:
-    """After the file is written: the report, a warning if the policy breaks the gait on flat
-    floor, and exit 130 for an interrupted run."""
-    from .learning.train_fal import flat_floor_check
-
-    runs = got.runs
-    _echo_fal(exp, runs, out)
-    flat = flat_floor_check(exp, target, runs[0].w, runs[0].policy)
-    _warn_if_it_breaks_the_gait(flat, exp)
-    if got.many and got.interrupted:
-        _seeds_interrupted(f"train-fal --gait {gait}", got, experiment, out, "--seed")
-    if runs[0].interrupted:
-        _interrupted(f"interrupted after {runs[0].trials} trials; the file holds that policy")
-
-
-def _echo_fal(exp: config.Experiment, runs: list[Any], out: Path) -> None:
-    """train-fal's report: every further seed in a line, then the first seed's outcome."""
-    from .app.report import fal_lines
-
-    for line in [*fal_lines(exp, runs), f"-> {out}"]:
-        typer.echo(line)
-
-
-def _warn_if_it_breaks_the_gait(flat: Any, exp: config.Experiment) -> None:
-    """The trained policy on flat floor, where the target gait alone walks for ever."""
-    if flat.steps < exp.fal.steps_per_trial:
-        log.warning(
-            f"warning: the trained policy falls on flat floor at step {flat.steps + 1} "
-            f"({flat.failure}), where the target gait alone walks; its rules learned offsets "
-            "that break the gait (train on easier floors or for more trials; see the README)"
-        )
+    out = flows.output(exp, "fal", output, exp.fal.seed, training_floors(exp))
+    with terminal.seed_runs(seeds, exp.fal.trials) as hooks:
+        got = flows.fal_runs(exp, target, seeds, workers, *hooks)
+    _finish(flows.trained_fal(exp, target, got, out, experiment, gait))
 
 
 @app.command()
@@ -665,47 +308,16 @@ def evaluate(
     """Open loop, FAL and a feedback baseline on the same held-out floors, over floor ranges."""
     from .app.commands import Evaluate, Inputs
 
-    _as_json[0] = as_json
+    terminal.as_json[0] = as_json
     exp = inputs.overridden(
         experiment, {"evaluate.terrains": terrains, "evaluate.seed": seed}, set_
     )
     command = Evaluate(exp, Inputs(policy=policy))  # a bad file fails before the announcement
-    out = _output(exp, "evaluation", output, exp.evaluate.seed)
-    _finish_evaluation(_evaluated(command), out)
-
-
-def _finish_evaluation(done: Any, out: Path) -> None:
-    """Write what was evaluated (nothing at all: exit 130 with nothing written), report it,
-    and exit 130 if a stop left evaluations undone."""
-    e = done.value
-    if not e.table:
-        _interrupted("interrupted before any evaluation finished; nothing was written")
-    done.write(out)
-    _echo_evaluation(e.table, e.about, out)
-    if e.left:
-        n = sum(len(c) for c in e.table.values())
-        _interrupted(f"interrupted after {n} evaluations, {e.left} left; the file holds them")
-
-
-def _evaluated(command: Any) -> Any:
-    """An Evaluate command run with a bar, Ctrl-C stopping it after the (range, controller)
-    in hand."""
+    out = flows.output(exp, "evaluation", output, exp.evaluate.seed)
     message = "stopping after this floor range's controller; Ctrl-C again to stop at once"
-    with graceful_interrupt(message) as stop, _bar(1, "evaluating") as (bar, task):
-        return command.run(
-            lambda n: bar.update(task, total=n),
-            lambda *_: bar.advance(task),
-            lambda: stop.requested,
-        )
-
-
-def _echo_evaluation(table: dict, attrs: dict[str, Any], out: Path) -> None:
-    """evaluate's table: a line per floor range and controller, and where it went."""
-    from .app.report import evaluation_lines
-
-    for line in [*evaluation_lines(table, attrs), f"-> {out}"]:
-        _say(line)
-    _json_result(out)
+    with graceful_interrupt(message) as stop, terminal.counted(1, "evaluating") as hooks:
+        done = command.run(*hooks, lambda: stop.requested)
+    _finish(flows.evaluated(done, out))
 
 
 @app.command()
@@ -725,45 +337,13 @@ def analyze(
 ) -> None:
     """Robustness as the field measures it: gait sensitivity norm, largest single steps,
     mean first-passage times, and the search and trial bounds; writes /robustness."""
-    from .app.core import analysis_experiment, read_policy, write_robustness_file
-
-    _as_json[0] = as_json
-    target, fal = read_policy(result)  # a bad file fails before the run is announced
-    exp = inputs.overridden(analysis_experiment(result), {}, set_)
-    out = output if output is not None else Path("results") / f"{result.stem}-robustness.h5"
-    out = _output(exp, "robustness", out, exp.analyze.seed)
-    table, left = _analysed(exp, (target, fal), workers)
-    if not table["controllers"] and not table["bounds"]:
-        _interrupted("interrupted before any measure was complete; nothing was written")
-    write_robustness_file(out, exp, target, table, left, result.name)
-    _echo_robustness(out)
-    if left:
-        _interrupted(f"interrupted with {left} jobs left; the file holds the measures done")
-
-
-def _analysed(exp: config.Experiment, policy: tuple, workers: int) -> tuple[dict, int]:
-    """robustness.analyze with a bar; Ctrl-C stops it after the jobs in hand."""
-    from .robustness import analyze as measure
-
+    terminal.as_json[0] = as_json
+    exp, policy, default = flows.analysis_inputs(result, set_)
+    out = flows.output(exp, "robustness", output or default, exp.analyze.seed)
     message = "stopping after the jobs in hand; Ctrl-C again to stop at once"
-    with graceful_interrupt(message) as stop, _bar(1, "analysing") as (bar, task):
-        return measure(
-            exp,
-            *policy,
-            workers,
-            lambda n: bar.update(task, total=n),
-            lambda _: bar.advance(task),
-            lambda: stop.requested,
-        )
-
-
-def _echo_robustness(out: Path) -> None:
-    """analyze's report: a line per controller, one per first-passage range, the bounds."""
-    from .app.report import robustness_lines
-
-    for line in [*robustness_lines(out), f"-> {out}"]:
-        _say(line)
-    _json_result(out)
+    with graceful_interrupt(message) as stop, terminal.counted(1, "analysing") as hooks:
+        table, left = flows.analyze(exp, policy, workers, *hooks, lambda: stop.requested)
+    _finish(flows.analysed(exp, policy, table, left, result, out))
 
 
 @app.command()
@@ -777,33 +357,8 @@ def export(
     ] = None,
 ) -> None:
     """The controller image of docs/protocol.md (Q10 tables, records, CRCs)."""
-    from . import config
-    from .deploy.export import export_image
-    from .deploy.image import c_header as header_text
-
-    deploy = config.load_calibration(calibration) if calibration is not None else None
-    image, ctrl = export_image(result, deploy)
-    _checked_outputs(output, c_header)
-    _atomic_write(output, image)
-    typer.echo(f"wrote {output} ({len(image)} bytes, CRC-32 {image[-4:][::-1].hex()})")
-    if c_header is not None:
-        _atomic_write(c_header, header_text(ctrl).encode())
-        typer.echo(f"wrote {c_header}")
-
-
-def _checked_outputs(image: Path, header: Path | None) -> None:
-    """export's image and C header: both can be written, before either is."""
-    from . import files
-
-    files.check_writable(image)
-    if header is not None:
-        files.check_writable(header, "--c-header")
-
-
-def _atomic_write(path: Path, data: bytes) -> None:
-    from . import files
-
-    files.atomic_write(path, data)
+    for line in flows.export(result, output, c_header, calibration):
+        typer.echo(line)
 
 
 PortOpt = Annotated[str, typer.Option("--port", help="Device path or pyserial URL.")]
@@ -866,7 +421,7 @@ def _flash_bytes(
         return
     say = (lambda line: typer.echo(line, err=True)) if trace else None
     host = deploy.connect(port, baud, timeout, retries, say)
-    with _bar(len(image), "flashing") as (bar, task):
+    with terminal.bar(len(image), "flashing") as (bar, task):
         res = host.flash(
             image,
             commit=not no_commit,
@@ -916,8 +471,8 @@ def emulate(
     from .app.deploy import emulate as serve
 
     faults = (set(drop or ()), set(corrupt or ()), delay, cut_after, silent)
-    say = partial(typer.echo, err=True)
-    serve(link, faults, flash_file, duration, experiment, speed, firmware, say)
+    to_stderr = functools.partial(typer.echo, err=True)
+    serve(link, faults, flash_file, duration, experiment, speed, firmware, to_stderr)
 
 
 @app.command()
@@ -948,49 +503,19 @@ def monitor(
 ) -> None:
     """Record the device's TELEMETRY stream, and the image it runs, into HDF5 (kind
     telemetry). Exit 15 if the device sends no frame."""
-    from . import config, files
-    from .app.core import write_telemetry_file
-    from .app.deploy import connect
+    from .app.deploy import monitor as record
 
-    exp = config.load_experiment(experiment or config.bundled_experiment("paper-flat"))
-    files.check_writable(output)
-    host = connect(port, baud, timeout, retries)
-    image = host.active_image()
-    records, problems = _recorded(host, period, duration, wait)
-    write_telemetry_file(output, exp, records, image)
-    _echo_monitor(records, problems, period, duration, wait, output)
-
-
-def _recorded(host: Any, period: int, duration: float, wait: float) -> tuple[list, list]:
-    """The parsed frames of a recording, with a bar by the device's clock, and its problems."""
-    from .deploy.host import monitor as record
-    from .deploy.telemetry import parse
-
-    with _bar(max(1, round(duration * 10)), "recording (0 frames)") as (bar, task):
+    with terminal.bar(max(1, round(duration * 10)), "recording (0 frames)") as (bar, task):
 
         def on_frames(count: int, seconds: float) -> None:
             bar.update(
                 task, completed=round(seconds * 10), description=f"recording ({count} frames)"
             )
 
-        payloads, problems = record(host, period, duration, on_frames, wait)
-    return [parse(p) for p in payloads], problems
-
-
-def _echo_monitor(
-    records: list, problems: list, period: int, duration: float, wait: float, output: Path
-) -> None:
-    """monitor's report: what went wrong, a stream that stopped early, what was written."""
-    span = (records[-1]["time_ms"] - records[0]["time_ms"] + period) / 1000
-    for problem in problems:
-        log.warning(f"warning: {problem}; the {len(records)} frames received are kept")
-    if span < duration - 1e-9:
-        log.warning(
-            f"warning: the stream stopped after {span:g} s of the {duration:g} s asked for "
-            f"(no frame for {wait:g} s)"
-        )
-    typer.echo(f"{len(records)} telemetry frames, {span:g} s -> {output}")
-    if any(p.startswith("interrupted") for p in problems):  # the record is kept, but cut short
+        link = (port, baud, timeout, retries)
+        n, span, warnings, cut = record(link, output, experiment, period, duration, wait, on_frames)
+    _finish(flows.Finished([f"{n} telemetry frames, {span:g} s -> {output}"], warnings=warnings))
+    if cut:  # the record is kept, but cut short
         raise typer.Exit(interrupt.exit_status())
 
 
@@ -1005,88 +530,12 @@ def sweep(
     scheduler: SchedulerOpt = None,
 ) -> None:
     """Run every combination of a sweep's axes; skip runs already complete (resume)."""
-    from .sweep import run_sweep, runs_of
-
-    sweep_file, spec, out = _sweep_target(sweep_file, outdir)
-    resume_with = f"pdwctl sweep {sweep_file} -o {out}"
-    with _sweep_progress(len(runs_of(spec)), f"sweep {spec.name}") as (on_done, counts):
-        outcomes = _on_pool(
-            lambda ex: run_sweep(sweep_file, out, ex, on_done, counts["announce"]),
-            (workers, scheduler),
-            f"the runs finished are kept in {out}/runs",
-            resume_with,
+    path, spec, out, n = flows.sweep_target(sweep_file, outdir)
+    with terminal.sweep_progress(n, f"sweep {spec.name}") as (on_done, counts):
+        outcomes, resume_with = flows.sweep(
+            path, out, (workers, scheduler), on_done, counts["announce"]
         )
-    _echo_sweep(counts, outcomes, out, resume_with)
-
-
-def _sweep_target(given: Path, outdir: Path | None) -> tuple[Path, Any, Path]:
-    """The sweep file (a path, or a bundled sweep's name), its validated spec, and its
-    result folder (``results/sweeps/<name>`` unless given), checked before any run."""
-    from .bundled import sweep_file
-    from .files import check_folder
-    from .sweep import load_sweep
-
-    path = sweep_file(given)
-    spec = load_sweep(path)
-    out = outdir or Path("results") / "sweeps" / spec.name
-    check_folder(out)
-    return path, spec, out
-
-
-def _on_pool(work: Callable[[Any], Any], where: tuple, kept: str, resume_with: str) -> Any:
-    """``work(executor)`` on the executor of ``where`` (workers, scheduler) under the
-    interrupt contract (execution.gather). A pipeline the first Ctrl-C cut short
-    (StoppedError), or a second Ctrl-C, says what is ``kept`` and how to resume, and exits
-    128 + the signal."""
-    from .execution import StoppedError, executor
-
-    try:
-        with executor(*where) as ex:
-            return work(ex)
-    except StoppedError:
-        _interrupted(f"interrupted; {kept}; resume with: {resume_with}")
-    except KeyboardInterrupt:  # a second Ctrl-C: at once
-        _interrupted(f"stopped at once; {kept}; resume with: {resume_with}")
-
-
-@contextmanager
-def _sweep_progress(total: int, name: str) -> Iterator[tuple[Callable[[Any], None], dict]]:
-    """A bar over the runs, a line for each run that failed or was interrupted, and the
-    counts of every outcome; ``counts["announce"]`` says the run count once the runs have
-    validated, before the first starts."""
-    counts: dict[str, Any] = {"done": 0, "skipped": 0, "failed": 0, "interrupted": 0}
-    counts["replaced"] = 0
-    counts["announce"] = lambda n: log.info(f"{name}: {n} runs")
-    with _bar(total, "runs") as (bar, task):
-
-        def on_done(o: Any) -> None:
-            counts[o.status] += 1
-            counts["replaced"] += o.error.startswith("replaced")
-            bar.advance(task)
-            if o.status == "failed":
-                typer.echo(f"run {o.run.slug} failed: {o.error}", err=True)
-            if o.status == "interrupted":
-                typer.echo(f"run {o.run.slug} was interrupted: a re-run redoes it", err=True)
-
-        yield on_done, counts
-
-
-def _echo_sweep(counts: dict[str, int], outcomes: list, out: Path, resume_with: str) -> None:
-    """The sweep's closing line, and its exit code: 7 when a run failed, 130 interrupted
-    (with the command that resumes)."""
-    counts["not started"] = sum(o.status == "not started" for o in outcomes)
-    replaced = f" ({counts['replaced']} replaced stale or interrupted results)"
-    cut = [f", {counts[k]} {k}" for k in ("interrupted", "not started") if counts[k]]
-    typer.echo(
-        f"{counts['done']} done{replaced if counts['replaced'] else ''}, {counts['skipped']} "
-        f"skipped (already complete), {counts['failed']} failed"
-        + "".join(cut)
-        + f" -> {out}/summary.csv"
-    )
-    if counts["failed"]:
-        raise typer.Exit(RunsFailedError.exit_code)
-    if cut:
-        _interrupted(f"interrupted; resume with: {resume_with}")
+    _finish(flows.swept(counts, outcomes, out, resume_with))
 
 
 @app.command()
@@ -1098,20 +547,7 @@ def reproduce(
     scheduler: SchedulerOpt = None,
 ) -> None:
     """The paper's pipeline (learn-gait, train-fal, evaluate) and REPORT.md beside its claims."""
-    from . import files
-    from .reproduce import reproduce as run_all
-
-    out = outdir or Path("results") / ("reproduction-quick" if quick else "reproduction")
-    files.check_folder(out)
-    resume_with = f"pdwctl reproduce{' --quick' if quick else ''} -o {out}"
-    _compile_notice()
-    report = _on_pool(
-        lambda ex: run_all(out, ex, quick, on_progress=log.info),
-        (workers, scheduler),
-        f"the runs finished are kept in {out}",
-        resume_with,
-    )
-    typer.echo(f"wrote {report}")
+    typer.echo(f"wrote {flows.reproduce(quick, outdir, (workers, scheduler))}")
 
 
 @app.command()
@@ -1128,29 +564,20 @@ def show(
 ) -> None:
     """What a result is: its kind, provenance (version, commit, seed, created), every group's
     headline attributes and datasets, and the experiment it ran (docs/results.md)."""
-    from . import results
+    from .app.report import description_lines
 
-    described = results.describe(result)
-    if config_out is not None:
-        _write_config(described, config_out)
-    elif as_json:
-        typer.echo(_json(described))
-    else:
-        _echo_description(described)
-
-
-def _write_config(described: dict[str, Any], out: Path) -> None:
-    """The resolved experiment a result holds, as YAML: the run can be repeated from it."""
-    from . import config
-
-    text = described["config_yaml"]
-    if not text:
-        raise config.ConfigError([f"{described['file']}: holds no experiment (config_yaml)"])
-    if str(out) == "-":
-        typer.echo(text, nl=False)
+    described = flows.described(result)
+    if config_out is None:
+        text = terminal.json_text(described) if as_json else description_lines(described)
+        for line in [text] if as_json else text:
+            typer.echo(line)
         return
-    _atomic_write(out, text.encode("utf-8"))
-    typer.echo(f"wrote {out}: repeat the run with `{_repeat_with(described, out)}`", err=True)
+    text = flows.write_config(described, config_out)
+    if text is not None:
+        typer.echo(text, nl=False)
+    else:
+        repeat = _repeat_with(described, config_out)
+        typer.echo(f"wrote {config_out}: repeat the run with `{repeat}`", err=True)
 
 
 def _repeat_with(described: dict[str, Any], experiment: Path) -> str:
@@ -1169,55 +596,14 @@ def _repeat_with(described: dict[str, Any], experiment: Path) -> str:
     return " ".join(["pdwctl", argv[at], str(experiment), *inputs])
 
 
-def _json(value: Any) -> str:
-    """JSON for scripts: non-finite numbers become null (strict JSON has no NaN)."""
-    import json
-    import math
-
-    def clean(v: Any) -> Any:
-        if isinstance(v, float) and not math.isfinite(v):
-            return None
-        if isinstance(v, dict):
-            return {str(k): clean(x) for k, x in v.items()}
-        if isinstance(v, list | tuple):
-            return [clean(x) for x in v]
-        return v
-
-    return json.dumps(clean(value), indent=2, ensure_ascii=False)
-
-
-def _echo_description(d: dict[str, Any]) -> None:
-    """show's text: provenance, then each group's attributes and datasets."""
-    prov = d["provenance"]
-    typer.echo(f"{d['file']}: {prov.get('kind', '?')} result")
-    typer.echo(
-        f"  pdwctl {prov.get('pdwctl_version', '?')}, commit {prov.get('source_commit', '-')}, "
-        f"seed {prov.get('seed', '?')}, created {prov.get('created', '?')}"
-    )
-    typer.echo(f"  command: {prov.get('command', '?')}")
-    for name, group in sorted(d["groups"].items()):
-        if not name:
-            continue
-        typer.echo(f"/{name}")
-        for key, value in group["attributes"].items():
-            typer.echo(
-                f"  {key} = {value:.6g}" if isinstance(value, float) else f"  {key} = {value}"
-            )
-        for key, ds in group["datasets"].items():
-            units = f" [{ds['units']}]" if "units" in ds else ""
-            typer.echo(f"  {key} {tuple(ds['shape'])} {ds['dtype']}{units}")
-    lines = d["config_yaml"].count("\n")
-    typer.echo(f"experiment: {lines} lines of YAML (--config FILE writes it)")
-
-
 @app.command()
 def ports() -> None:
     """List serial ports."""
-    from serial.tools import list_ports
+    from .app.deploy import port_lines
 
-    found = list(list_ports.comports())
-    for p in found:
-        typer.echo(f"{p.device}\t{p.description}")
+    found = port_lines()
+    for line in found:
+        typer.echo(line)
     if not found:
         typer.echo("no serial ports found", err=True)
 
@@ -1232,9 +618,7 @@ def plot(
 ) -> None:
     """Every figure a result supports: Figs. 6–8, learning curves (Fig. 11), success by floor
     range, telemetry."""
-    from . import plots
-
-    for path in plots.plot_result(result, outdir or result.with_suffix("")):
+    for path in flows.plot(result, outdir):
         typer.echo(f"wrote {path}")
 
 
@@ -1246,11 +630,9 @@ def animate(
     fps: Annotated[int, typer.Option(min=1, max=100, help="Frames per second.")] = 25,
 ) -> None:
     """A GIF of the stick figure walking over its terrain."""
-    from . import plots
-
-    with _bar(1, "drawing frames") as (bar, task):
+    with terminal.bar(1, "drawing frames") as (bar, task):
         frame = lambda i, n: bar.update(task, completed=i + 1, total=n)  # noqa: E731
-        out = plots.animate_result(result, output or result.with_suffix(".gif"), fps, frame)
+        out = flows.animate(result, output, fps, frame)
     typer.echo(f"wrote {out}")
 
 

@@ -13,6 +13,7 @@ PdwctlError
 ├── WriteError           a file that could not be written (disk full); the old file kept
 ├── FirmwareBuildError   the C firmware could not be built (no C compiler, or it failed)
 ├── SchedulerError       --scheduler: no Dask scheduler answers at that address
+├── RunInterruptedError  a stop signal cut the run short; the message says what was kept
 └── LinkError            the serial link (deploy, flash, monitor)
     ├── NoAnswerError
     ├── VerifyMismatchError
@@ -102,6 +103,14 @@ class SchedulerError(PdwctlError):
     """``--scheduler``: the address is not one, or no Dask scheduler answers there."""
 
     exit_code = 16
+
+
+class RunInterruptedError(PdwctlError):
+    """A stop signal (Ctrl-C, SIGTERM, SIGHUP) cut the run short: the message says what was
+    written and how to go on. Its exit status is 128 + the signal (``interrupt.exit_status``),
+    not a fixed code."""
+
+    exit_code = INTERRUPTED
 
 
 class LinkError(PdwctlError):

@@ -91,6 +91,9 @@ class Simulate(Command):
         return Done(self, sim, bool(o.get("interrupted", False)), headline)
 
     def write(self, path: Any, done: Done, run_attrs: RunAttrs = None) -> None:
+        from .. import results
+
+        results.check_space(path, done.value.walk.samples_t.size)  # before the expansion
         core.write_simulation(path, self.exp, done.value, run_attrs)
 
 

@@ -115,3 +115,46 @@ def emulate(
         experiment=exp,
         speed=speed,
     )
+
+
+def monitor(
+    link: tuple[str, int, float, int],
+    output: Path,
+    experiment: Path | None,
+    period: int,
+    duration: float,
+    wait: float,
+    on_frames: Callable[[int, float], None],
+) -> tuple[int, float, list[str], bool]:
+    """Record the TELEMETRY stream of the device at ``link`` (port, baud, timeout, retries)
+    and the image it runs into ``output`` (kind telemetry), the robot and the output checked
+    before the port is opened: the frames received, the seconds they span by the device's clock, the
+    warnings (what went wrong, a stream that stopped early), and whether a stop signal cut
+    the record short (it is kept)."""
+    from .. import config, files
+    from ..deploy.host import monitor as record
+    from ..deploy.telemetry import parse
+    from .core import write_telemetry_file
+
+    exp = config.load_experiment(experiment or config.bundled_experiment("paper-flat"))
+    files.check_writable(output)
+    host = connect(*link)
+    image = host.active_image()
+    payloads, problems = record(host, period, duration, on_frames, wait)
+    records = [parse(p) for p in payloads]
+    write_telemetry_file(output, exp, records, image)
+    span = (records[-1]["time_ms"] - records[0]["time_ms"] + period) / 1000
+    warnings = [f"warning: {p}; the {len(records)} frames received are kept" for p in problems]
+    if span < duration - 1e-9:
+        warnings.append(
+            f"warning: the stream stopped after {span:g} s of the {duration:g} s asked for "
+            f"(no frame for {wait:g} s)"
+        )
+    return len(records), span, warnings, any(p.startswith("interrupted") for p in problems)
+
+
+def port_lines() -> list[str]:
+    """The serial ports this machine has, a line each (device, description)."""
+    from serial.tools import list_ports
+
+    return [f"{p.device}\t{p.description}" for p in list_ports.comports()]

@@ -169,3 +169,44 @@ def gait_lines(g: Gait) -> list[str]:
         f"normal force >= {g.min_normal_force:.2f} N, friction demand <= "
         f"{g.max_friction_demand:.3f}",
     ]
+
+
+def chosen_gait_lines(exp: Experiment, gaits: dict[str, Any]) -> list[str]:
+    """learn-gait --seeds: a line per distinct gait, its seeds and its robustness measures,
+    the chosen one marked ``*``."""
+    lines = []
+    for i, (group, m) in enumerate(zip(gaits["groups"], gaits["measures"], strict=True)):
+        mark = "*" if i == gaits["chosen"] else " "
+        lines.append(
+            f"{mark} gait of seeds {', '.join(str(r.seed) for r in group)}: step "
+            f"{group[0].gait.step_length:.3f} m, GSN {m['gait_sensitivity_norm']:.1f} s/m, "
+            f"step down {100 * m['largest_step_down']:.1f} cm, up "
+            f"{100 * m['largest_step_up']:.1f} cm, search with foresight "
+            f"{m['validation_walked']:.0f}/{exp.analyze.bound_floors} validation floors"
+        )
+    return lines
+
+
+def description_lines(d: dict[str, Any]) -> list[str]:
+    """show's text: provenance, then each group's attributes and datasets."""
+    prov = d["provenance"]
+    lines = [
+        f"{d['file']}: {prov.get('kind', '?')} result",
+        f"  pdwctl {prov.get('pdwctl_version', '?')}, commit {prov.get('source_commit', '-')}, "
+        f"seed {prov.get('seed', '?')}, created {prov.get('created', '?')}",
+        f"  command: {prov.get('command', '?')}",
+    ]
+    for name, group in sorted(d["groups"].items()):
+        if not name:
+            continue
+        lines.append(f"/{name}")
+        for key, value in group["attributes"].items():
+            lines.append(
+                f"  {key} = {value:.6g}" if isinstance(value, float) else f"  {key} = {value}"
+            )
+        for key, ds in group["datasets"].items():
+            units = f" [{ds['units']}]" if "units" in ds else ""
+            lines.append(f"  {key} {tuple(ds['shape'])} {ds['dtype']}{units}")
+    yaml_lines = d["config_yaml"].count("\n")
+    lines.append(f"experiment: {yaml_lines} lines of YAML (--config FILE writes it)")
+    return lines

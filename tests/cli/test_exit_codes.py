@@ -457,22 +457,22 @@ def test_a_run_says_what_starts_and_quiet_keeps_it_to_warnings(tmp_path):
 
 
 def test_progress_without_a_terminal_is_a_line_every_few_seconds():
-    from pdwctl import cli
+    from pdwctl import terminal
 
     now = [0.0]
     said: list[str] = []
-    lines = cli._ProgressLines("trials", 100, quiet=False, every=5.0)
+    lines = terminal.ProgressLines("trials", 100, quiet=False, every=5.0)
     lines.clock = lambda: now[0]
     lines.start = lines.last = 0.0
-    real = cli.log.info
-    cli.log.info = said.append  # type: ignore[method-assign]
+    real = terminal.log.info
+    terminal.log.info = said.append  # type: ignore[method-assign]
     try:
         for k in range(1, 101):
             now[0] = 0.2 * k  # 20 s in all
             lines.update(None, completed=k)
         lines.finish()
     finally:
-        cli.log.info = real  # type: ignore[method-assign]
+        terminal.log.info = real  # type: ignore[method-assign]
     assert said == [f"trials: {k}/100 ({k // 5} s)" for k in (25, 50, 75, 100)]  # no repeat
 
 
