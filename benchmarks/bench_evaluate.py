@@ -16,7 +16,8 @@ import numpy as np
 from pdwctl import results
 from pdwctl.config import apply_overrides, load_experiment
 from pdwctl.evaluate import evaluate
-from pdwctl.learning.train_fal import FALWalker, target_from, train_fal
+from pdwctl.learning.train_fal import FALWalker, train_fal
+from pdwctl.policy.target import target_from
 from pdwctl.walker.simulate import Engine
 
 

@@ -18,7 +18,8 @@ import numpy as np
 
 from pdwctl import results
 from pdwctl.config import Experiment, apply_overrides, load_experiment
-from pdwctl.learning.train_fal import FALWalker, TargetGait, target_from, train_fal
+from pdwctl.learning.train_fal import FALWalker, train_fal
+from pdwctl.policy.target import TargetGait, target_from
 from pdwctl.walker.simulate import Engine
 
 

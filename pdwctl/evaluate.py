@@ -14,25 +14,19 @@ from typing import Any
 import numpy as np
 
 from .config import Experiment, parse_experiment
-from .learning.train_fal import TargetGait, apply_offsets, greedy_controller
+from .learning.train_fal import greedy_controller
+from .policy.target import TargetGait, apply_offsets
 from .walker import model as m
 from .walker.simulate import Engine, expand, section_of, servo_work, simulate
-from .walker.terrain import Terrain
+from .walker.terrain import FloorRange, Terrain
 
 EVAL_SEED_BASE = 1_000_000_000
 
 
-def range_name(kind: str, low: float, high: float) -> str:
-    """docs/results.md's name of a floor range: ``steps_-0.04_0.02``, ``uniform_-0.01_0.01``,
-    ``flat``."""
-    return "flat" if kind == "flat" or low == high == 0.0 else f"{kind}_{low:g}_{high:g}"
-
-
 def held_out_floors(kind: str, low: float, high: float, seed: int, n: int) -> list[Terrain]:
     """The evaluation's n held-out floors of one range (seeds disjoint from training)."""
-    if range_name(kind, low, high) == "flat":
-        return [Terrain() for _ in range(n)]
-    return [Terrain(kind=kind, low=low, high=high, seed=held_out_seed(seed, i)) for i in range(n)]
+    floors = FloorRange(kind, low, high)
+    return [floors.floor(held_out_seed(seed, i)) for i in range(n)]
 
 
 def held_out_seed(seed: int, i: int) -> int:
@@ -147,7 +141,7 @@ def evaluate(
     compared = controllers(exp, target, fal)
     out: dict[str, dict[str, dict[str, Any]]] = {}
     for kind, low, high in cfg.ranges:
-        name = range_name(kind, low, high)
+        name = FloorRange(kind, low, high).name
         floors = held_out_floors(kind, low, high, cfg.seed, cfg.terrains)
         out[name] = {}
         for cname, policy in compared.items():

@@ -10,6 +10,7 @@ import numpy as np
 from . import files, results
 from .config import apply_overrides
 from .errors import WriteError
+from .walker.terrain import FloorRange
 
 
 def _pyplot() -> Any:
@@ -161,17 +162,6 @@ def _telemetry_plot(path: Path, outdir: Path, plt: Any) -> Path:
     return _save(fig, outdir / "telemetry.png", plt)
 
 
-def range_label(name: str) -> str:
-    """A floor range's name as a reader says it: ``steps_-0.04_0.02`` → "−4/+2 cm (steps)",
-    ``uniform_-0.01_0.01`` → "±1 cm (uniform)"."""
-    if name == "flat":
-        return "flat"
-    kind, low, high = name.rsplit("_", 2)
-    lo, hi = 100 * float(low), 100 * float(high)
-    span = f"±{hi:g} cm" if lo == -hi else f"{lo:+g}/{hi:+g} cm".replace("-", "−")
-    return f"{span} ({kind})"
-
-
 def _evaluation_plot(path: Path, outdir: Path, plt: Any) -> Path:
     """Success rate of each controller against the floor range, one panel per floor kind
     (flat floor first in each)."""
@@ -184,17 +174,18 @@ def _evaluation_plot(path: Path, outdir: Path, plt: Any) -> Path:
         for c in ctrls
     }
     n = int(ev_attrs.get("floors", 0))
-    kinds = sorted({r.rsplit("_", 2)[0] for r in ranges if r != "flat"}) or ["flat"]
+    floors = {r: FloorRange.from_name(r) for r in ranges}
+    kinds = sorted({f.kind for f in floors.values() if not f.flat}) or ["flat"]
     fig, axes = plt.subplots(
         1, len(kinds), figsize=(5.2 * len(kinds), 4), dpi=120, sharey=True, squeeze=False
     )
     for ax, kind in zip(axes[0], kinds, strict=True):
-        mine = [r for r in ranges if r.startswith(f"{kind}_")]
-        mine.sort(key=lambda r: float(r.split("_")[2]) - float(r.split("_")[1]))
+        mine = [r for r in ranges if floors[r].kind == kind and not floors[r].flat]
+        mine.sort(key=lambda r: floors[r].width)
         shown = (["flat"] if "flat" in ranges else []) + mine
         for c in ctrls:
             ax.plot(
-                [range_label(r) for r in shown],
+                [floors[r].label for r in shown],
                 [100 * rates[r, c] for r in shown],
                 marker="o",
                 label=c,
@@ -241,7 +232,7 @@ def _robustness_plot(path: Path, outdir: Path, plt: Any) -> Path:
                     color=line[0].get_color(),
                     fontsize=8,
                 )
-        ax.set_xticks(x, [range_label(n) for n in names])
+        ax.set_xticks(x, [FloorRange.from_name(n).label for n in names])
     from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
     ax.set_yscale("log")

@@ -285,7 +285,7 @@ def bound_task(exp_yaml: str, gait_file: str, kind: str, low: float, high: float
     """The three searches of pdwctl/search.py on held-out floor k of one range (a pool task)."""
     from .config import parse_experiment
     from .evaluate import held_out_floors
-    from .learning.train_fal import target_from
+    from .policy.target import target_from
     from .search import StepSearch
 
     exp = parse_experiment(exp_yaml, "reproduce")
@@ -343,8 +343,7 @@ def _fixed(
 
 def _fresh_section(paper: list[Path], steps_1cm: list[Path], bounds: dict) -> str:
     """REPORT.md's per-seed fresh-floor claims, each beside open loop and the search bounds."""
-    from .evaluate import range_name
-    from .plots import range_label
+    from .walker.terrain import FloorRange
 
     lines = [
         "",
@@ -363,7 +362,7 @@ def _fresh_section(paper: list[Path], steps_1cm: list[Path], bounds: dict) -> st
         (paper, PAPER_FLOOR, "`steps` −4/+2 cm, 100 trials"),
         (steps_1cm, STEPS_1CM, "`steps` ±1 cm, 100 trials"),
     ):
-        fal, open_loop, n = _per_seed(evaluations, range_name(*floor))
+        fal, open_loop, n = _per_seed(evaluations, FloorRange(*floor).name)
         beat = sum(f >= o + 0.2 for f, o in zip(fal, open_loop, strict=True))
         b = bounds.get(floor, [])
         greedy, dfs, blind = (
@@ -371,7 +370,7 @@ def _fresh_section(paper: list[Path], steps_1cm: list[Path], bounds: dict) -> st
             for k in ("greedy", "depth_first", "without_foresight")
         )
         lines.append(
-            f"| {range_label(range_name(*floor))} ({n} floors) | {trained} | "
+            f"| {FloorRange(*floor).label} ({n} floors) | {trained} | "
             + ", ".join(f"{r:.0%}" for r in fal)
             + f" | {np.mean(open_loop):.0%} | {beat}/{len(fal)} | "
             f"{greedy} / {dfs} | {blind} |"
@@ -381,8 +380,7 @@ def _fresh_section(paper: list[Path], steps_1cm: list[Path], bounds: dict) -> st
 
 def _bounds_section(bounds: dict, fixed: list[Path], size: dict) -> str:
     """REPORT.md's part on the search bounds and the fixed-floor claim."""
-    from .evaluate import range_name
-    from .plots import range_label
+    from .walker.terrain import FloorRange
 
     lines = [
         "",
@@ -399,12 +397,12 @@ def _bounds_section(bounds: dict, fixed: list[Path], size: dict) -> str:
         "| --- | --- | --- | --- | --- |",
     ]
     for r, rows in bounds.items():
-        name = range_name(*r)
+        name = FloorRange(*r).name
         cells = [
             f"{sum(b[k] for b in rows)}/{len(rows)}"
             for k in ("greedy", "depth_first", "per_output", "without_foresight")
         ]
-        lines.append(f"| {range_label(name)} | " + " | ".join(cells) + " |")
+        lines.append(f"| {FloorRange.from_name(name).label} | " + " | ".join(cells) + " |")
     lines += ["", "## The paper's claim on one fixed floor (`fal.floors: fixed`)", ""]
     if not fixed:
         lines.append("No held-out floor that the depth-first search walks: nothing to train on.")
@@ -442,7 +440,7 @@ def _bounds_section(bounds: dict, fixed: list[Path], size: dict) -> str:
 def measure_task(exp_yaml: str, gait_file: str) -> dict[str, float]:
     """A gait's measures on validation floors, for learn_gait.select 'robust' (a pool task)."""
     from .config import parse_experiment
-    from .learning.train_fal import target_from
+    from .policy.target import target_from
     from .robustness import gait_measures
 
     exp = parse_experiment(exp_yaml, "reproduce")
@@ -452,7 +450,7 @@ def measure_task(exp_yaml: str, gait_file: str) -> dict[str, float]:
 def robustness_task(exp_yaml: str, gait_file: str, policy_file: str | None, job: tuple) -> tuple:
     """One job of robustness.jobs (a pool task)."""
     from .config import parse_experiment
-    from .learning.train_fal import target_from
+    from .policy.target import target_from
     from .robustness import run_job
 
     exp = parse_experiment(exp_yaml, "reproduce")
@@ -480,7 +478,7 @@ def _analyze(executor: Executor, exp_yaml: str, gait: Path, out: Path) -> dict:
     """pdwctl analyze of a gait file through the executor; /robustness written to ``out``."""
     from .app.core import write_robustness_file
     from .config import parse_experiment
-    from .learning.train_fal import target_from
+    from .policy.target import target_from
     from .robustness import assemble, jobs
 
     exp = parse_experiment(exp_yaml, "reproduce")
@@ -497,14 +495,14 @@ def _analyze(executor: Executor, exp_yaml: str, gait: Path, out: Path) -> dict:
 def _passage(executor: Executor, base: Path, gait: Path, policy: Path, floor: tuple) -> Any:
     """The policy's mean first-passage time on ``floor`` (analyze's walks and cap)."""
     from .config import apply_overrides, parse_experiment
-    from .evaluate import range_name
     from .robustness import PASSAGE_CHUNK, first_passage
+    from .walker.terrain import FloorRange
 
     exp = apply_overrides(
         parse_experiment(base.read_text(encoding="utf-8"), str(base)),
         {"analyze.ranges": [list(floor)]},
     )
-    exp_yaml, cfg, name = exp.to_yaml(), exp.analyze, range_name(*floor)
+    exp_yaml, cfg, name = exp.to_yaml(), exp.analyze, FloorRange(*floor).name
     chunks = [(lo, min(cfg.walks, lo + PASSAGE_CHUNK)) for lo in range(0, cfg.walks, PASSAGE_CHUNK)]
     parts = [(exp_yaml, str(gait), str(policy), ("passage", "fal", name, *c)) for c in chunks]
     got = [res[1] for res in _all(executor, robustness_task, parts)]
@@ -577,7 +575,7 @@ def _fresh_through(
     paper-range policy. Around the robust gait also the perceptive option on the paper's
     range, on size['perceptive_floors'] floors (its prior takes 147 step simulations at
     every heel strike, too slow for the first-passage walks)."""
-    from .evaluate import range_name
+    from .walker.terrain import FloorRange
 
     rows = [(v, {"variant": v}, floor) for v in ("focused", "paper") for floor in FRESH_FLOORS]
     if label == "robust" and size["perceptive_floors"]:
@@ -586,7 +584,7 @@ def _fresh_through(
     for variant, fal, floor in rows:
         e = yaml.safe_load(base.read_text(encoding="utf-8"))
         e["fal"] = {**e.get("fal", {}), **fal, "kind": floor[0], "low": floor[1], "high": floor[2]}
-        name = f"{label}-gait-fresh-{variant}-{range_name(*floor)}"
+        name = f"{label}-gait-fresh-{variant}-{FloorRange(*floor).name}"
         perceptive = variant == "perceptive"
         run_size = {
             **size,
@@ -609,8 +607,7 @@ def _fresh_through(
 
 def _gaits_section(through: dict, size: dict) -> str:
     """REPORT.md's stage 2 through the target gait: both gaits, both variants, every bound."""
-    from .evaluate import range_name
-    from .plots import range_label
+    from .walker.terrain import FloorRange
 
     lines = [
         "",
@@ -647,7 +644,7 @@ def _gaits_section(through: dict, size: dict) -> str:
             sen = c["sensitivity"]
             gsn = f"{sen.norm:.1f}" if sen is not None else "—"
             mfpt = "; ".join(
-                f"{range_label(r)} {fp.mean:.1f} ({fp.ci[0]:.1f}–{fp.ci[1]:.1f})"
+                f"{FloorRange.from_name(r).label} {fp.mean:.1f} ({fp.ci[0]:.1f}–{fp.ci[1]:.1f})"
                 for r, (fp, _, _) in c["passage"].items()
             )
             lines.append(
@@ -714,9 +711,9 @@ def _gaits_section(through: dict, size: dict) -> str:
             "| mean first-passage time per seed (open loop) |",
             "| --- | --- | --- | --- | --- | --- |",
         ]
-        ol_mfpt = a["controllers"]["open_loop"]["passage"].get(range_name(*PAPER_FLOOR))
+        ol_mfpt = a["controllers"]["open_loop"]["passage"].get(FloorRange(*PAPER_FLOOR).name)
         for (variant, floor), res in entry["fresh"].items():
-            fal, open_loop, _ = _per_seed(res["evals"], range_name(*floor))
+            fal, open_loop, _ = _per_seed(res["evals"], FloorRange(*floor).name)
             beat = sum(f >= o + 0.2 for f, o in zip(fal, open_loop, strict=True))
             mfpt = (
                 ", ".join(f"{fp.mean:.1f}" for fp in res["passage"])
@@ -726,7 +723,7 @@ def _gaits_section(through: dict, size: dict) -> str:
             )
             shown = "focused, perceptive" if variant == "perceptive" else variant
             lines.append(
-                f"| {shown} | {range_label(range_name(*floor))} | "
+                f"| {shown} | {FloorRange(*floor).label} | "
                 + ", ".join(f"{r:.0%}" for r in fal)
                 + f" | {np.mean(open_loop):.0%} | {beat}/{len(fal)} | {mfpt} |"
             )

@@ -31,10 +31,9 @@ from typing import Any
 
 import numpy as np
 
-from .evaluate import range_name
 from .walker import hybrid as hy
 from .walker.simulate import Engine, Stepper, simulate
-from .walker.terrain import Terrain
+from .walker.terrain import FloorRange, Terrain
 
 Controller = Any  # (3, 6) per-phase actions (open loop) or a policy (step, phase, y, par) -> action
 
@@ -311,7 +310,7 @@ def jobs(exp: Any, controller_names: Sequence[str]) -> list[tuple]:
     out: list[tuple] = [("bounds", k) for k in range(cfg.bound_floors)]
     out.extend(("gait", c) for c in controller_names)
     for kind, low, high in cfg.ranges:
-        name = range_name(kind, low, high)
+        name = FloorRange(kind, low, high).name
         for c in controller_names:
             for lo in range(0, cfg.walks, PASSAGE_CHUNK):
                 out.append(("passage", c, name, lo, min(cfg.walks, lo + PASSAGE_CHUNK)))
@@ -336,7 +335,7 @@ def run_job(exp: Any, target: Any, fal: dict[str, Any] | None, job: tuple) -> tu
         return job, {"sensitivity": sen, "step_down": down, "step_up": up}
     if job[0] == "passage":
         _, cname, name, lo, hi = job
-        kind, low, high = next(r for r in cfg.ranges if range_name(*r) == name)
+        kind, low, high = next(r for r in cfg.ranges if FloorRange(*r).name == name)
         c = controllers(exp, target, fal)[cname]
         floors = [analysis_floor(exp, kind, low, high, i) for i in range(lo, hi)]
         return job, passage_walks(engine, c, start, floors, cfg.max_steps)
@@ -367,7 +366,7 @@ def assemble(exp: Any, names: Sequence[str], done: dict[tuple, Any]) -> dict[str
             continue
         entry: dict[str, Any] = {**g, "passage": {}}
         for r in cfg.ranges:
-            name = range_name(*r)
+            name = FloorRange(*r).name
             parts = [
                 done.get(("passage", c, name, lo, min(cfg.walks, lo + PASSAGE_CHUNK)))
                 for lo in range(0, cfg.walks, PASSAGE_CHUNK)

@@ -34,7 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .config import Experiment
-from .learning.train_fal import TargetGait, apply_offsets
+from .policy.target import TargetGait, apply_offsets
 from .walker import hybrid as hy
 from .walker.simulate import Engine, Stepper
 

@@ -29,18 +29,16 @@ import numpy as np
 from pydantic import Field, ValidationError, field_validator, model_validator
 
 from . import files, results
+from .app.commands import COMMANDS, Inputs
 from .config import ConfigError, Experiment, Strict, apply_overrides, dump_yaml, load_experiment
 from .errors import PdwctlError
 from .execution import gather
 
-# The experiment field that a sweep's ``seed`` axis sets: the one each command's --seed sets.
-# find-gait draws nothing at random: there the axis only labels the runs.
-SEED_FIELD = {
-    "simulate": "terrain.seed",
-    "learn-gait": "learn_gait.seed",
-    "train-fal": "fal.seed",
-    "evaluate": "evaluate.seed",
-}
+# The experiment field that a sweep's ``seed`` axis sets: the one each command's --seed sets
+# (its command object's seed_field). find-gait draws nothing at random: there the axis only
+# labels the runs.
+SEED_FIELD = {c.name: c.seed_field for c in COMMANDS.values() if c.seed_field is not None}
+CommandName = Literal[tuple(COMMANDS)]  # type: ignore[valid-type]
 
 MAX_RUNS = 100_000  # runs in one sweep: beyond it, a typo in a range rather than a plan
 SLUG = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,99}")  # a sweep's name: one folder's name
@@ -58,9 +56,7 @@ class SweepFile(Strict):
         "digits, '.', '_' and '-', starting with a letter or digit, at most 100 characters.",
     )
     experiment: str = Field(description="Base experiment file, relative to the sweep file.")
-    command: Literal["simulate", "find-gait", "learn-gait", "train-fal", "evaluate"] = Field(
-        description="What every run does."
-    )
+    command: CommandName = Field(description="What every run does.")
     gait: str | None = Field(None, description="train-fal: the target gait file.")
     policy: str | None = Field(None, description="evaluate: the policy file.")
     axes: dict[str, Any] = Field(
@@ -219,7 +215,6 @@ def task(
 ) -> dict[str, Any]:
     """One run, in a worker, through the command's object (app.commands): returns what the
     driver writes (no file I/O but reading inputs)."""
-    from .app.commands import COMMANDS, Inputs
     from .config import parse_experiment
 
     exp = parse_experiment(exp_yaml, "sweep")
@@ -298,10 +293,9 @@ def run_sweep(
     exp: Experiment = load_experiment(base / sweep.experiment)
     gait = str(base / sweep.gait) if sweep.gait else None
     policy = str(base / sweep.policy) if sweep.policy else None
-    if sweep.command == "train-fal" and gait is None:
-        raise ConfigError([f"{sweep_path}: gait: train-fal needs a gait file"])
-    if sweep.command == "evaluate" and policy is None:
-        raise ConfigError([f"{sweep_path}: policy: evaluate needs a policy file"])
+    needs = COMMANDS[sweep.command].needs  # the input file the command cannot run without
+    if needs is not None and {"gait": gait, "policy": policy}[needs] is None:
+        raise ConfigError([f"{sweep_path}: {needs}: {sweep.command} needs a {needs} file"])
     resolved = checked_experiments(sweep_path, sweep, exp)
     base_yaml = exp.to_yaml()
     runs = runs_of(sweep)

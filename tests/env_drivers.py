@@ -67,8 +67,9 @@ def fal_via_env(exp: Experiment, gait: dict[str, np.ndarray], seed: int) -> list
 
     Returns the three advantage tables.
     """
-    from pdwctl.learning.fuzzy import truth_values
-    from pdwctl.learning.train_fal import FALWalker, apply_offsets, target_from
+    from pdwctl.learning.train_fal import FALWalker
+    from pdwctl.policy.fis import truth_values
+    from pdwctl.policy.target import apply_offsets, target_from
 
     target = target_from(gait)
     walker = FALWalker(exp, target, seed)

@@ -8,6 +8,8 @@ writes and its headline. The CLI, the sweep runner and reproduce all go through 
     done.headline                                             # a sweep's summary columns
 
 A run's seed is the experiment's (``seed_field``); a sweep's ``seed`` axis sets that field.
+Importing this module builds no physics (each command imports its work when it runs), so a
+sweep file is checked against ``COMMANDS`` without it.
 """
 
 from __future__ import annotations
@@ -20,7 +22,6 @@ from typing import Any, ClassVar
 import numpy as np
 
 from ..config import Experiment
-from . import core
 
 RunAttrs = tuple[str, bool, dict[str, Any]] | None  # a sweep run's marks (core.write_*)
 
@@ -85,6 +86,8 @@ class Simulate(Command):
         stop: Callable[[], bool] | None = None,
         overlap: bool = False,
     ) -> Done:
+        from . import core
+
         sim = core.run_simulation(self.exp, None, on_step, stop, overlap=overlap)
         o = sim.outcome
         headline = {k: o[k] for k in ("steps", "failure", "distance")}
@@ -92,6 +95,7 @@ class Simulate(Command):
 
     def write(self, path: Any, done: Done, run_attrs: RunAttrs = None) -> None:
         from .. import results
+        from . import core
 
         results.check_space(path, done.value.walk.samples_t.size)  # before the expansion
         core.write_simulation(path, self.exp, done.value, run_attrs)
@@ -101,6 +105,8 @@ class FindGait(Command):
     name, kind = "find-gait", "gait"
 
     def run(self) -> Done:
+        from . import core
+
         g = core.run_find_gait(self.exp)
         headline = {
             "step_length": g.step_length,
@@ -110,6 +116,8 @@ class FindGait(Command):
         return Done(self, g, False, headline)
 
     def write(self, path: Any, done: Done, run_attrs: RunAttrs = None) -> None:
+        from . import core
+
         core.write_found_gait(path, self.exp, done.value, run_attrs)
 
 
@@ -127,6 +135,7 @@ class LearnGait(Command):
 
     def run(self, on_trial: Callable[..., None] | None = None, resume: Any = None) -> Done:
         from ..learning.gait import learn_gait
+        from . import core
 
         r = learn_gait(self.exp, self.seed, on_trial, resume=resume)
         return Done(
@@ -134,6 +143,8 @@ class LearnGait(Command):
         )
 
     def write(self, path: Any, done: Done, run_attrs: RunAttrs = None) -> None:
+        from . import core
+
         t = done.value
         core.write_trained(path, self.exp, t.run, t.walk, run_attrs=run_attrs)
 
@@ -176,6 +187,8 @@ class TrainFal(Command):
     name, kind, seed_field, needs = "train-fal", "fal", "fal.seed", "gait"
 
     def __init__(self, exp: Experiment, inputs: Inputs | None = None) -> None:
+        from . import core
+
         super().__init__(exp, inputs)
         same_robot(exp, self.inputs.gait, "--gait")
         self.target = core.target_of(self.inputs.gait)  # a bad file fails before the run
@@ -188,6 +201,8 @@ class TrainFal(Command):
         return Done(self, Trained(r, walk), r.interrupted, fal_headline(self.exp, r))
 
     def write(self, path: Any, done: Done, run_attrs: RunAttrs = None) -> None:
+        from . import core
+
         t = done.value
         core.write_trained(path, self.exp, t.run, t.walk, run_attrs=run_attrs, target=self.target)
 
@@ -206,6 +221,8 @@ class Evaluate(Command):
     name, kind, seed_field, needs = "evaluate", "evaluation", "evaluate.seed", "policy"
 
     def __init__(self, exp: Experiment, inputs: Inputs | None = None) -> None:
+        from . import core
+
         super().__init__(exp, inputs)
         same_robot(exp, self.inputs.policy, "--policy")
         self.policy = core.read_policy(self.inputs.policy)  # a train-fal or a gait file
@@ -216,11 +233,15 @@ class Evaluate(Command):
         on_done: Callable[[str, str], None] | None = None,
         stop: Callable[[], bool] | None = None,
     ) -> Done:
+        from . import core
+
         table, attrs, left = core.evaluate_policy(self.exp, self.policy, on_total, on_done, stop)
         headline = {f"{r}/{c}": v["success_rate"] for r, t in table.items() for c, v in t.items()}
         return Done(self, Evaluation(table, attrs, left), left > 0, headline)
 
     def write(self, path: Any, done: Done, run_attrs: RunAttrs = None) -> None:
+        from . import core
+
         e = done.value
         core.write_evaluation_file(path, self.exp, e.table, e.about, run_attrs)
 

@@ -486,7 +486,7 @@ def read_policy(path: Any) -> tuple[Any, dict[str, Any] | None]:
     """A policy file's target gait (TargetGait) and its FAL: a train-fal file's, or None for
     a learn-gait or find-gait file (open loop and the baseline only)."""
     from .. import results
-    from ..learning.train_fal import target_from
+    from ..policy.target import target_from
 
     fal = results.read_fal(path) if "fal" in results.groups(path) else None
     return (target_from(fal["gait"]) if fal else target_of(path)), fal
@@ -518,7 +518,7 @@ def evaluate_policy(
 def target_of(path: Any) -> Any:
     """The target gait (TargetGait) that a learn-gait or find-gait file holds."""
     from .. import results
-    from ..learning.train_fal import target_from
+    from ..policy.target import target_from
 
     return target_from(results.read_gait(path))
 
@@ -535,7 +535,7 @@ def analysis_experiment(path: Any) -> Experiment:
 
 def robustness_attrs(exp: Experiment, left: int, source: str) -> dict[str, Any]:
     """/robustness's attributes: the file measured, which floors, the caps, the indicator."""
-    from ..evaluate import range_name
+    from ..walker.terrain import FloorRange
 
     cfg = exp.analyze
     return {
@@ -546,18 +546,18 @@ def robustness_attrs(exp: Experiment, left: int, source: str) -> dict[str, Any]:
         "max_steps": cfg.max_steps,
         "step_steps": cfg.step_steps,
         "gait_indicator": "step_time",
-        "ranges": ", ".join(range_name(*r) for r in cfg.ranges),
+        "ranges": ", ".join(FloorRange(*r).name for r in cfg.ranges),
         "interrupted": left > 0,
     }
 
 
 def bounds_attrs(exp: Experiment) -> dict[str, Any]:
     """/robustness/bounds's attributes: the floors and the searches' settings."""
-    from ..evaluate import range_name
+    from ..walker.terrain import FloorRange
 
     cfg = exp.analyze
     return {
-        "range": range_name(*cfg.bound_range),
+        "range": FloorRange(*cfg.bound_range).name,
         "floors": cfg.bound_floors,
         "steps": cfg.bound_steps,
         "trial_budget": cfg.trial_budget,
@@ -609,7 +609,7 @@ def distinct_gaits(runs: list[Any]) -> list[list[Any]]:
 
 
 def _measure_gait(args: tuple[Experiment, Any]) -> dict[str, float]:
-    from ..learning.train_fal import TargetGait
+    from ..policy.target import TargetGait
     from ..robustness import gait_measures
 
     exp, g = args

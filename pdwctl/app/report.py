@@ -84,7 +84,7 @@ def robustness_lines(path: Path) -> list[str]:
     """analyze's report of the file it wrote: a line per controller, one per first-passage
     range, the bounds."""
     from .. import results
-    from ..plots import range_label
+    from ..walker.terrain import FloorRange
 
     rb = results.read_robustness(path)
     a = rb["attrs"]
@@ -108,12 +108,12 @@ def robustness_lines(path: Path) -> list[str]:
             if p is not None:
                 lo, hi = p["mean_ci"]
                 cells.append(f"{cname} {p['mean']:.1f} ({lo:.1f}–{hi:.1f})")
-        lines.append(f"  {range_label(name):24s} " + "; ".join(cells))
+        lines.append(f"  {FloorRange.from_name(name).label:24s} " + "; ".join(cells))
     b = rb["bounds"]
     if b:
         n = b["floors"]
         lines.append(
-            f"bounds on {n} {range_label(b['range'])} floors, {b['steps']} steps, "
+            f"bounds on {n} {FloorRange.from_name(b['range']).label} floors, {b['steps']} steps, "
             f"{b['offsets']} offsets: search with foresight {b['greedy_walked']}/{n}, "
             f"without {b['reactive_walked']}/{n}; trial bound (B = {b['trial_branch']}) "
             f"{b['trial_walked']}/{n} within {b['trial_budget']} trials"

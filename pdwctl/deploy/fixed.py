@@ -150,9 +150,8 @@ class FixedPointController:
 
 def float_policy(ctrl: Controller) -> Callable[[int, int, np.ndarray, np.ndarray], np.ndarray]:
     """The same tables in double precision: the policy the device's integers approximate."""
-    from ..learning.fuzzy import truth_values
-    from ..learning.train_fal import apply_offsets
-    from ..walker.simulate import section_of
+    from ..policy.greedy import greedy_fis
+    from ..policy.target import TargetGait
 
     rules = np.asarray(ctrl.rules)
     best = [
@@ -161,9 +160,4 @@ def float_policy(ctrl: Controller) -> Callable[[int, int, np.ndarray, np.ndarray
     state, actions, centres = (
         np.asarray(a, dtype=float) for a in (ctrl.gait_state, ctrl.gait_actions, ctrl.centres)
     )
-
-    def act(step: int, phase: int, y: np.ndarray, par: np.ndarray) -> np.ndarray:
-        alpha = truth_values(state[phase - 1] - section_of(y), centres)
-        return apply_offsets(actions[phase - 1], np.array([alpha @ b for b in best]))
-
-    return act
+    return greedy_fis(TargetGait(state, actions, np.zeros(4)), best, centres)

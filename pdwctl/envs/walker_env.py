@@ -28,7 +28,8 @@ from ..learning.gait import (
     detect_gait,
     refine_engine,
 )
-from ..learning.train_fal import TargetGait, eq16_reward
+from ..learning.train_fal import eq16_reward
+from ..policy.target import TargetGait
 from ..walker import hybrid as hy
 from ..walker import model as m
 from ..walker.simulate import Engine, Stepper, section_of

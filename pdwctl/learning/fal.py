@@ -15,7 +15,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from .fuzzy import N_RULES
+from ..policy.fis import N_RULES
 from .qlambda import TemporalDifference
 
 
@@ -38,10 +38,6 @@ class OutputLearner:
                 best = np.flatnonzero(row == row.max())
                 self.chosen_[i] = best[0] if best.size == 1 else rng.choice(best)
         return float(alpha @ self.values[self.chosen_])
-
-    def greedy(self, alpha: np.ndarray) -> float:
-        """U of the greedy policy (each rule's best local action, lowest index on ties)."""
-        return float(alpha @ self.values[np.argmax(self.w_, axis=1)])
 
     def v(self, alpha: np.ndarray) -> float:
         """V(s, U) of the chosen actions (eq. 12)."""
@@ -85,9 +81,6 @@ class FAL(TemporalDifference):
             lr.trace_[rows, lr.chosen_] += alpha
         self._alpha = alpha
         return u
-
-    def greedy(self, alpha: np.ndarray) -> np.ndarray:
-        return np.array([lr.greedy(alpha) for lr in self.learners])
 
     def update(self, r: float, alpha_next: np.ndarray | None) -> np.ndarray:
         """The TD errors (eq. 13) of the last action given reward r and the next state's α

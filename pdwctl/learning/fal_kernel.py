@@ -3,7 +3,7 @@
 The same trial as ``train_fal.FALWalker.trial_python`` (the readable path, kept as the oracle
 the tests compare with): the phases walked through ``hybrid.run_phase`` (``run_segment``
 recording nothing) exactly as ``Stepper`` drives them, the truth values as
-``fuzzy.truth_values`` multiplies them, FAL's choice, traces and update (eqs. 11–14) as
+``policy.fis.truth_values`` multiplies them, FAL's choice, traces and update (eqs. 11–14) as
 ``fal.FAL`` computes them, and the generator drawn in the same order (numba's ``Generator``
 shares NumPy's algorithms: ``random()``, and ``integers(0, n)``, which is also what
 ``choice`` over n items draws). The dot products are ``np.dot`` over the same whole vectors,
@@ -20,10 +20,10 @@ import math
 
 import numpy as np
 
+from ..policy.fis import N_RULES
 from ..walker import compiled
 from ..walker import hybrid as hy
 from ..walker import model as m
-from .fuzzy import N_RULES
 
 # fal.rule_bases as run_trial's ``bases``
 SHARED, PER_PHASE, PER_PHASE_AND_STEP = 0, 1, 2
@@ -38,7 +38,7 @@ R_BETA, R_GAMMA, R_LAM, R_BIG_GAMMA, R_EPSILON, R_CAP = 0, 1, 2, 3, 4, 5
 
 @compiled
 def _memberships(x: float, c: np.ndarray, mu: np.ndarray) -> None:
-    """fuzzy.memberships into mu (3,)."""
+    """policy.fis.memberships into mu (3,)."""
     v = min(max(x, c[0]), c[2])
     if v <= c[1]:
         t = (v - c[0]) / (c[1] - c[0])
@@ -68,7 +68,7 @@ def _truth_values(err: np.ndarray, centres: np.ndarray, block: int, alpha: np.nd
 
 @compiled
 def truth_values(err: np.ndarray, centres: np.ndarray) -> np.ndarray:
-    """``fuzzy.truth_values`` compiled: the 81 truth values of the state error err (4,)."""
+    """``policy.fis.truth_values`` compiled: the 81 truth values of the state error err (4,)."""
     alpha = np.empty(N_RULES)
     _truth_values(err, centres, 0, alpha)
     return alpha
@@ -205,7 +205,7 @@ def _reward(e_now: float, e_last: float, cap: float) -> float:
 
 @compiled
 def _offsets(base: np.ndarray, u: np.ndarray, a: np.ndarray) -> None:
-    """train_fal.apply_offsets into a."""
+    """policy.target.apply_offsets into a."""
     a[:] = base
     a[4] += u[0]
     k = a[1] + u[1]

@@ -39,12 +39,13 @@ from typing import Any
 
 import numpy as np
 
+from ..policy.fis import N_RULES, memberships, truth_values
+from ..policy.target import apply_offsets
 from ..walker import hybrid as hy
 from ..walker import model as m
 from ..walker.simulate import Engine, section_of
 from ..walker.terrain import Terrain
-from .fuzzy import N_RULES, memberships, truth_values
-from .train_fal import FALRun, apply_offsets, trial_floor
+from .train_fal import FALRun, trial_floor
 
 FALL = -1.0  # a fall's value: an offset at or below it is not worth trying
 FALLEN = -2.0  # an offset that fell where it was taken: below every offset not yet tried

@@ -12,17 +12,20 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from functools import partial
 from typing import Any
 
 import numpy as np
 
 from ..config import Experiment
+from ..policy.fis import N_RULES, rule_centre, truth_values
+from ..policy.greedy import greedy_fis
+from ..policy.target import TargetGait, apply_offsets
 from ..walker import hybrid as hy
 from ..walker.simulate import Engine, Stepper, section_of
 from ..walker.terrain import Terrain
 from . import fal_kernel
 from .fal import FAL, init_advantages
-from .fuzzy import N_RULES, rule_centre, truth_values
 from .train import OnTrial, run_trials
 
 FLOOR_SEED_BASE = 1_000_000  # training floors: FLOOR_SEED_BASE · (seed + 1) + trial
@@ -49,13 +52,6 @@ def trial_floor(cfg: Any, seed: int, trial: int) -> Terrain:
     return Terrain(kind=cfg.kind, low=cfg.low, high=cfg.high, seed=floor_seed)
 
 
-@dataclass(frozen=True)
-class TargetGait:
-    state: np.ndarray  # (3, 4) θ_p^d
-    actions: np.ndarray  # (3, 6) A_p^d
-    fixed_point: np.ndarray  # (4,)
-
-
 def eq16_reward(e_now: float, e_last: float, cap: float) -> float:
     """Eq. 16 for an event that did not fail: exp(−(E − E_last)) − 1, capped at ``cap``
     (taken literally it is unbounded when a large error shrinks).
@@ -65,15 +61,6 @@ def eq16_reward(e_now: float, e_last: float, cap: float) -> float:
     AVX-512, so with it the same seed learned different numbers on different CPUs, and the
     compiled trial (``fal_kernel``) could not equal this one."""
     return min(math.exp(-(e_now - e_last)) - 1.0, cap)
-
-
-def apply_offsets(base: np.ndarray, u: np.ndarray) -> np.ndarray:
-    """A = A_p^d + U: U = (φ̄3 offset, k3 offset, φ̄4 offset); stiffness kept ≥ 0."""
-    a = base.copy()
-    a[4] += u[0]
-    a[1] = max(0.0, a[1] + u[1])
-    a[5] += u[2]
-    return a
 
 
 @dataclass
@@ -336,22 +323,14 @@ def greedy_controller(
     target: TargetGait,
     cfg: Any = None,
 ) -> Callable[[int, int, np.ndarray, np.ndarray], np.ndarray]:
-    """The trained policy: every rule's best local action, U = Σ α p*, with the rule bases and
-    decision points of ``cfg`` (an ``exp.fal``; None: the paper's, one shared base)."""
+    """The trained policy (policy.greedy_fis): every rule's best local action, lowest index
+    on ties, with the rule bases and decision points of ``cfg`` (an ``exp.fal``; None: the
+    paper's, one shared base)."""
     best = [v[np.argmax(wk, axis=1)] for wk, v in zip(w, values, strict=True)]
-    per_step = cfg is not None and cfg.decisions == "per_step"
-    held = {"u": np.zeros(3)}
-    c = np.ascontiguousarray(centres, dtype=np.float64)
-
-    def policy(step: int, phase: int, y: np.ndarray, par: np.ndarray) -> np.ndarray:
-        if phase == 1 or not per_step:
-            block = 0 if cfg is None else block_of(cfg, step, phase)
-            alpha = fal_kernel.truth_values(target.state[phase - 1] - section_of(y), c)
-            rows = slice(block * N_RULES, (block + 1) * N_RULES)
-            held["u"] = np.array([alpha @ b[rows] for b in best])
-        return apply_offsets(target.actions[phase - 1], held["u"])
-
-    return policy
+    if cfg is None:
+        return greedy_fis(target, best, centres)
+    blocks = partial(block_of, cfg)
+    return greedy_fis(target, best, centres, blocks, per_step=cfg.decisions == "per_step")
 
 
 def train_fal(
@@ -402,14 +381,6 @@ def train_fal(
     else:
         run.w = [lr.w_.copy() for lr in walker.fal.learners]
     return run
-
-
-def target_from(gait: dict[str, Any]) -> TargetGait:
-    return TargetGait(
-        state=np.asarray(gait["state"]),
-        actions=np.asarray(gait["actions"]),
-        fixed_point=np.asarray(gait["fixed_point"]),
-    )
 
 
 def greedy_walk(exp: Experiment, target: TargetGait, run: FALRun) -> Any:

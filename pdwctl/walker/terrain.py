@@ -36,3 +36,48 @@ class Terrain:
             given = np.asarray(self.heights[:n], dtype=float)
             h[2 : 2 + given.size] = given
         return h
+
+
+@dataclass(frozen=True)
+class FloorRange:
+    """A distribution of floors, [kind, low, high] as experiments give it (evaluate.ranges,
+    analyze.ranges, fal's training floors), and its two spellings: ``name``, the result
+    files' key (docs/results.md: ``steps_-0.04_0.02``, ``uniform_-0.01_0.01``, ``flat``), and
+    ``label``, as a reader says it ("−4/+2 cm (steps)"). ``from_name`` reads a name back."""
+
+    kind: str
+    low: float
+    high: float
+
+    @property
+    def flat(self) -> bool:
+        return self.kind == "flat" or self.low == self.high == 0.0
+
+    @property
+    def name(self) -> str:
+        return "flat" if self.flat else f"{self.kind}_{self.low:g}_{self.high:g}"
+
+    @property
+    def label(self) -> str:
+        if self.flat:
+            return "flat"
+        lo, hi = 100 * self.low, 100 * self.high
+        span = f"±{hi:g} cm" if lo == -hi else f"{lo:+g}/{hi:+g} cm".replace("-", "−")
+        return f"{span} ({self.kind})"
+
+    @property
+    def width(self) -> float:
+        return self.high - self.low
+
+    @classmethod
+    def from_name(cls, name: str) -> FloorRange:
+        """The range a result file's key names (``name``'s inverse; ValueError if it is
+        not one)."""
+        if name == "flat":
+            return cls("flat", 0.0, 0.0)
+        kind, low, high = name.rsplit("_", 2)
+        return cls(kind, float(low), float(high))
+
+    def floor(self, seed: int) -> Terrain:
+        """The floor of this range drawn with ``seed`` (flat whatever the seed)."""
+        return Terrain() if self.flat else Terrain(self.kind, self.low, self.high, seed)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import ast
+from collections.abc import Callable
 from pathlib import Path
 
 PACKAGE = Path(__file__).resolve().parents[2] / "pdwctl"
@@ -41,7 +42,7 @@ def test_import_pdwctl_loads_no_physics():
 
 def test_cli_commands_are_thin():
     """A command parses, calls the application layer, prints and exits: at most 15 lines of
-    body (docstring aside); the work lives in run.py and below."""
+    body (docstring aside); the work lives in pdwctl.app and below."""
     tree = ast.parse((PACKAGE / "cli.py").read_text(encoding="utf-8"))
     long = {}
     for node in tree.body:
@@ -59,3 +60,120 @@ def test_cli_commands_are_thin():
         if lines > 15:
             long[node.name] = lines
     assert long == {}
+
+
+def _imported(path: Path, tree: ast.Module) -> list[tuple[int, str]]:
+    """Every pdwctl module ``path`` imports, anywhere in it (functions included), by its
+    dotted name: ``from ..learning import gait`` in pdwctl/deploy/x.py is pdwctl.learning.gait."""
+    package = ".".join(path.relative_to(PACKAGE.parent).with_suffix("").parts[:-1])
+    if path.name == "__init__.py":
+        package = ".".join(path.relative_to(PACKAGE.parent).parts[:-1])
+    found = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            found += [(node.lineno, a.name) for a in node.names if a.name.startswith("pdwctl")]
+        elif isinstance(node, ast.ImportFrom):
+            if node.level == 0:
+                if (node.module or "").startswith("pdwctl"):
+                    found.append((node.lineno, node.module))
+                continue
+            base = package.split(".")[: len(package.split(".")) - node.level + 1]
+            module = ".".join(base + ([node.module] if node.module else []))
+            if node.module:
+                found.append((node.lineno, module))
+            else:  # from . import a, b: each a module of the package
+                found += [(node.lineno, f"{module}.{a.name}") for a in node.names]
+    return found
+
+
+def _offenders(paths: list[Path], allowed: Callable[[str], bool]) -> list[str]:
+    return [
+        f"{p.relative_to(PACKAGE.parent)}:{line} imports {name}"
+        for p in paths
+        for line, name in _imported(p, ast.parse(p.read_text(encoding="utf-8")))
+        if not allowed(name)
+    ]
+
+
+def _under(name: str, *roots: str) -> bool:
+    return any(name == r or name.startswith(r + ".") for r in roots)
+
+
+def test_the_cli_imports_only_the_application_layer_and_its_display():
+    """cli.py declares the commands and maps errors to exit codes; terminal.py is what it
+    shows. The work is pdwctl.app's: besides it they import only the leaf modules that do
+    none (errors, interrupt's signal bookkeeping, bundled's file names)."""
+    leaves = ("pdwctl.errors", "pdwctl.interrupt", "pdwctl.bundled", "pdwctl.__version__")
+    cli = _offenders(
+        [PACKAGE / "cli.py"], lambda n: _under(n, "pdwctl.app", "pdwctl.terminal", *leaves)
+    )
+    display = _offenders([PACKAGE / "terminal.py"], lambda n: _under(n, "pdwctl.errors"))
+    assert cli + display == []
+
+
+def test_deploy_and_plots_import_no_learning_module():
+    """A policy reaches the device and the figures through pdwctl.policy and the result
+    readers, not through the code that trained it."""
+    paths = [*sorted((PACKAGE / "deploy").rglob("*.py")), PACKAGE / "plots.py"]
+    assert _offenders(paths, lambda n: not _under(n, "pdwctl.learning")) == []
+
+
+def test_walker_imports_nothing_above_it():
+    """The physics knows no config, learner, result file or command."""
+    paths = sorted((PACKAGE / "walker").rglob("*.py"))
+    assert _offenders(paths, lambda n: _under(n, "pdwctl.walker")) == []
+
+
+def test_the_probe_sees_every_kind_of_import():
+    """The rules above would pass vacuously if _imported missed a form of import."""
+    fake = PACKAGE / "deploy" / "x.py"
+    tree = ast.parse(
+        "import pdwctl.learning.gait\n"
+        "from ..learning import gait\n"
+        "def f():\n    from ..learning.train_fal import train_fal\n"
+        "from . import host\n"
+        "from .. import results\n"
+    )
+    names = sorted(n for _, n in _imported(fake, tree))
+    assert names == [
+        "pdwctl.deploy.host",
+        "pdwctl.learning",
+        "pdwctl.learning.gait",
+        "pdwctl.learning.train_fal",
+        "pdwctl.results",
+    ]
+
+
+def test_no_command_is_dispatched_by_an_if_outside_the_application_layer():
+    """What a command does is its object's (app.commands.COMMANDS): no ``if command ==
+    "train-fal"`` elsewhere, where a copy could disagree with it."""
+    from pdwctl.app.commands import COMMANDS
+
+    names = set(COMMANDS) | {"analyze"}
+
+    def names_a_command(node: ast.AST) -> bool:
+        if isinstance(node, ast.Constant):
+            return node.value in names
+        if isinstance(node, ast.Tuple | ast.List | ast.Set):
+            return any(names_a_command(e) for e in node.elts)
+        return False
+
+    offenders = []
+    for path, tree in _modules():
+        if _under(".".join(path.relative_to(PACKAGE.parent).parts), "pdwctl.app"):
+            continue
+        for node in ast.walk(tree):
+            tests = []
+            if isinstance(node, ast.If | ast.IfExp | ast.While):
+                tests = [node.test]
+            elif isinstance(node, ast.Match):
+                tests = [c.pattern for c in node.cases]
+            for t in tests:
+                for sub in ast.walk(t):
+                    compared = isinstance(sub, ast.Compare) and any(
+                        names_a_command(x) for x in [sub.left, *sub.comparators]
+                    )
+                    matched = isinstance(sub, ast.MatchValue) and names_a_command(sub.value)
+                    if compared or matched:
+                        offenders.append(f"{path.relative_to(PACKAGE.parent)}:{sub.lineno}")
+    assert offenders == []

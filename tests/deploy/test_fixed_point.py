@@ -22,7 +22,8 @@ from pdwctl import results
 from pdwctl.deploy.export import export_image
 from pdwctl.deploy.fixed import MU_ONE, FixedPointController, float_policy, memberships
 from pdwctl.deploy.image import Controller, c_header, controller_of, decode
-from pdwctl.learning.train_fal import greedy_controller, target_from
+from pdwctl.learning.train_fal import greedy_controller
+from pdwctl.policy.target import target_from
 from pdwctl.walker.simulate import Engine, expand, simulate
 from pdwctl.walker.terrain import Terrain
 

@@ -133,7 +133,8 @@ def test_fal_through_the_env_gives_the_direct_paths_numbers():
 
     from pdwctl.analysis import find_gait
     from pdwctl.config import apply_overrides
-    from pdwctl.learning.train_fal import target_from, train_fal
+    from pdwctl.learning.train_fal import train_fal
+    from pdwctl.policy.target import target_from
     from pdwctl.walker.simulate import Engine
 
     # the env walks the learning loop; fal.keep's selection is the trainer's, above it

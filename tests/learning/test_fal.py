@@ -8,7 +8,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from pdwctl.learning.fal import FAL, OutputLearner, init_advantages
-from pdwctl.learning.fuzzy import N_RULES, memberships, rule_centre, truth_values
+from pdwctl.policy.fis import N_RULES, memberships, rule_centre, truth_values
 
 CENTRES = np.array([(-0.08, 0, 0.08), (-0.08, 0, 0.08), (-0.24, 0, 0.24), (-0.24, 0, 0.24)])
 inputs = st.lists(st.floats(-1.0, 1.0), min_size=4, max_size=4).map(np.array)

@@ -12,7 +12,8 @@ from pdwctl import results
 from pdwctl.cli import app
 from pdwctl.config import apply_overrides
 from pdwctl.learning.focused import FALL, FALLEN, FocusedLearner, joint_offsets, prior_values
-from pdwctl.learning.train_fal import greedy_walk, target_from, train_fal
+from pdwctl.learning.train_fal import greedy_walk, train_fal
+from pdwctl.policy.target import target_from
 from pdwctl.walker.simulate import simulate
 from pdwctl.walker.terrain import Terrain
 

@@ -46,7 +46,7 @@ def _run_gait(exp: Experiment, seed: int, on_trial=None, resume=None) -> Any:
 @cache
 def _target() -> Any:
     from pdwctl.analysis import find_gait
-    from pdwctl.learning.train_fal import target_from
+    from pdwctl.policy.target import target_from
 
     exp = experiment("paper-flat")
     g = find_gait(engine(exp), exp.actions.array(), exp.initial.section())

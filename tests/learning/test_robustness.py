@@ -12,7 +12,7 @@ from typer.testing import CliRunner
 from pdwctl import results
 from pdwctl import robustness as rb
 from pdwctl.cli import app
-from pdwctl.learning.train_fal import target_from
+from pdwctl.policy.target import target_from
 from pdwctl.search import StepSearch
 from pdwctl.walker.terrain import Terrain
 

@@ -7,7 +7,7 @@ import pytest
 from conftest import experiment
 
 from pdwctl import results
-from pdwctl.learning.train_fal import target_from
+from pdwctl.policy.target import target_from
 from pdwctl.search import StepSearch
 from pdwctl.walker.terrain import Terrain
 

@@ -154,7 +154,8 @@ def test_held_out_floors_are_not_training_or_validation_floors():
 def test_eq16_reward_is_capped():
     from conftest import experiment
 
-    from pdwctl.learning.train_fal import FALWalker, TargetGait
+    from pdwctl.learning.train_fal import FALWalker
+    from pdwctl.policy.target import TargetGait
 
     exp = experiment("paper-uneven")
     target = TargetGait(np.zeros((3, 4)), np.zeros((3, 6)), np.zeros(4))
@@ -195,7 +196,8 @@ def test_flat_floor_check_tells_a_policy_that_breaks_the_gait(gait_file):
     from conftest import experiment
 
     from pdwctl import results
-    from pdwctl.learning.train_fal import flat_floor_check, target_from
+    from pdwctl.learning.train_fal import flat_floor_check
+    from pdwctl.policy.target import target_from
 
     exp = experiment("paper-uneven")
     target = target_from(results.read_gait(gait_file))
@@ -218,7 +220,8 @@ def test_a_fixed_floor_is_the_same_every_trial_and_fresh_ones_differ():
     from conftest import experiment
 
     from pdwctl.config import apply_overrides
-    from pdwctl.learning.train_fal import FALWalker, TargetGait
+    from pdwctl.learning.train_fal import FALWalker
+    from pdwctl.policy.target import TargetGait
 
     target = TargetGait(np.zeros((3, 4)), np.zeros((3, 6)), np.zeros(4))
     fresh = FALWalker(experiment("paper-uneven"), target, 0)
@@ -279,7 +282,8 @@ def test_keep_best_holds_the_best_validated_advantages_never_worse_than_the_star
 
     from pdwctl import results
     from pdwctl.config import apply_overrides
-    from pdwctl.learning.train_fal import FALWalker, target_from, train_fal
+    from pdwctl.learning.train_fal import FALWalker, train_fal
+    from pdwctl.policy.target import target_from
 
     target = target_from(results.read_gait(gait_file))
     over = {"fal.trials": 25, "fal.validate_every": 10, "fal.validation_floors": 4}
@@ -341,7 +345,8 @@ def test_the_compiled_trial_is_the_python_trial_bit_for_bit(
 
     from pdwctl import results
     from pdwctl.config import apply_overrides
-    from pdwctl.learning.train_fal import FALWalker, target_from, train_fal
+    from pdwctl.learning.train_fal import FALWalker, train_fal
+    from pdwctl.policy.target import target_from
 
     target = target_from(results.read_gait(gait_file))
     exp = apply_overrides(experiment("paper-uneven"), overrides)

@@ -322,12 +322,13 @@ def test_plot_draws_a_gait_files_limit_cycle_and_a_sweeps_figures_against_its_ax
 
 
 def test_figure_captions_name_the_run_and_how_it_ended(sim_file, tmp_path):
-    from pdwctl.plots import caption, range_label
+    from pdwctl.plots import caption
+    from pdwctl.walker.terrain import FloorRange
 
     assert caption(sim_file) == "paper-flat, seed 0: walked 3 steps"
     out = tmp_path / "off.h5"
     args = ["simulate", PAPER, "--set", "robot.foot.half_angle=0.2", "-o", str(out)]
     assert CliRunner().invoke(app, args).exit_code == 0
     assert caption(out) == "paper-flat, seed 0: off foot at step 1"
-    assert range_label("uniform_-0.01_0.01") == "±1 cm (uniform)"
-    assert range_label("steps_-0.04_0.02") == "−4/+2 cm (steps)"
+    assert FloorRange("uniform", -0.01, 0.01).label == "±1 cm (uniform)"
+    assert FloorRange.from_name("steps_-0.04_0.02").label == "−4/+2 cm (steps)"

@@ -35,10 +35,13 @@ def test_steps_floor_changes_height_by_d_from_one_foothold_to_the_next():
 
 
 def test_evaluation_ranges_name_their_kind():
-    from pdwctl.evaluate import held_out_floors, range_name
+    from pdwctl.evaluate import held_out_floors
+    from pdwctl.walker.terrain import FloorRange
 
-    assert range_name("steps", -0.04, 0.02) == "steps_-0.04_0.02"
-    assert range_name("uniform", -0.01, 0.01) == "uniform_-0.01_0.01"
-    assert range_name("flat", 0.0, 0.0) == range_name("steps", 0.0, 0.0) == "flat"
+    assert FloorRange("steps", -0.04, 0.02).name == "steps_-0.04_0.02"
+    assert FloorRange("uniform", -0.01, 0.01).name == "uniform_-0.01_0.01"
+    assert FloorRange("flat", 0.0, 0.0).name == FloorRange("steps", 0.0, 0.0).name == "flat"
+    for r in (("steps", -0.04, 0.02), ("uniform", -0.005, 0.01), ("steps", -0.1, 0.0)):
+        assert FloorRange.from_name(FloorRange(*r).name) == FloorRange(*r)  # read back whole
     floors = held_out_floors("steps", -0.04, 0.02, 0, 3)
     assert [f.kind for f in floors] == ["steps"] * 3 and floors[0].seed == 1_000_000_000

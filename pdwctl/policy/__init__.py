@@ -1,0 +1,13 @@
+"""The policy a learner hands on, as training, evaluation and the device all read it.
+
+- ``target``: the target gait (θ_p^d, A_p^d and its fixed point, ``TargetGait``), and eq. 15,
+  A = A_p^d + U (``apply_offsets``).
+- ``fis``: the fuzzy inference system of FAL (Table II's strong triangular partitions, the
+  81 product rules' truth values).
+- ``greedy``: the trained fuzzy policy, every rule's best local action weighted by its truth
+  value (``greedy_fis``): the one greedy FIS in the package. The learners' compiled trials
+  walk the same policy inside their kernels (``fal_kernel``), tested equal to this one bit
+  for bit; deploy/ turns its tables into the image's controller.
+
+It imports nothing of the learners, so deploy/ reads and runs a policy without them.
+"""

@@ -1,0 +1,33 @@
+"""The target gait of stage 2 and eq. 15's corrected action."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class TargetGait:
+    state: np.ndarray  # (3, 4) θ_p^d
+    actions: np.ndarray  # (3, 6) A_p^d
+    fixed_point: np.ndarray  # (4,)
+
+
+def target_from(gait: dict[str, Any]) -> TargetGait:
+    """A TargetGait from a result's /gait (or /fal/gait) arrays."""
+    return TargetGait(
+        state=np.asarray(gait["state"]),
+        actions=np.asarray(gait["actions"]),
+        fixed_point=np.asarray(gait["fixed_point"]),
+    )
+
+
+def apply_offsets(base: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """A = A_p^d + U: U = (φ̄3 offset, k3 offset, φ̄4 offset); stiffness kept ≥ 0."""
+    a = base.copy()
+    a[4] += u[0]
+    a[1] = max(0.0, a[1] + u[1])
+    a[5] += u[2]
+    return a
