@@ -11,6 +11,7 @@ import numpy as np
 from pdwctl.config import Experiment
 from pdwctl.envs.walker_env import WalkerPhaseEnv
 from pdwctl.learning.gait import GaitLearner, GaitLearning, q_learner
+from pdwctl.learning.gait_kernel import REWARD_GAIT
 
 
 def q_lambda_via_env(exp: Experiment, seed: int) -> GaitLearning:
@@ -47,7 +48,7 @@ def q_lambda_via_env(exp: Experiment, seed: int) -> GaitLearning:
             if trunc:
                 break
             s, a = s2, a2
-        found = term and r == 100.0
+        found = term and r == REWARD_GAIT
         out.returns.append(total)
         out.steps.append(info["steps"])
         out.success.append(found)

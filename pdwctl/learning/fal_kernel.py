@@ -1,6 +1,6 @@
 """train-fal's trial in compiled code: one Python call per trial, not one per phase.
 
-The same trial as ``train_fal.FALWalker.trial_python`` (the readable path, kept as the oracle
+The same trial as ``fal_trial`` of tests/oracles.py (the readable path, kept as the oracle
 the tests compare with): the phases walked through ``hybrid.run_phase`` (``run_segment``
 recording nothing) exactly as ``Stepper`` drives them, the truth values as
 ``policy.fis.truth_values`` multiplies them, FAL's choice, traces and update (eqs. 11–14) as

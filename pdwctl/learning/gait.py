@@ -28,15 +28,12 @@ from ..errors import NoGaitError
 from ..walker import hybrid as hy
 from ..walker import model as m
 from ..walker.params import SimSettings
-from ..walker.simulate import Engine, Stepper, Walk, section_of, simulate
+from ..walker.simulate import Engine, Walk, section_of, simulate
 from ..walker.terrain import Terrain
 from . import gait_kernel
+from .gait_kernel import REWARD_GAIT
 from .qlambda import QLambda
 from .train import OnTrial, run_trials
-
-REWARD_FAIL = -1.0
-REWARD_STEP = 1.0
-REWARD_GAIT = 100.0
 
 
 def refine_engine(exp: Experiment) -> Engine:
@@ -172,7 +169,7 @@ class GaitLearner:
         """One episode from the initial state; returns (return, steps, gait, its actions).
 
         The phases run in compiled code (``gait_kernel.run_trial``), one call per trial (and
-        one more per fixed-point candidate the root solver rejects); ``trial_python`` is the
+        one more per fixed-point candidate the root solver rejects); tests/oracles.py has the
         same trial phase by phase, the oracle the tests hold it to bit for bit."""
         k = gait_kernel
         y, par = self.engine.start(self.s0, self.heights[1])
@@ -198,50 +195,6 @@ class GaitLearner:
                 q.update(int(ints[k.I_S]), int(ints[k.I_A]), REWARD_GAIT, None, None)
                 return float(fs[k.F_TOTAL]) + REWARD_GAIT, int(ints[k.I_STEP]), gait, index
             resume = True
-
-    # A deliberate oracle: the trial phase by phase in Python, as it was before it was
-    # compiled; tests hold ``trial`` to it bit for bit.
-    def trial_python(self) -> tuple[float, int, Gait | None, tuple[int, int, int] | None]:
-        """``trial`` driven from Python, one ``Stepper.advance`` per phase."""
-        cfg = self.cfg
-        st = Stepper(self.engine, self.s0, self.heights)
-        self.q.reset()
-        s = self.state(st.phase, st.y, st.par)
-        a = self.q.act(s)
-        total = 0.0
-        used: list[list[int]] = [[-1, -1, -1]]
-        while True:
-            phase = st.phase
-            used[-1][phase - 1] = a
-            if st.advance(self.sets[phase - 1][a]) != hy.OK:
-                self.q.update(s, a, REWARD_FAIL, None, None)
-                return total + REWARD_FAIL, st.step, None, None
-            r = 0.0
-            if phase == 3:
-                r = REWARD_STEP
-                gait = self._fixed_point(st, used)
-                if gait is not None:
-                    self.q.update(s, a, REWARD_GAIT, None, None)
-                    return total + REWARD_GAIT, st.step, gait, tuple(used[-1])
-                used.append([-1, -1, -1])
-            total += r
-            s2 = self.state(st.phase, st.y, st.par)
-            a2 = self.q.act(s2)
-            self.q.update(s, a, r, s2, a2)
-            if st.step >= cfg.steps_per_trial:
-                return total, st.step, None, None
-            s, a = s2, a2
-
-    def _fixed_point(self, st: Stepper, used: list[list[int]]) -> Gait | None:
-        """A gait when the last two sections agree under the same per-phase actions."""
-        same = len(used) >= 2 and used[-1] == used[-2]
-        return detect_gait(
-            st.post_heel,
-            same,
-            self.actions_of(tuple(used[-1])),
-            self.cfg.fixed_point,
-            self.refine_engine,
-        )
 
     def restore(self, saved: tuple[np.ndarray, dict]) -> None:
         """Back to a (Q-table, generator state) taken before a trial."""

@@ -1,6 +1,6 @@
 """learn-gait's trial in compiled code: one Python call per trial, not one per phase.
 
-The same trial as ``gait.GaitLearner.trial_python`` (the readable path, kept as the oracle the
+The same trial as ``gait_trial`` of tests/oracles.py (the readable path, kept as the oracle the
 tests compare with): the phases walked through ``hybrid.run_segment`` exactly as ``Stepper``
 drives them, Watkins's Q(λ) exactly as ``qlambda.QLambda`` updates it, and the generator
 drawn in the same order (qlambda's compiled ``act`` and ``update``, which ``QLambda`` itself
@@ -27,8 +27,11 @@ FAILED = 0  # a phase failed: the terminal update is done
 CAPPED = 1  # the step cap: the trial ends with the last update done
 CANDIDATE = 2  # the last two sections agree: the caller refines, then ends or resumes
 
+# stage 1's rewards (docs/learning.md): a failed step, a walked step, a stable gait found;
+# the one place they are written (gait.py's oracle and the env read them here)
 REWARD_FAIL = -1.0
 REWARD_STEP = 1.0
+REWARD_GAIT = 100.0
 
 # the scalars of a trial in flight, in TrialState.f / TrialState.i
 F_T, F_TSTEP, F_H, F_TOTAL = 0, 1, 2, 3

@@ -201,7 +201,7 @@ class FALWalker:
 
     def validate(self, floors: list[Terrain]) -> float:
         """The greedy policy's mean steps over ``floors`` (each capped at steps_per_trial),
-        each walk one compiled call (``validate_python`` is the oracle)."""
+        each walk one compiled call (tests/oracles.py has the oracle)."""
         best = tuple(lr.values[np.argmax(lr.w_, axis=1)] for lr in self.fal.learners)
         steps = [self._run(t.footholds(self.cfg.steps_per_trial), best, False)[1] for t in floors]
         return float(np.mean(steps))
@@ -230,22 +230,6 @@ class FALWalker:
             learn,
         )
 
-    # Deliberate oracles: validation and the trial phase by phase in Python, as they were
-    # before they were compiled; tests hold ``validate`` and ``trial`` to them bit for bit.
-    def validate_python(self, floors: list[Terrain]) -> float:
-        """``validate`` through ``simulate`` and ``greedy_controller``."""
-        from ..walker.simulate import simulate
-
-        values = [lr.values for lr in self.fal.learners]
-        w = [lr.w_ for lr in self.fal.learners]
-        policy = greedy_controller(w, values, self.centres, self.target, self.cfg)
-        cap = self.cfg.steps_per_trial
-        walks = [
-            simulate(self.engine, policy, self.target.fixed_point, t, cap, record=False)
-            for t in floors
-        ]
-        return float(np.mean([min(walk.steps, cap) for walk in walks]))
-
     def trial(self, terrain: Terrain) -> tuple[float, int]:
         """One learning walk over ``terrain``; returns (return, steps). The phases and FAL's
         updates run in compiled code (``fal_kernel.run_trial``), one call per trial."""
@@ -254,38 +238,6 @@ class FALWalker:
         best = self._kernel_tables[3]  # unused while learning; any arrays of the right type
         ret, steps = self._run(terrain.footholds(self.cfg.steps_per_trial), best, True)
         return float(ret), int(steps)
-
-    def trial_python(self, terrain: Terrain) -> tuple[float, int]:
-        """``trial`` driven from Python, one ``Stepper.advance`` and one FAL call per event."""
-        cap = self.cfg.steps_per_trial
-        st = Stepper(self.engine, self.target.fixed_point, terrain.footholds(cap))
-        self.fal.reset()
-        total = 0.0
-        e_last = None
-        per_step = self.cfg.decisions == "per_step"
-        u = np.zeros(3)
-        while True:
-            phase = st.phase
-            decide = phase == 1 or not per_step
-            if decide:
-                err = self.error(phase, st.y)
-                alpha = self.alpha(st.step, phase, err)
-                e_now = self.norm(err)
-                if e_last is not None:
-                    r = self.reward(e_now, e_last)
-                    self.fal.update(r, alpha)
-                    total += r
-                u = self.fal.act(alpha)
-            if st.advance(apply_offsets(self.target.actions[phase - 1], u)) != hy.OK:
-                self.fal.update(-1.0, None)
-                return total - 1.0, st.step
-            if st.step >= cap:
-                err = self.error(st.phase, st.y)
-                r = self.reward(self.norm(err), e_now)
-                self.fal.update(r, self.alpha(st.step, st.phase, err))
-                return total + r, st.step
-            if decide:
-                e_last = e_now
 
 
 def rule_blocks(cfg: Any) -> int:

@@ -3,7 +3,8 @@
 The compiled functions are cached on disk by numba. Numba keys a cache entry on its own
 source file only, so a caller cached before a callee in another module changed would keep
 the old callee compiled in. The cache directory is therefore named after a hash of every
-physics source: any edit here compiles afresh. Inside it, each source folder's entries are
+source in the folders that hold compiled code (walker/, learning/): any edit there compiles
+afresh. Inside it, each source folder's entries are
 filed under the folder's path in the package, not on disk, so that a checkout and an
 installed copy of the same sources share them.
 """
@@ -18,22 +19,22 @@ import numba
 from numba.core.caching import UserProvidedCacheLocator
 
 _HERE = Path(__file__).resolve().parent
-# every compiled source another module's compiled code calls into: numba stamps a cached
-# function by its own file only, so a change in any of these must start a fresh cache
-_SOURCES = (
-    "walker/__init__.py",  # ``compiled`` below: how all of them are compiled
-    "walker/model.py",
-    "walker/integrator.py",
-    "walker/hybrid.py",
-    "walker/vendor/dop853.py",
-    "learning/qlambda.py",
-)
+# the folders that hold compiled code (tests/cli/test_layout.py checks that no other does):
+# numba stamps a cached function by its own file only, so a caller cached before a callee
+# in another file changed would keep the old callee compiled in; every source in these
+# folders goes into the cache's name, and any edit there compiles afresh
+COMPILED_FOLDERS = ("walker", "learning")
+
+
+def _sources() -> list[Path]:
+    return sorted(p for d in COMPILED_FOLDERS for p in (_HERE.parent / d).rglob("*.py"))
 
 
 def _cache_dir() -> Path:
     h = hashlib.sha256(numba.__version__.encode())
-    for name in _SOURCES:
-        h.update((_HERE.parent / name).read_bytes())
+    for path in _sources():
+        h.update(path.relative_to(_HERE.parent).as_posix().encode())
+        h.update(path.read_bytes())
     base = os.environ.get("PDWCTL_CACHE_DIR") or os.environ.get("XDG_CACHE_HOME")
     root = Path(base) if base else Path.home() / ".cache"
     if not os.environ.get("PDWCTL_CACHE_DIR"):

@@ -7,6 +7,8 @@ readable path the tests compare the fast one against.
 
 from __future__ import annotations
 
+from enum import IntEnum
+
 import numpy as np
 
 from . import compiled
@@ -31,44 +33,56 @@ from .integrator import (
 )
 
 # --- outcome codes ---------------------------------------------------------------------------
-OK = 0
-FAILURES = (
-    "",
-    "fall",
-    "falls_backward",
-    "scuff",
-    "trip",
-    "liftoff",
-    "slip",
-    "off_foot",
-    "knee_extends_before_m",
-    "swing_falls_back",
-    "bent_knee_touchdown",
-    "touchdown_behind",
-    "trailing_foot_stuck",
-    "step_time",
-    "impact_pull",
-    "impact_slip",
-    "knee_hyperextension",
-    "integration",
-)
-F_FALL = 1
-F_BACK = 2
-F_SCUFF = 3
-F_TRIP = 4
-F_LIFT = 5
-F_SLIP = 6
-F_ARC = 7
-F_KNEE_EARLY = 8
-F_FALLBACK = 9
-F_BENT = 10
-F_BEHIND = 11
-F_STUCK = 12
-F_TIME = 13
-F_IMPACT_PULL = 14
-F_IMPACT_SLIP = 15
-F_HYPER = 16
-F_INTEGRATION = 17
+
+
+class Failure(IntEnum):
+    """How a phase or step ended: OK, or the failure it met. The lower-case name is what
+    result files and reports say (``/events/failure``, docs/model.md's failure table)."""
+
+    OK = 0
+    FALL = 1
+    FALLS_BACKWARD = 2
+    SCUFF = 3
+    TRIP = 4
+    LIFTOFF = 5
+    SLIP = 6
+    OFF_FOOT = 7
+    KNEE_EXTENDS_BEFORE_M = 8
+    SWING_FALLS_BACK = 9
+    BENT_KNEE_TOUCHDOWN = 10
+    TOUCHDOWN_BEHIND = 11
+    TRAILING_FOOT_STUCK = 12
+    STEP_TIME = 13
+    IMPACT_PULL = 14
+    IMPACT_SLIP = 15
+    KNEE_HYPEREXTENSION = 16
+    INTEGRATION = 17
+
+    @property
+    def label(self) -> str:
+        return "" if self is Failure.OK else self.name.lower()
+
+
+FAILURES = tuple(f.label for f in Failure)  # by code: what a walk's failure code says
+# the codes as plain integers, the constants compiled code reads (numba folds them in)
+OK = int(Failure.OK)
+F_FALL = int(Failure.FALL)
+F_BACK = int(Failure.FALLS_BACKWARD)
+F_SCUFF = int(Failure.SCUFF)
+F_TRIP = int(Failure.TRIP)
+F_LIFT = int(Failure.LIFTOFF)
+F_SLIP = int(Failure.SLIP)
+F_ARC = int(Failure.OFF_FOOT)
+F_KNEE_EARLY = int(Failure.KNEE_EXTENDS_BEFORE_M)
+F_FALLBACK = int(Failure.SWING_FALLS_BACK)
+F_BENT = int(Failure.BENT_KNEE_TOUCHDOWN)
+F_BEHIND = int(Failure.TOUCHDOWN_BEHIND)
+F_STUCK = int(Failure.TRAILING_FOOT_STUCK)
+F_TIME = int(Failure.STEP_TIME)
+F_IMPACT_PULL = int(Failure.IMPACT_PULL)
+F_IMPACT_SLIP = int(Failure.IMPACT_SLIP)
+F_HYPER = int(Failure.KNEE_HYPEREXTENSION)
+F_INTEGRATION = int(Failure.INTEGRATION)
 
 # event kinds
 EV_M = 0

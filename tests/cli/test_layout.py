@@ -177,3 +177,18 @@ def test_no_command_is_dispatched_by_an_if_outside_the_application_layer():
                     if compared or matched:
                         offenders.append(f"{path.relative_to(PACKAGE.parent)}:{sub.lineno}")
     assert offenders == []
+
+
+def test_compiled_code_lives_where_the_cache_key_looks():
+    """The compile cache is named after every source of walker.COMPILED_FOLDERS: compiled
+    code anywhere else would be cached stale when a callee it was compiled with changed."""
+    from pdwctl.walker import COMPILED_FOLDERS
+
+    users = set()
+    for path, tree in _modules():
+        for node in ast.walk(tree):
+            decorators = getattr(node, "decorator_list", [])
+            names = [getattr(d, "id", getattr(d, "attr", "")) for d in decorators]
+            if any(n in ("compiled", "compiled_nogil", "njit", "jit") for n in names):
+                users.add(path.relative_to(PACKAGE).parts[0])
+    assert users and users <= set(COMPILED_FOLDERS), users

@@ -222,12 +222,14 @@ def test_ctrl_c_inside_compiled_code_is_an_interruption_not_a_traceback():
 
 
 def _both_paths(exp, seed, monkeypatch):
-    """learn_gait through the compiled trial, and through trial_python, its oracle."""
+    """learn_gait through the compiled trial, and through its oracle (tests/oracles.py)."""
+    import oracles
+
     from pdwctl.learning import gait as g
 
     compiled = learn_gait(exp, seed)
     with monkeypatch.context() as mp:
-        mp.setattr(g.GaitLearner, "trial", g.GaitLearner.trial_python)
+        mp.setattr(g.GaitLearner, "trial", oracles.gait_trial)
         python = learn_gait(exp, seed)
     return compiled, python
 

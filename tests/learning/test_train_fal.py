@@ -339,8 +339,9 @@ def test_keep_best_holds_the_best_validated_advantages_never_worse_than_the_star
 def test_the_compiled_trial_is_the_python_trial_bit_for_bit(
     gait_file, overrides, seed, monkeypatch
 ):
-    """train_fal through the compiled trial and validation, and through trial_python and
-    validate_python, their oracles: the same returns, steps, validations and advantages."""
+    """train_fal through the compiled trial and validation, and through their oracles
+    (tests/oracles.py): the same returns, steps, validations and advantages."""
+    import oracles
     from conftest import experiment
 
     from pdwctl import results
@@ -352,8 +353,8 @@ def test_the_compiled_trial_is_the_python_trial_bit_for_bit(
     exp = apply_overrides(experiment("paper-uneven"), overrides)
     compiled = train_fal(exp, target, seed)
     with monkeypatch.context() as mp:
-        mp.setattr(FALWalker, "trial", FALWalker.trial_python)
-        mp.setattr(FALWalker, "validate", FALWalker.validate_python)
+        mp.setattr(FALWalker, "trial", oracles.fal_trial)
+        mp.setattr(FALWalker, "validate", oracles.fal_validate)
         python = train_fal(exp, target, seed)
     assert compiled.returns == python.returns and compiled.steps == python.steps
     assert sum(compiled.steps) > compiled.trials  # the trials walked, not only fell

@@ -203,7 +203,7 @@ def test_post_impact_contact_velocity_is_zero(name):
 @pytest.mark.parametrize("name", ["paper-flat", "compass-gait", "kneed-walker"])
 def test_compiled_step_matches_the_scipy_reference(name):
     """The compiled DOP853 and event locator against scipy's solve_ivp on the same source."""
-    from pdwctl.walker.reference import walk_step_reference
+    from scipy_reference import walk_step_reference
 
     exp = experiment(name, **{"simulation.rtol": 1e-11, "simulation.atol": 1e-12})
     eng = engine(exp)

@@ -15,9 +15,9 @@ from typing import Any
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from . import hybrid as hy
-from . import model as m
-from .integrator import N_GUARDS, ST_EVENT, ST_FAIL, ST_TIME, guards
+from pdwctl.walker import hybrid as hy
+from pdwctl.walker import model as m
+from pdwctl.walker.integrator import N_GUARDS, ST_EVENT, ST_FAIL, ST_TIME, guards
 
 
 # A deliberate oracle: this signature repeats integrator.integrate_phase's on purpose, so
