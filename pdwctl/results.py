@@ -17,7 +17,7 @@ import subprocess
 import sys
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import h5py
 import numpy as np
@@ -25,6 +25,7 @@ import numpy as np
 from . import __version__
 from .errors import ResultFileError, WriteError
 from .files import replacing, write_error
+from .policy.target import TargetGait, target_from
 
 FORMAT_VERSION = 1
 
@@ -1200,6 +1201,22 @@ def read_fal(path: str | Path) -> dict[str, Any]:
             "config_yaml": config_text(f),
         }
         return _agree(path, fal)
+
+
+class PolicyRecord(NamedTuple):
+    """What a policy file holds (evaluate --policy, analyze, export): its target gait, and
+    its FAL (None: a learn-gait or find-gait file, whose policy is the gait alone)."""
+
+    target: TargetGait
+    fal: dict[str, Any] | None
+
+
+def read_policy(path: str | Path) -> PolicyRecord:
+    """A train-fal file's policy (its /fal and the /gait it corrects), or a gait file's."""
+    with _reading(path) as f:
+        has_fal = "fal" in f
+    fal = read_fal(path) if has_fal else None
+    return PolicyRecord(target_from(fal["gait"] if fal else read_gait(path)), fal)
 
 
 def _mark_cut_short(g: h5py.Group, not_started: list[int] | tuple, interrupted: bool) -> None:

@@ -221,11 +221,11 @@ class Evaluate(Command):
     name, kind, seed_field, needs = "evaluate", "evaluation", "evaluate.seed", "policy"
 
     def __init__(self, exp: Experiment, inputs: Inputs | None = None) -> None:
-        from . import core
+        from .. import results
 
         super().__init__(exp, inputs)
         same_robot(exp, self.inputs.policy, "--policy")
-        self.policy = core.read_policy(self.inputs.policy)  # a train-fal or a gait file
+        self.policy = results.read_policy(self.inputs.policy)  # a train-fal or a gait file
 
     def run(
         self,

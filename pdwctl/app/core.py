@@ -482,16 +482,6 @@ def _check_resume(path: Any, state: dict, exp: Experiment, seeds: int) -> None:
         )
 
 
-def read_policy(path: Any) -> tuple[Any, dict[str, Any] | None]:
-    """A policy file's target gait (TargetGait) and its FAL: a train-fal file's, or None for
-    a learn-gait or find-gait file (open loop and the baseline only)."""
-    from .. import results
-    from ..policy.target import target_from
-
-    fal = results.read_fal(path) if "fal" in results.groups(path) else None
-    return (target_from(fal["gait"]) if fal else target_of(path)), fal
-
-
 def evaluate_policy(
     exp: Experiment,
     policy: tuple[Any, dict[str, Any] | None],
@@ -499,7 +489,7 @@ def evaluate_policy(
     on_done: Callable[[str, str], None] | None = None,
     stop: Callable[[], bool] | None = None,
 ) -> tuple[dict, dict[str, Any], int]:
-    """evaluate: a policy's controllers (``read_policy``'s target and FAL; FAL when there
+    """evaluate: a policy's controllers (``results.read_policy``'s target and FAL; FAL when there
     is one, else open loop and the baseline of its gait) on held-out floors. Returns the
     table of what was done (ranges with no controller done left out), /evaluation's
     attributes, and how many (range, controller) evaluations a ``stop`` left undone."""

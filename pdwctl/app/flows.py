@@ -241,10 +241,11 @@ def evaluated(done: Any, out: Path) -> Finished:
 def analysis_inputs(result: Path, sets: list[str] | None) -> tuple[Experiment, tuple, Path]:
     """analyze's policy (target gait, FAL or None), its experiment (the file's own, with
     --set) and its default result file, ``results/<RESULT's stem>-robustness.h5``."""
-    from .core import analysis_experiment, read_policy
+    from .. import results
+    from .core import analysis_experiment
     from .inputs import overridden
 
-    policy = read_policy(result)  # a bad file fails before the run is announced
+    policy = results.read_policy(result)  # a bad file fails before the run is announced
     exp = overridden(analysis_experiment(result), {}, sets)
     return exp, policy, Path("results") / f"{result.stem}-robustness.h5"
 

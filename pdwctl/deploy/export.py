@@ -43,7 +43,8 @@ def controller_from(path: str | Path, deploy: DeployConfig | None = None) -> Con
     if "config_yaml" not in attrs:
         raise ResultFileError(f"{path}: malformed result: no config_yaml attribute")
     exp: Experiment = results.stored_experiment(path, attrs["config_yaml"])
-    has_fal = "fal" in results.groups(path)
+    policy = results.read_policy(path)
+    has_fal = policy.fal is not None
     cal = deploy or exp.deploy
     joints = tuple(joint(j) for j in (cal.hip0, cal.hip1, cal.knee0, cal.knee1))
     if has_fal and exp.fal.variant != "paper":
@@ -59,13 +60,11 @@ def controller_from(path: str | Path, deploy: DeployConfig | None = None) -> Con
             f"fal.decisions {exp.fal.decisions!r}; the image (docs/protocol.md, format 1.0) "
             "holds the paper's one base of 81 rules acting at every event"
         )
-    if has_fal:
-        fal = results.read_fal(path)
-        values = fal["values"]
-        rules = np.stack([np.argmax(w, axis=1) for w in fal["w"]], axis=1)
-        gait, centres = fal["gait"], fal["centres"]
+    if policy.fal is not None:
+        values = policy.fal["values"]
+        rules = np.stack([np.argmax(w, axis=1) for w in policy.fal["w"]], axis=1)
+        centres = policy.fal["centres"]
     else:
-        gait = results.read_gait(path)
         cfg = exp.fal
         values = cfg.output_values()
         zeros = [
@@ -74,8 +73,8 @@ def controller_from(path: str | Path, deploy: DeployConfig | None = None) -> Con
         rules = np.tile(zeros, (81, 1))
         centres = np.array(cfg.centres)
     return Controller(
-        gait_state=gait["state"],
-        gait_actions=gait["actions"],
+        gait_state=policy.target.state,
+        gait_actions=policy.target.actions,
         centres=np.asarray(centres),
         phi_hip=values[0],
         k_hip=values[1],
