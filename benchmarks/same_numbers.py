@@ -21,7 +21,8 @@ import h5py
 import numpy as np
 
 HERE = Path(__file__).resolve().parents[1]
-PROVENANCE = {"created", "source_commit", "pdwctl_version", "command", "fingerprint"}
+# provenance, and run_fingerprint: a hash of the resolved experiment, whose schema grows
+PROVENANCE = {"created", "source_commit", "pdwctl_version", "command", "run_fingerprint"}
 
 SWEEP = """name: same-numbers
 experiment: {exp}

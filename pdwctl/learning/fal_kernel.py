@@ -17,6 +17,7 @@ rule's best local action, lowest index on ties), which is how ``fal.keep`` 'best
 from __future__ import annotations
 
 import math
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -24,6 +25,7 @@ from ..policy.fis import N_RULES
 from ..walker import compiled
 from ..walker import hybrid as hy
 from ..walker import model as m
+from ..walker.simulate import Physics
 
 # fal.rule_bases as run_trial's ``bases``
 SHARED, PER_PHASE, PER_PHASE_AND_STEP = 0, 1, 2
@@ -221,34 +223,82 @@ def _greedy_u(best: Tables, alpha: np.ndarray, block: int, u: np.ndarray) -> Non
         u[k] = np.dot(alpha[lo:hi], best[k][lo:hi])
 
 
+class Task(NamedTuple):
+    """Stage 2's task: the target gait, the partition, where the rule bases change, and how
+    long a trial is."""
+
+    target_state: np.ndarray  # (3, 4) θ_p^d
+    target_actions: np.ndarray  # (3, 6) A_p^d
+    centres: np.ndarray  # (4, 3)
+    widths: np.ndarray  # (4,) eq. 16's normalisation
+    bases: int  # fal.rule_bases as BASES
+    steps_per_trial: int
+    per_step: bool  # fal.decisions 'per_step'
+    knee_locked: bool
+
+
+class Learner(NamedTuple):
+    """FAL's arrays, learned into in place, and its rates (R_*)."""
+
+    ws: Tables
+    traces: Tables
+    chosens: Tables
+    values: Tables
+    rates: np.ndarray
+
+
+class Inputs(NamedTuple):
+    """Everything ``run_trial`` takes besides the floor and the generator: built once per
+    walker by ``inputs``."""
+
+    physics: Physics
+    task: Task
+    learner: Learner
+
+
+def inputs(engine: Any, target: Any, cfg: Any, learners: list[Any]) -> Inputs:
+    """``run_trial``'s inputs for FAL ``learners`` (their arrays as they are, so the trial
+    learns into them) on ``engine``, correcting ``target`` under ``cfg`` (an ``exp.fal``)."""
+    rates = np.array([cfg.beta, cfg.gamma, cfg.lam, cfg.big_gamma, cfg.epsilon, cfg.reward_cap])
+    return Inputs(
+        engine.physics(),
+        Task(
+            target.state,
+            target.actions,
+            np.array(cfg.centres, dtype=float),
+            cfg.widths(),
+            BASES[cfg.rule_bases],
+            cfg.steps_per_trial,
+            cfg.decisions == "per_step",
+            bool(engine.walker.knee_locked),
+        ),
+        Learner(
+            tuple(lr.w_ for lr in learners),
+            tuple(lr.trace_ for lr in learners),
+            tuple(lr.chosen_ for lr in learners),
+            tuple(lr.values for lr in learners),
+            rates,
+        ),
+    )
+
+
 @compiled
 def run_trial(
     y: np.ndarray,
     par: np.ndarray,
     heights: np.ndarray,
-    limits: np.ndarray,
-    iopt: np.ndarray,
-    fopt: np.ndarray,
-    target_state: np.ndarray,
-    target_actions: np.ndarray,
-    centres: np.ndarray,
-    widths: np.ndarray,
-    ws: Tables,
-    traces: Tables,
-    chosens: Tables,
-    values: Tables,
+    given: Inputs,
     best: Tables,  # greedy: each rule's best local action's value
-    rates: np.ndarray,
     rng: np.random.Generator,
-    bases: int,
-    steps_per_trial: int,
-    per_step: bool,
-    knee_locked: bool,
     learn: bool,
 ) -> tuple[float, int]:
     """A trial from the post-heel-strike state (y, par) over ``heights`` until a phase fails
     or ``steps_per_trial`` steps; returns (return, steps). ``learn`` False: the greedy
     policy, nothing learned, no draws (the return is then 0)."""
+    limits, iopt, fopt = given.physics
+    target_state, target_actions, centres, widths = given.task[:4]
+    bases, steps_per_trial, per_step, knee_locked = given.task[4:]
+    ws, traces, chosens, values, rates = given.learner
     n_alpha = ws[0].shape[0]
     alpha = np.zeros(n_alpha)
     alpha_next = np.zeros(n_alpha)

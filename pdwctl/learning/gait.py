@@ -137,26 +137,22 @@ class GaitLearner:
         sets = np.zeros((3, self.q.valid.shape[1], 6))
         for p, acts in enumerate(self.sets):
             sets[p, : len(acts)] = acts
-        fp = cfg.fixed_point
-        eng = self.engine
-        self._kernel_args = (
-            self.heights,
-            eng.limits,
-            eng.iopt,
-            eng.fopt.copy(),
-            sets,
-            self.q.q_,
-            self.q.e_,
-            self.q.valid,
-            np.array([self.q.beta, self.q.gamma, self.q.lam]),
-            self.q.epsilon,
-            self.q.replacing,
-            self.rng,
-            self.bins,
-            self.width,
-            np.array([fp.angle_tol, fp.rate_tol]),
-            cfg.steps_per_trial,
-            bool(eng.walker.knee_locked),
+        fp, q = cfg.fixed_point, self.q
+        k = gait_kernel
+        self._kernel = k.Inputs(  # the arrays as they are: the trial learns into them
+            self.engine.physics(),
+            k.Task(
+                self.heights,
+                sets,
+                self.bins,
+                self.width,
+                np.array([fp.angle_tol, fp.rate_tol]),
+                cfg.steps_per_trial,
+                bool(self.engine.walker.knee_locked),
+            ),
+            k.Learner(
+                q.q_, q.e_, q.valid, np.array([q.beta, q.gamma, q.lam]), q.epsilon, q.replacing
+            ),
         )
 
     def state(self, phase: int, y: np.ndarray, par: np.ndarray) -> int:
@@ -184,7 +180,7 @@ class GaitLearner:
         k.first_action(ints, y, par, q.q_, q.valid, q.epsilon, self.rng, self.bins, self.width)
         resume = False
         while True:
-            out = k.run_trial(fs, ints, y, par, used, post, resume, *self._kernel_args)
+            out = k.run_trial(fs, ints, y, par, used, post, resume, self._kernel, self.rng)
             if out != k.CANDIDATE:
                 return float(fs[k.F_TOTAL]), int(ints[k.I_STEP]), None, None
             index = tuple(int(i) for i in used[1])

@@ -14,11 +14,14 @@ trial (a gait) or calls ``run_trial`` again to carry on.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 from ..walker import compiled
 from ..walker import hybrid as hy
 from ..walker import model as m
+from ..walker.simulate import Physics
 from .qlambda import act as _act
 from .qlambda import update as q_update
 
@@ -51,6 +54,38 @@ def _section(y: np.ndarray) -> np.ndarray:
     return np.array([y[0], y[1], y[3], y[4]])
 
 
+class Task(NamedTuple):
+    """Stage 1's task: the floor (flat: heights all 0), the per-phase action sets, the energy
+    bins of the state, the fixed-point tolerances and how long a trial is."""
+
+    heights: np.ndarray
+    sets: np.ndarray  # (3, actions, 6), each phase's set padded with zeros
+    bins: int
+    width: float  # J, one energy bin
+    tols: np.ndarray  # fixed_point (angle_tol, rate_tol)
+    steps_per_trial: int
+    knee_locked: bool
+
+
+class Learner(NamedTuple):
+    """Q(λ)'s arrays, learned into in place, and its settings."""
+
+    q: np.ndarray
+    e: np.ndarray
+    valid: np.ndarray
+    rates: np.ndarray  # (β, γ, λ)
+    epsilon: float
+    replacing: bool
+
+
+class Inputs(NamedTuple):
+    """Everything ``run_trial`` takes besides the trial's state and the generator."""
+
+    physics: Physics
+    task: Task
+    learner: Learner
+
+
 @compiled
 def run_trial(
     fs: np.ndarray,
@@ -60,28 +95,16 @@ def run_trial(
     used: np.ndarray,
     post: np.ndarray,
     resume: bool,
-    heights: np.ndarray,
-    limits: np.ndarray,
-    iopt: np.ndarray,
-    fopt: np.ndarray,
-    sets: np.ndarray,
-    q: np.ndarray,
-    e: np.ndarray,
-    valid: np.ndarray,
-    rates: np.ndarray,
-    epsilon: float,
-    replacing: bool,
+    given: Inputs,
     rng: np.random.Generator,
-    bins: int,
-    width: float,
-    tols: np.ndarray,
-    steps_per_trial: int,
-    knee_locked: bool,
 ) -> int:
     """A trial from the state in (fs, ints, y, par, used, post) until it fails, reaches the
     step cap, or meets a fixed-point candidate; ``resume``: carry on after a candidate the
     caller rejected. ``used`` (2, 3): the action indices of the previous and the current step;
     ``post`` (3, 4): the last three post-heel-strike sections, newest last."""
+    limits, iopt, fopt = given.physics
+    heights, sets, bins, width, tols, steps_per_trial, knee_locked = given.task
+    q, e, valid, rates, epsilon, replacing = given.learner
     tlimit = fopt[hy.O_TLIMIT]
     s, a = ints[I_S], ints[I_A]
     total = fs[F_TOTAL]

@@ -114,26 +114,7 @@ class FALWalker:
         self.blocks = rule_blocks(cfg)
         rates = cfg.model_dump(include={"beta", "gamma", "lam", "big_gamma", "epsilon"})
         self.fal = FAL(cfg.output_values(), n_rules=N_RULES * self.blocks, rng=self.rng, **rates)
-        learners = self.fal.learners
-        eng = self.engine
-        # run_trial's arguments after the floor's (y, par, heights): the learners' arrays are
-        # passed as they are, so the compiled trial learns into them
-        self._kernel_tables = (
-            tuple(lr.w_ for lr in learners),
-            tuple(lr.trace_ for lr in learners),
-            tuple(lr.chosen_ for lr in learners),
-            tuple(lr.values for lr in learners),
-        )
-        self._kernel_rates = np.array(
-            [cfg.beta, cfg.gamma, cfg.lam, cfg.big_gamma, cfg.epsilon, cfg.reward_cap]
-        )
-        self._kernel_walker = (eng.limits, eng.iopt, eng.fopt.copy())
-        self._kernel_options = (
-            fal_kernel.BASES[cfg.rule_bases],
-            cfg.steps_per_trial,
-            cfg.decisions == "per_step",
-            bool(eng.walker.knee_locked),
-        )
+        self._kernel = fal_kernel.inputs(self.engine, target, cfg, self.fal.learners)
 
     def alpha(self, step: int, phase: int, err: np.ndarray) -> np.ndarray:
         """The rules' truth values for a state error at the event starting ``phase``."""
@@ -209,33 +190,14 @@ class FALWalker:
     def _run(self, heights: np.ndarray, best: tuple, learn: bool) -> tuple[float, int]:
         """One compiled trial (``learn``) or greedy walk over ``heights``."""
         y, par = self.engine.start(self.target.fixed_point, heights[1])
-        ws, traces, chosens, values = self._kernel_tables
-        return fal_kernel.run_trial(
-            y,
-            par,
-            heights,
-            *self._kernel_walker,
-            self.target.state,
-            self.target.actions,
-            self.centres,
-            self.widths,
-            ws,
-            traces,
-            chosens,
-            values,
-            best,
-            self._kernel_rates,
-            self.rng,
-            *self._kernel_options,
-            learn,
-        )
+        return fal_kernel.run_trial(y, par, heights, self._kernel, best, self.rng, learn)
 
     def trial(self, terrain: Terrain) -> tuple[float, int]:
         """One learning walk over ``terrain``; returns (return, steps). The phases and FAL's
         updates run in compiled code (``fal_kernel.run_trial``), one call per trial."""
         for lr in self.fal.learners:
             lr.trace_[...] = 0.0
-        best = self._kernel_tables[3]  # unused while learning; any arrays of the right type
+        best = self._kernel.learner.values  # unused while learning; arrays of the right type
         ret, steps = self._run(terrain.footholds(self.cfg.steps_per_trial), best, True)
         return float(ret), int(steps)
 

@@ -13,6 +13,7 @@ import os
 from collections.abc import Callable, Iterator
 from concurrent.futures import Executor, Future, ThreadPoolExecutor
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -21,6 +22,15 @@ from . import hybrid as hy
 from . import model as m
 from .params import SimSettings, WalkerParams
 from .terrain import Terrain
+
+
+class Physics(NamedTuple):
+    """An engine's constants as compiled trials take them: the joint limits, the integer
+    options (hybrid.I_*) and the float options (hybrid.O_*)."""
+
+    limits: np.ndarray
+    iopt: np.ndarray
+    fopt: np.ndarray
 
 
 class Engine:
@@ -41,6 +51,10 @@ class Engine:
         self.fopt[hy.O_TLIMIT] = settings.step_time_limit
         self.fopt[hy.O_H0] = 1e-3
         self.limits = np.array(settings.theta_limits, dtype=float)
+
+    def physics(self) -> Physics:
+        """The constants a compiled trial walks with (the float options a copy)."""
+        return Physics(self.limits, self.iopt, self.fopt.copy())
 
     def start(self, section: np.ndarray, h0: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
         """Reduced state and parameter vector for a section state with the contact at x = 0."""
