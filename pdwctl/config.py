@@ -673,6 +673,8 @@ class AnalyzeConfig(Strict):
         description="Which floors: 'held_out', evaluate's (seeds from 1e9, the report's); "
         "'validation', the stream that choices are made on (seeds from 3e9).",
     )
+    # deliberately as EvaluateConfig's seed and range check: analyze's held-out floors are
+    # evaluate's (duplicates lists the pair)
     seed: int = Field(
         0, ge=0, le=MAX_FLOOR_SEED, description="'held_out': seed of the floors (as evaluate's)."
     )

@@ -49,7 +49,9 @@ KILL_JOIN_S = 1.0  # at most this long for a killed pool's manager thread to win
 def _start_worker(parent: int, workers: int, stop_event: Any) -> None:
     interrupt.become_worker(stop_event)
     if workers > 1:  # the sibling workers have the other cores: no helper threads
-        os.environ.setdefault("PDWCTL_EXPAND_THREADS", "1")
+        from .walker.runtime import keep_to_one_thread
+
+        keep_to_one_thread()
     try:
         import ctypes
 

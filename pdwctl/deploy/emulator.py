@@ -148,6 +148,8 @@ def _pty_at(link: Path) -> Iterator[int]:
         os.close(slave)
 
 
+# Deliberately serve's options: the C firmware is served behind the same line and faults
+# (duplicates lists the pair).
 def serve_firmware(
     link: Path,
     faults: Faults,

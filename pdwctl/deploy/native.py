@@ -30,11 +30,9 @@ def compiler() -> str | None:
 
 
 def _cache_root() -> Path:
-    base = os.environ.get("PDWCTL_CACHE_DIR")
-    if base:
-        return Path(base)
-    xdg = os.environ.get("XDG_CACHE_HOME")
-    return (Path(xdg) if xdg else Path.home() / ".cache") / "pdwctl"
+    from ..walker.runtime import settings
+
+    return settings().cache_root
 
 
 def host_firmware() -> Path:

@@ -18,6 +18,8 @@ from pathlib import Path
 import numba
 from numba.core.caching import UserProvidedCacheLocator
 
+from .runtime import settings
+
 _HERE = Path(__file__).resolve().parent
 # the folders that hold compiled code (tests/cli/test_layout.py checks that no other does):
 # numba stamps a cached function by its own file only, so a caller cached before a callee
@@ -35,11 +37,7 @@ def _cache_dir() -> Path:
     for path in _sources():
         h.update(path.relative_to(_HERE.parent).as_posix().encode())
         h.update(path.read_bytes())
-    base = os.environ.get("PDWCTL_CACHE_DIR") or os.environ.get("XDG_CACHE_HOME")
-    root = Path(base) if base else Path.home() / ".cache"
-    if not os.environ.get("PDWCTL_CACHE_DIR"):
-        root = root / "pdwctl"
-    return root / f"numba-{h.hexdigest()[:16]}"
+    return settings().cache_root / f"numba-{h.hexdigest()[:16]}"
 
 
 if not os.environ.get("NUMBA_CACHE_DIR"):

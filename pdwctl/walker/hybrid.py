@@ -367,6 +367,8 @@ def run_segment(
     return code, t, y, knee, nrec, h, nev
 
 
+# Deliberately run_segment's signature less the record: the learners' trials call it with
+# no record arrays to carry (duplicates lists the pair).
 @compiled
 def run_phase(
     phase: int,

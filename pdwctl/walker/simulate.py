@@ -21,6 +21,7 @@ from . import compiled, compiled_nogil
 from . import hybrid as hy
 from . import model as m
 from .params import SimSettings, WalkerParams
+from .runtime import settings
 from .terrain import Terrain
 
 
@@ -456,7 +457,7 @@ def expand_threads() -> int:
     """How many threads ``Expansion.blocks`` runs a large block in: 1 where the environment
     sets PDWCTL_EXPAND_THREADS=1 (a sweep's workers do: their siblings have the other
     cores) or this process may run on one core only, else 2."""
-    if os.environ.get("PDWCTL_EXPAND_THREADS") == "1":
+    if settings().one_thread:
         return 1
     try:
         cores = len(os.sched_getaffinity(0))

@@ -152,7 +152,7 @@ static uint8_t execute(pdw_proto *p, uint8_t cmd, const uint8_t *in, uint8_t len
         pdw_store_boot(s);
         out[0] = PDW_OK;
         return 1;
-    case TELEMETRY: {
+    case TELEMETRY: { /* its length check deliberately as every handler's */
         uint16_t period;
         if (len != 2u) {
             out[0] = PDW_BAD_LEN;

@@ -106,6 +106,7 @@ static int records_ok(uint8_t slot, uint32_t size, const uint8_t dims[8])
                 }
             }
         }
+        /* each table record's own check, deliberately in the rules' loop shape */
         if (kind == REC_PARTITION) {
             uint8_t c[6];
             uint32_t i;
