@@ -19,8 +19,8 @@ import closed_form_compass as cf  # noqa: E402
 
 from pdwctl.config import load_experiment  # noqa: E402
 from pdwctl.walker import hybrid as hy  # noqa: E402
+from pdwctl.walker.engine import Engine  # noqa: E402
 from pdwctl.walker.params import SimSettings  # noqa: E402
-from pdwctl.walker.simulate import Engine  # noqa: E402
 
 
 def median_us(setup, fn, repeat: int = 500) -> float:

@@ -18,7 +18,6 @@ from pdwctl.config import apply_overrides, load_experiment
 from pdwctl.evaluate import evaluate
 from pdwctl.learning.train_fal import FALWalker, train_fal
 from pdwctl.policy.target import target_from
-from pdwctl.walker.simulate import Engine
 
 
 def main() -> None:
@@ -44,7 +43,7 @@ def main() -> None:
         times.append(time.perf_counter() - t0)
     steps = sum(int(np.sum(c["steps"])) for r in out.values() for c in r.values())
     walks = sum(len(c["steps"]) for r in out.values() for c in r.values())
-    engine = Engine(exp.to_walker(), exp.to_settings())
+    engine = exp.engine()
     y, par = engine.start(target.fixed_point)
     engine.step(y, 0.0, par.copy(), target.actions, np.zeros(3))
     step_times = []

@@ -18,7 +18,7 @@ import numpy as np
 
 from pdwctl.app.core import run_simulation
 from pdwctl.config import load_experiment
-from pdwctl.walker import simulate as sim
+from pdwctl.walker import record as sim
 
 ROOT = Path(__file__).resolve().parent.parent
 STEPS = 220

@@ -19,7 +19,7 @@ import numpy as np
 
 from pdwctl.config import Experiment, apply_overrides, load_experiment
 from pdwctl.learning.gait import learn_gait
-from pdwctl.walker.simulate import Engine
+from pdwctl.walker.engine import Engine
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -34,7 +34,7 @@ def main() -> None:
         },
     )
     learn_gait(apply_overrides(exp, {"learn_gait.trials": 5}), 0)  # compile / load the cache
-    engine = Engine(exp.to_walker(), exp.to_settings())
+    engine = exp.engine()
     compiled_step(exp, engine, 20)  # its first calls
     steps_in: list[int] = []  # steps walked in each stretch of 100 trials
     stretch: list[float] = []  # their wall time

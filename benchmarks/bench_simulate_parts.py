@@ -27,7 +27,8 @@ from bench_simulate_cli import (  # this folder is the script's: on sys.path
 
 from pdwctl import results, run
 from pdwctl.config import load_experiment
-from pdwctl.walker.simulate import Engine, Expansion, ExpansionAhead, expand_threads, simulate
+from pdwctl.walker.engine import Engine, simulate
+from pdwctl.walker.record import Expansion, ExpansionAhead, expand_threads
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -69,7 +70,7 @@ def main() -> None:
     ap.add_argument("--folder", type=Path, default=None)
     args = ap.parse_args()
     exp = load_experiment(ROOT / "experiments" / "compass-gait.yaml")
-    engine = Engine(exp.to_walker(), exp.to_settings())
+    engine = exp.engine()
     with tempfile.TemporaryDirectory(dir=args.folder) as tmp:
         folder = Path(tmp)
         parts(exp, engine, 20, folder)  # compile / load the cache

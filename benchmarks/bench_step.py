@@ -17,8 +17,8 @@ import numpy as np
 
 from pdwctl.analysis import find_gait, step_map
 from pdwctl.config import load_experiment
+from pdwctl.walker.engine import Engine
 from pdwctl.walker.params import SimSettings
-from pdwctl.walker.simulate import Engine
 
 HERE = Path(__file__).resolve().parent.parent / "experiments"
 

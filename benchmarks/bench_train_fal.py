@@ -20,7 +20,6 @@ from pdwctl import results
 from pdwctl.config import Experiment, apply_overrides, load_experiment
 from pdwctl.learning.train_fal import FALWalker, train_fal
 from pdwctl.policy.target import TargetGait, target_from
-from pdwctl.walker.simulate import Engine
 
 
 def main() -> None:
@@ -72,7 +71,7 @@ def main() -> None:
 
 def compiled_step(exp: Experiment, target: TargetGait, n: int = 200) -> float:
     """Median wall time of one compiled step C → C of the target gait on flat floor."""
-    engine = Engine(exp.to_walker(), exp.to_settings())
+    engine = exp.engine()
     heights = np.zeros(3)
     times = []
     for _ in range(n):

@@ -23,10 +23,10 @@ _LAZY = {
     "NoGaitError": "errors",
     "PdwctlError": "errors",
     "ResultFileError": "errors",
-    "Engine": "walker.simulate",
-    "Walk": "walker.simulate",
-    "expand": "walker.simulate",
-    "simulate": "walker.simulate",
+    "Engine": "walker.engine",
+    "Walk": "walker.engine",
+    "expand": "walker.record",
+    "simulate": "walker.engine",
 }
 
 __all__ = sorted([*_LAZY, "__version__"])

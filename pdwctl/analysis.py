@@ -16,7 +16,8 @@ import numpy as np
 from .errors import NoGaitError
 from .walker import hybrid as hy
 from .walker import model as m
-from .walker.simulate import Engine, expand, section_of, servo_work, simulate
+from .walker.engine import Engine, section_of, simulate
+from .walker.record import cost_of_transport, expand, servo_work
 from .walker.terrain import Terrain
 
 FLAT = np.zeros(3)
@@ -150,7 +151,7 @@ def describe_gait(
     gam = engine.walker.slope
     length = (px - sx) * np.cos(gam) - (py - sy) * np.sin(gam)
     pos, net = servo_work(walk, ex, periodic=True)
-    weight = engine.walker.total_mass * engine.walker.gravity
+    weight = engine.walker.weight
     ft = ex.ground_force[:, 0] * np.cos(gam) - ex.ground_force[:, 1] * np.sin(gam)
     fn = ex.ground_force[:, 0] * np.sin(gam) + ex.ground_force[:, 1] * np.cos(gam)
     return Gait(
@@ -161,8 +162,8 @@ def describe_gait(
         residual=residual,
         step_length=float(length),
         step_period=float(walk.ev_t[c]),
-        cost_of_transport=pos / (weight * length),
-        cost_of_transport_net=net / (weight * length),
+        cost_of_transport=cost_of_transport(pos, weight, length),
+        cost_of_transport_net=cost_of_transport(net, weight, length),
         min_normal_force=float(fn.min()),
         max_friction_demand=float(np.max(np.abs(ft) / fn)),
     )

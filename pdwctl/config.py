@@ -30,6 +30,7 @@ from pydantic import (
 from .errors import ConfigError
 
 if TYPE_CHECKING:  # the physics loads numba: imported where it is used, not for --help
+    from .walker.engine import Engine
     from .walker.params import Link, SimSettings, WalkerParams
     from .walker.terrain import Terrain
 
@@ -766,6 +767,12 @@ class Experiment(Strict):
             knee_locked=r.knee == "locked",
             hip_height_min=0.5 * legs if hmin is None else hmin,
         )
+
+    def engine(self) -> Engine:
+        """The physics of this experiment: its robot under its simulation settings."""
+        from .walker.engine import Engine
+
+        return Engine(self.to_walker(), self.to_settings())
 
     def to_settings(self) -> SimSettings:
         from .walker.params import SimSettings

@@ -17,7 +17,8 @@ from .config import Experiment, parse_experiment
 from .learning.train_fal import greedy_controller
 from .policy.target import TargetGait, apply_offsets
 from .walker import model as m
-from .walker.simulate import Engine, expand, section_of, servo_work, simulate
+from .walker.engine import Engine, section_of, simulate
+from .walker.record import cost_of_transport, expand, servo_work
 from .walker.terrain import FloorRange, Terrain
 
 EVAL_SEED_BASE = 1_000_000_000
@@ -69,11 +70,7 @@ class Score:
             "mean_steps": mean,
             "mean_steps_ci": np.array([mean - half, mean + half]),
             "speed": self.distance / self.duration if self.duration > 0 else 0.0,
-            "cost_of_transport": (
-                self.positive_work / (self.weight * self.distance)
-                if self.distance > 0
-                else float("nan")
-            ),
+            "cost_of_transport": cost_of_transport(self.positive_work, self.weight, self.distance),
             "failure_counts": dict(Counter(f for f in self.failures if f)),
         }
 
@@ -96,7 +93,7 @@ def score(
         dur += walk.t_end
         if walk.ev_t.size:
             dist += float(ex.ev_q[-1, 0, 0] - x0)
-    weight = engine.walker.total_mass * engine.walker.gravity
+    weight = engine.walker.weight
     return Score(np.array(steps), fails, dist, dur, work, weight, required)
 
 
@@ -119,7 +116,7 @@ def controllers(
     if fal.get("variant") == "focused":
         from .learning.focused import policy_of
 
-        engine = Engine(exp.to_walker(), exp.to_settings())
+        engine = exp.engine()
         out["fal"] = policy_of(fal, target, trained).controller(engine)
     else:
         out["fal"] = greedy_controller(fal["w"], fal["values"], fal["centres"], target, trained.fal)
@@ -137,7 +134,7 @@ def evaluate(
     asked after every (range, controller): True ends the evaluation with what is done (a
     range left out whole, or in part: the controllers it has)."""
     cfg = exp.evaluate
-    engine = Engine(exp.to_walker(), exp.to_settings())
+    engine = exp.engine()
     compared = controllers(exp, target, fal)
     out: dict[str, dict[str, dict[str, Any]]] = {}
     for kind, low, high in cfg.ranges:

@@ -24,16 +24,17 @@ def _pyplot() -> Any:
 
 def physical_joints(q: np.ndarray, qd: np.ndarray, stance: np.ndarray) -> dict[str, np.ndarray]:
     """Hip and knee joint angles and rates per physical leg (the stance knee is straight)."""
+    from .walker.record import joint_angle_rows
+
     n = q.shape[0]
     hip = np.zeros((n, 2))
     hipd = np.zeros((n, 2))
     knee = np.zeros((n, 2))
     rows = np.arange(n)
-    hip[rows, stance] = q[:, 5] - q[:, 2]
-    hip[rows, 1 - stance] = q[:, 5] - q[:, 3]
-    hipd[rows, stance] = qd[:, 5] - qd[:, 2]
-    hipd[rows, 1 - stance] = qd[:, 5] - qd[:, 3]
-    knee[rows, 1 - stance] = q[:, 4] - q[:, 3]
+    phi, phid = joint_angle_rows(q), joint_angle_rows(qd)
+    hip[rows, stance], hip[rows, 1 - stance] = phi[:, 0], phi[:, 1]
+    hipd[rows, stance], hipd[rows, 1 - stance] = phid[:, 0], phid[:, 1]
+    knee[rows, 1 - stance] = phi[:, 2]
     return {"hip": hip, "hip_rate": hipd, "knee": knee}
 
 

@@ -351,8 +351,8 @@ def _fresh_section(paper: list[Path], steps_1cm: list[Path], bounds: dict) -> st
         "",
         "Each train-fal seed's policy on held-out floors it never saw, beside open loop on the "
         "same floors, and what a search over FAL's action set walks on the first held-out "
-        "floors of the range (next section). The issue's bar: FAL beats open loop by at least "
-        "20 points on every seed.",
+        "floors of the range (next section). The bar set for it: FAL beats open loop by at "
+        "least 20 points on every seed.",
         "",
         "| floor | trained on | FAL, per seed | open loop | seeds ≥ open loop + 20 points "
         "| search with foresight (greedy / depth first) | without foresight |",
@@ -419,8 +419,8 @@ def _bounds_section(bounds: dict, fixed: list[Path], size: dict) -> str:
         f"the depth-first search walks; {size['fal_seeds']} FAL seeds each, "
         f"{size['fal_trials']} trials on that floor alone. The paper: learned within 100 trials.",
         "",
-        "| floor seed | seeds whose greedy policy walks its 20 steps | learned at (80 % of 20 "
-        "consecutive trials) |",
+        f"| floor seed | seeds whose greedy policy walks its {cfg['steps_per_trial']} steps "
+        f"| learned at ({learned_criterion(cfg)}) |",
         "| --- | --- | --- |",
     ]
     for seed, runs in per_floor.items():
@@ -737,6 +737,19 @@ def _walked(policy: Path) -> bool:
     return int(walk["attrs"]["steps"]) >= cfg["steps_per_trial"]
 
 
+def learned_criterion(fal: dict[str, Any]) -> str:
+    """When a train-fal run counts as learned, in its own settings (an experiment's ``fal``
+    section): ``80 % of 20 consecutive trials walk 20 steps``."""
+    share = 100 * fal["learned_success"]
+    window, cap = fal["learned_window"], fal["steps_per_trial"]
+    return f"{share:g} % of {window} consecutive trials walk {cap} steps"
+
+
+def _fal_settings(path: Path) -> dict[str, Any]:
+    """A run file's resolved ``fal`` section."""
+    return yaml.safe_load(str(results.root_attrs(path)["config_yaml"]))["fal"]
+
+
 def _has(path: Path, group: str) -> bool:
     return group in results.groups(path)
 
@@ -771,10 +784,11 @@ def _report(
             mults.append(float(np.max(np.abs(results.read_gait_figures(f)["multipliers"]))))
     g = results.read_gait_figures(target)
     learned, last_steps = [], []
+    fal_cfg = _fal_settings(fal_files[0])
     for f in fal_files:
         curve = results.read_learning_curve(f)
         learned.append(int(curve["attrs"]["learned_at"]))
-        last_steps.append(float(np.mean(curve["steps"][-20:])))
+        last_steps.append(float(np.mean(curve["steps"][-fal_cfg["learned_window"] :])))
     ev = results.read_evaluation(eval_file)[0]
     hard = "steps_-0.04_0.02"  # the paper's floor as docs/model.md reads it
     rate = {c: float(ev[hard][c]["success_rate"]) for c in ev[hard]}
@@ -814,8 +828,8 @@ def _report(
         (
             "FAL learns to walk the uneven floor",
             "within 100 trials",
-            f"learned at (80 % of 20 consecutive trials walk 20 steps): {learned_text}; mean steps "
-            f"of the last 20 trials {np.mean(last_steps):.1f}",
+            f"learned at ({learned_criterion(fal_cfg)}): {learned_text}; mean steps "
+            f"of the last {fal_cfg['learned_window']} trials {np.mean(last_steps):.1f}",
         ),
         (
             "Walking on the −4/+2 cm floor (Figs. 9–11), `steps`: height changes in [−4, +2] cm",

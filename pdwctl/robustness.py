@@ -32,7 +32,7 @@ from typing import Any
 import numpy as np
 
 from .walker import hybrid as hy
-from .walker.simulate import Engine, Stepper, simulate
+from .walker.engine import Engine, Stepper, simulate
 from .walker.terrain import FloorRange, Terrain
 
 Controller = Any  # (3, 6) per-phase actions (open loop) or a policy (step, phase, y, par) -> action
@@ -325,7 +325,7 @@ def run_job(exp: Any, target: Any, fal: dict[str, Any] | None, job: tuple) -> tu
     from .evaluate import controllers
 
     cfg = exp.analyze
-    engine = Engine(exp.to_walker(), exp.to_settings())
+    engine = exp.engine()
     start = target.fixed_point
     if job[0] == "gait":
         c = controllers(exp, target, fal)[job[1]]
@@ -441,7 +441,7 @@ def gait_measures(exp: Any, target: Any) -> dict[str, float]:
     from .search import StepSearch
 
     cfg = exp.analyze
-    engine = Engine(exp.to_walker(), exp.to_settings())
+    engine = exp.engine()
     s = target.fixed_point
     sen = sensitivity(engine, target.actions, s)
     kind, low, high = cfg.bound_range

@@ -36,7 +36,7 @@ import numpy as np
 from .config import Experiment
 from .policy.target import TargetGait, apply_offsets
 from .walker import hybrid as hy
-from .walker.simulate import Engine, Stepper
+from .walker.engine import Stepper
 
 
 @dataclass(frozen=True)
@@ -57,7 +57,7 @@ class StepSearch:
 
     def __init__(self, exp: Experiment, target: TargetGait) -> None:
         cfg = exp.fal
-        self.engine = Engine(exp.to_walker(), exp.to_settings())
+        self.engine = exp.engine()
         self.target = target
         self.offsets = [
             np.array(u) for u in itertools.product(cfg.phi_hip, cfg.k_hip, cfg.phi_knee)

@@ -7,7 +7,7 @@ import pytest
 from hypothesis import settings
 
 from pdwctl.config import Experiment, apply_overrides, load_experiment
-from pdwctl.walker.simulate import Engine
+from pdwctl.walker.engine import Engine
 
 # No wall-clock deadline on property tests: hypothesis fails an example slower than 200 ms
 # by default, which a first call into compiled code or a loaded CI machine can be.
@@ -24,7 +24,7 @@ def experiment(name: str, **overrides: object) -> Experiment:
 
 
 def engine(exp: Experiment) -> Engine:
-    return Engine(exp.to_walker(), exp.to_settings())
+    return exp.engine()
 
 
 @pytest.fixture(scope="session")

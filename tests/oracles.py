@@ -14,7 +14,7 @@ from pdwctl.learning.gait_kernel import REWARD_FAIL, REWARD_GAIT, REWARD_STEP
 from pdwctl.learning.train_fal import FALWalker, greedy_controller
 from pdwctl.policy.target import apply_offsets
 from pdwctl.walker import hybrid as hy
-from pdwctl.walker.simulate import Stepper, simulate
+from pdwctl.walker.engine import Stepper, simulate
 from pdwctl.walker.terrain import Terrain
 
 

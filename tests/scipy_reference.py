@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from pdwctl.walker import dynamics as dyn
 from pdwctl.walker import hybrid as hy
 from pdwctl.walker import model as m
 from pdwctl.walker.integrator import N_GUARDS, ST_EVENT, ST_FAIL, ST_TIME, guards
@@ -45,7 +46,7 @@ def integrate_phase_scipy(
 
     def fun(_t: float, y: np.ndarray) -> np.ndarray:
         out = np.empty(m.N_Y)
-        m.rhs(y, par, knee, out)
+        dyn.rhs(y, par, knee, out)
         return out
 
     def make_event(i: int) -> Callable[[float, np.ndarray], float]:

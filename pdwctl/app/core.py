@@ -14,15 +14,14 @@ import numpy as np
 from ..analysis import Gait, find_gait
 from ..config import Experiment
 from ..errors import ConfigError
-from ..walker.simulate import (
-    Engine,
+from ..walker.engine import Engine, Walk, simulate
+from ..walker.record import (
     Expanded,
     Expansion,
     ExpansionAhead,
-    Walk,
+    cost_of_transport,
     expand_threads,
     servo_work,
-    simulate,
 )
 
 
@@ -49,7 +48,7 @@ def run_simulation(
     ``stop`` (asked after every step) ends the walk early, and the outcome says so. With
     ``overlap`` (the CLI, on two cores or more) the record is expanded in a helper thread
     while the walk goes on; the Simulation then must be written in this process."""
-    engine = Engine(exp.to_walker(), exp.to_settings())
+    engine = exp.engine()
     n = steps if steps is not None else exp.simulation.steps
     ahead = ExpansionAhead() if overlap and expand_threads() > 1 else None
     walk = simulate(
@@ -74,23 +73,21 @@ def outcome(engine: Engine, walk: Walk, ex: Expansion) -> dict[str, Any]:
     """docs/results.md's outcome attributes of a walk."""
     distance = ex.hip_travel()
     pos, net = servo_work(walk, ex)
-    weight = engine.walker.total_mass * engine.walker.gravity
-    cot = pos / (weight * distance) if distance > 0 else float("nan")
-    cot_net = net / (weight * distance) if distance > 0 else float("nan")
+    weight = engine.walker.weight
     return {
         "steps": int(walk.steps),
         "failure": walk.failure,
         "failure_phase": int(walk.failure_phase),
         "distance": distance,
         "duration": float(walk.t_end),
-        "cost_of_transport": cot,
-        "cost_of_transport_net": cot_net,
+        "cost_of_transport": cost_of_transport(pos, weight, distance),
+        "cost_of_transport_net": cost_of_transport(net, weight, distance),
     }
 
 
 def run_find_gait(exp: Experiment) -> Gait:
     """The fixed point of the step map nearest the experiment's initial state."""
-    engine = Engine(exp.to_walker(), exp.to_settings())
+    engine = exp.engine()
     return find_gait(engine, exp.actions.array(), exp.initial.section())
 
 
@@ -295,7 +292,7 @@ def _write_walk(f: Any, exp: Experiment, walk: Walk) -> None:
     from .. import results
 
     ex = Expansion(walk)
-    done = outcome(Engine(exp.to_walker(), exp.to_settings()), walk, ex)
+    done = outcome(exp.engine(), walk, ex)
     results.write_trajectory(f, ex, walk, done, exp.simulation.compression)
 
 

@@ -137,7 +137,7 @@ class FixedPointController:
     ) -> Callable[[int, int, np.ndarray, np.ndarray], np.ndarray]:
         """The controller as a simulator policy: the device's arithmetic, actions in floats;
         each (phase, sensor readings) it is asked with is appended to ``readings``."""
-        from ..walker.simulate import section_of
+        from ..walker.engine import section_of
 
         def act(step: int, phase: int, y: np.ndarray, par: np.ndarray) -> np.ndarray:
             measured = self.read(section_of(y))

@@ -19,7 +19,8 @@ import numpy as np
 
 from ..config import Experiment
 from ..walker import hybrid as hy
-from ..walker.simulate import Engine, expand, segments, simulate
+from ..walker.engine import simulate
+from ..walker.record import expand, joint_angle_rows, segments
 from ..walker.terrain import Terrain
 from .fixed import ONE, FixedPointController, _rshift_round, _sat16, _sensor, float_policy
 from .image import controller_of, decode
@@ -41,13 +42,13 @@ def walk_samples(
         policy = FixedPointController(ctrl).policy(events)
     else:
         policy = float_policy(ctrl)
-    engine = Engine(exp.to_walker(), exp.to_settings())
+    engine = exp.engine()
     start = np.asarray(ctrl.gait_state[0], dtype=float)
     floor = terrain if terrain is not None else exp.terrain.to_terrain()
     walk = simulate(engine, policy, start, floor, steps)
     ex = expand(walk)
     q = ex.q
-    phi = np.c_[q[:, 5] - q[:, 2], q[:, 5] - q[:, 3], q[:, 4] - q[:, 3]]
+    phi = joint_angle_rows(q)
     switches = np.where(ex.stance_leg == 0, 1, 2).astype(np.uint8)
     return {
         "t": ex.t,

@@ -27,7 +27,7 @@ from ..learning.train_fal import eq16_reward
 from ..policy.target import TargetGait
 from ..walker import hybrid as hy
 from ..walker import model as m
-from ..walker.simulate import Engine, Stepper, section_of
+from ..walker.engine import Stepper, section_of
 from ..walker.terrain import Terrain
 
 # observation bounds: phase one-hot, K (J), angle errors (rad), rate errors (rad/s); the
@@ -60,7 +60,7 @@ class WalkerPhaseEnv(gym.Env):
         self.reward_kind = reward
         self.max_steps = max_steps
         self.render_mode = render_mode
-        self.engine = Engine(self.exp.to_walker(), self.exp.to_settings())
+        self.engine = self.exp.engine()
         self.refine_engine = refine_engine(self.exp)
         if gait is None:
             g = find_gait(self.engine, self.exp.actions.array(), self.exp.initial.section())

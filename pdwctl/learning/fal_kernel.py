@@ -25,7 +25,7 @@ from ..policy.fis import N_RULES
 from ..walker import compiled
 from ..walker import hybrid as hy
 from ..walker import model as m
-from ..walker.simulate import Physics
+from ..walker.engine import Physics
 
 # fal.rule_bases as run_trial's ``bases``
 SHARED, PER_PHASE, PER_PHASE_AND_STEP = 0, 1, 2

@@ -43,7 +43,7 @@ from ..policy.fis import N_RULES, memberships, truth_values
 from ..policy.target import apply_offsets
 from ..walker import hybrid as hy
 from ..walker import model as m
-from ..walker.simulate import Engine, section_of
+from ..walker.engine import Engine, section_of
 from ..walker.terrain import Terrain
 from .train_fal import FALRun, trial_floor
 
@@ -188,7 +188,7 @@ class FocusedLearner:
     def __init__(self, exp: Any, target: Any) -> None:
         cfg = exp.fal
         self.cfg = cfg
-        self.engine = Engine(exp.to_walker(), exp.to_settings())
+        self.engine = exp.engine()
         per_step = cfg.rule_bases == "per_phase_and_step"
         blocks = cfg.steps_per_trial if per_step else 1
         offsets = joint_offsets(cfg)

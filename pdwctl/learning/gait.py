@@ -27,8 +27,8 @@ from ..config import Experiment, FixedPointConfig, LearnGaitConfig
 from ..errors import NoGaitError
 from ..walker import hybrid as hy
 from ..walker import model as m
+from ..walker.engine import Engine, Walk, section_of, simulate
 from ..walker.params import SimSettings
-from ..walker.simulate import Engine, Walk, section_of, simulate
 from ..walker.terrain import Terrain
 from . import gait_kernel
 from .gait_kernel import REWARD_GAIT
@@ -125,7 +125,7 @@ class GaitLearner:
         cfg = exp.learn_gait
         self.cfg = cfg
         self.exp = exp
-        self.engine = Engine(exp.to_walker(), exp.to_settings())
+        self.engine = exp.engine()
         self.refine_engine = refine_engine(exp)
         self.sets = cfg.actions.arrays()
         self.bins = cfg.energy_bins.count

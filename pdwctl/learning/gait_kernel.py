@@ -21,7 +21,7 @@ import numpy as np
 from ..walker import compiled
 from ..walker import hybrid as hy
 from ..walker import model as m
-from ..walker.simulate import Physics
+from ..walker.engine import Physics
 from .qlambda import act as _act
 from .qlambda import update as q_update
 

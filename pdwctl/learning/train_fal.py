@@ -22,7 +22,7 @@ from ..policy.fis import N_RULES, rule_centre, truth_values
 from ..policy.greedy import greedy_fis
 from ..policy.target import TargetGait, apply_offsets
 from ..walker import hybrid as hy
-from ..walker.simulate import Engine, Stepper, section_of
+from ..walker.engine import Stepper, section_of
 from ..walker.terrain import Terrain
 from . import fal_kernel
 from .fal import FAL, init_advantages
@@ -106,7 +106,7 @@ class FALWalker:
         self.cfg = cfg
         self.exp = exp
         self.target = target
-        self.engine = Engine(exp.to_walker(), exp.to_settings())
+        self.engine = exp.engine()
         self.centres = np.array(cfg.centres, dtype=float)
         self.widths = cfg.widths()
         self.rng = np.random.default_rng(seed)
@@ -299,7 +299,7 @@ def train_fal(
 
 def greedy_walk(exp: Experiment, target: TargetGait, run: FALRun) -> Any:
     """The trained policy's walk over a training-distribution floor not used in training."""
-    from ..walker.simulate import simulate
+    from ..walker.engine import simulate
 
     walker = FALWalker(exp, target, run.seed)
     if run.policy is not None:  # fal.variant 'focused'
@@ -322,10 +322,10 @@ def flat_floor_check(
     """The trained policy's walk on flat floor from the target gait, where the open-loop gait
     walks for ever: a policy that falls here has learned offsets that break the gait it was
     meant to correct (seen when every training trial ends in a fall within a step or two)."""
-    from ..walker.simulate import simulate
+    from ..walker.engine import simulate
 
     cfg = exp.fal
-    engine = Engine(exp.to_walker(), exp.to_settings())
+    engine = exp.engine()
     if policy is not None:  # fal.variant 'focused': its FocusedPolicy
         controller = policy.controller(engine)
     else:

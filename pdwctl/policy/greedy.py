@@ -7,7 +7,7 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from ..walker.simulate import section_of
+from ..walker.engine import section_of
 from .fis import N_RULES, truth_values
 from .target import TargetGait, apply_offsets
 

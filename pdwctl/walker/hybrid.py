@@ -12,6 +12,8 @@ from enum import IntEnum
 import numpy as np
 
 from . import compiled
+from . import dynamics as dyn
+from . import impacts as im
 from . import model as m
 from .integrator import (
     G_ARC,
@@ -147,8 +149,8 @@ def _phase_start_check(
         return F_FALL
     if not (limits[phase - 1, 2] <= y[1] <= limits[phase - 1, 3]):
         return F_FALL
-    fx, fy, _ = m.ground_force(y, par, knee)
-    ft, fn = m.tangential_normal(fx, fy, par[m.P_GAMMA])
+    fx, fy, _ = dyn.ground_force(y, par, knee)
+    ft, fn = dyn.tangential_normal(fx, fy, par[m.P_GAMMA])
     if fn <= 0.0:
         return F_LIFT
     if abs(ft) > par[m.P_MU] * fn:
@@ -319,7 +321,7 @@ def run_segment(
     if phase == 1:
         knee = m.KNEE_LOCKED
         if not locked:
-            _, _, lam4 = m.ground_force(y, par, m.KNEE_LOCKED)
+            _, _, lam4 = dyn.ground_force(y, par, m.KNEE_LOCKED)
             if lam4 > 0.0:
                 if iopt[I_CAP_FAIL] == 1:
                     return F_HYPER, t, y, knee, nrec, h, nev
@@ -348,7 +350,7 @@ def run_segment(
     elif phase == 2:
         # F, knee strike: eq. 6 with θ4 = θ3 added
         ev_kind[nev] = EV_F
-        y, pt, pn = m.knee_strike_impact(y, par)
+        y, pt, pn = im.knee_strike_impact(y, par)
         y[2] = y[1]
         knee = m.KNEE_LOCKED
         if pn < 0.0:
@@ -482,7 +484,7 @@ def heel_strike(y: np.ndarray, par: np.ndarray) -> tuple[int, np.ndarray]:
         return F_BEHIND, y
     if abs(y[1] + gam) > par[m.P_ALPHA]:
         return F_ARC, y
-    q, qdp, pt, pn = m.heel_strike_impact(y, par)
+    q, qdp, pt, pn = im.heel_strike_impact(y, par)
     if pn <= 0.0:
         return F_IMPACT_PULL, y
     if abs(pt) > par[m.P_MU] * pn:

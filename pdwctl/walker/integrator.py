@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import compiled
+from . import dynamics as dyn
 from . import model as m
 from .vendor import dop853 as _c
 
@@ -53,7 +54,7 @@ ST_FAIL = 2
 @compiled
 def guards(y: np.ndarray, par: np.ndarray, knee: int, out: np.ndarray) -> None:
     """Every guard's value at state y (see the G_* table)."""
-    guards_into(y, par, knee, out, np.empty(m.WK))
+    guards_into(y, par, knee, out, np.empty(dyn.WK))
 
 
 @compiled
@@ -71,12 +72,12 @@ def guards_into(
     out[G_MID] = y[0] - y[1]
     out[G_KNEE] = y[1] - y[2]
     if not fresh:
-        m.dynamics_into(y, par, knee, wk, True)
-    fx, fy, lam4 = m.contact_forces(wk)
+        dyn.dynamics_into(y, par, knee, wk, True)
+    fx, fy, lam4 = dyn.contact_forces(wk)
     out[G_CAP] = lam4
     out[G_SCUFF] = m.swing_clearance_at(hx, hy, y[1], y[2], par, par[m.P_HSW])
     out[G_HEEL] = m.swing_clearance_at(hx, hy, y[1], y[2], par, par[m.P_HNEXT])
-    ft, fn = m.tangential_normal(fx, fy, par[m.P_GAMMA])
+    ft, fn = dyn.tangential_normal(fx, fy, par[m.P_GAMMA])
     out[G_LIFT] = fn
     out[G_SLIP] = par[m.P_MU] * fn - abs(ft)
     out[G_BACK] = -y[3]
@@ -139,7 +140,7 @@ def _dense_coeffs(
     n = y_old.shape[0]
     for s in range(N_STAGES + 1, N_EXT):
         _stage_sum(k, A, s, s, y_old, h, ys)
-        m.rhs_into_row(ys, par, knee, k, s, wk)
+        dyn.rhs_into_row(ys, par, knee, k, s, wk)
     for i in range(n):
         dy = y_new[i] - y_old[i]
         fc[0, i] = dy
@@ -269,9 +270,9 @@ def integrate_phase(
     n = y0.shape[0]
     k = np.zeros((N_EXT, n))
     ys = np.empty(n)
-    wk = np.empty(m.WK)
+    wk = np.empty(dyn.WK)
     f = np.empty(n)
-    m.rhs_into(y0, par, knee, f, wk)
+    dyn.rhs_into(y0, par, knee, f, wk)
     g_old = np.empty(N_GUARDS)
     g_new = np.empty(N_GUARDS)
     gbuf = np.empty(N_GUARDS)
@@ -299,9 +300,9 @@ def integrate_phase(
             k[0, i] = f[i]
         for s in range(1, N_STAGES):
             _stage_sum(k, A, s, s, y, h, ys)
-            m.rhs_into_row(ys, par, knee, k, s, wk)
+            dyn.rhs_into_row(ys, par, knee, k, s, wk)
         _stage_sum(k, B_ROW, 0, N_STAGES, y, h, y_new)
-        m.rhs_into_row(y_new, par, knee, k, N_STAGES, wk, True)  # λ too: the guards reuse it
+        dyn.rhs_into_row(y_new, par, knee, k, N_STAGES, wk, True)  # λ too: the guards reuse it
         e5 = 0.0
         e3 = 0.0
         for i in range(n):

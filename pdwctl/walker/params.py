@@ -52,6 +52,11 @@ class WalkerParams:
         return self.leg_length - self.foot_radius
 
     @property
+    def weight(self) -> float:
+        """m g, N: what a cost of transport divides work by (with the distance)."""
+        return self.total_mass * self.gravity
+
+    @property
     def total_mass(self) -> float:
         return (
             self.trunk.mass

@@ -101,7 +101,7 @@ def test_help_builds_no_experiment_model():
 def test_the_packages_names_load_on_first_use():
     import pdwctl
     from pdwctl.config import Experiment
-    from pdwctl.walker.simulate import simulate
+    from pdwctl.walker.engine import simulate
 
     assert pdwctl.Experiment is Experiment and pdwctl.simulate is simulate
     assert set(pdwctl.__all__) <= set(dir(pdwctl))

@@ -24,7 +24,8 @@ from pdwctl.deploy.fixed import MU_ONE, FixedPointController, float_policy, memb
 from pdwctl.deploy.image import Controller, c_header, controller_of, decode
 from pdwctl.learning.train_fal import greedy_controller
 from pdwctl.policy.target import target_from
-from pdwctl.walker.simulate import Engine, expand, simulate
+from pdwctl.walker.engine import Engine, simulate
+from pdwctl.walker.record import expand
 from pdwctl.walker.terrain import Terrain
 
 LSB = 1 / 1024
@@ -40,7 +41,7 @@ def image_controller(walking_policy) -> Controller:
 @pytest.fixture(scope="module")
 def engine() -> Engine:
     exp = experiment("paper-uneven")
-    return Engine(exp.to_walker(), exp.to_settings())
+    return exp.engine()
 
 
 @given(st.integers(-(2**22), 2**22), st.integers(1, 2**16), st.integers(1, 2**16))

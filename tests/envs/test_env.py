@@ -9,7 +9,7 @@ gym = pytest.importorskip("gymnasium")
 
 import pdwctl.envs  # noqa: E402, F401  (registers the environment)
 from pdwctl.walker import hybrid as hy  # noqa: E402
-from pdwctl.walker.simulate import Stepper  # noqa: E402
+from pdwctl.walker.engine import Stepper  # noqa: E402
 
 
 @pytest.mark.parametrize(("reward", "normalized"), [("gait", True), ("fal", True), ("gait", False)])
@@ -135,13 +135,10 @@ def test_fal_through_the_env_gives_the_direct_paths_numbers():
     from pdwctl.config import apply_overrides
     from pdwctl.learning.train_fal import train_fal
     from pdwctl.policy.target import target_from
-    from pdwctl.walker.simulate import Engine
 
     # the env walks the learning loop; fal.keep's selection is the trainer's, above it
     exp = apply_overrides(experiment("paper-uneven"), {"fal.trials": 12, "fal.keep": "last"})
-    g = find_gait(
-        Engine(exp.to_walker(), exp.to_settings()), exp.actions.array(), exp.initial.section()
-    )
+    g = find_gait(exp.engine(), exp.actions.array(), exp.initial.section())
     gait = {"state": g.state, "actions": g.actions, "fixed_point": g.fixed_point}
     direct = train_fal(exp, target_from(gait), 2)
     via = fal_via_env(exp, gait, 2)

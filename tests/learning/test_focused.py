@@ -14,7 +14,7 @@ from pdwctl.config import apply_overrides
 from pdwctl.learning.focused import FALL, FALLEN, FocusedLearner, joint_offsets, prior_values
 from pdwctl.learning.train_fal import greedy_walk, train_fal
 from pdwctl.policy.target import target_from
-from pdwctl.walker.simulate import simulate
+from pdwctl.walker.engine import simulate
 from pdwctl.walker.terrain import Terrain
 
 FLOOR = Terrain(kind="steps", low=-0.04, high=0.02, seed=2_000_000_011)  # an examples' floor

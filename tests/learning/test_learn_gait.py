@@ -76,10 +76,10 @@ def test_the_greedy_policy_walks_onto_the_gait_it_reports_on_untuned_seeds():
 def test_settled_gait_refuses_a_walk_that_has_not_settled(paper):
     """The stopping rule's own check: a period-2 walk, a short walk and a converging one."""
     from pdwctl.learning.gait import refine_engine, settled_gait
-    from pdwctl.walker.simulate import Engine, simulate
+    from pdwctl.walker.engine import simulate
     from pdwctl.walker.terrain import Terrain
 
-    engine = Engine(paper.to_walker(), paper.to_settings())
+    engine = paper.engine()
     fp = paper.learn_gait.fixed_point
     walk = simulate(engine, paper.actions.array(), paper.initial.section(), Terrain(), 40)
     gait = settled_gait(walk, 40, fp, refine_engine(paper))

@@ -10,8 +10,9 @@ from conftest import engine, experiment
 
 from pdwctl.app.core import run_simulation
 from pdwctl.walker import hybrid as hy
+from pdwctl.walker.engine import Stepper
 from pdwctl.walker.hybrid import FAILURES
-from pdwctl.walker.simulate import Stepper, phase_par
+from pdwctl.walker.record import phase_par
 
 # (experiment, overrides, steps, the failure). The less obvious ones were found by a seeded
 # random search over initial states and actions; each is checked here, not assumed.
@@ -129,7 +130,7 @@ def test_small_foothold_changes_are_walked_over():
 def test_a_forked_stepper_walks_on_as_a_fresh_one_and_leaves_the_original_alone():
     from conftest import engine
 
-    from pdwctl.walker.simulate import Stepper
+    from pdwctl.walker.engine import Stepper
     from pdwctl.walker.terrain import Terrain
 
     exp = experiment("paper-flat")

@@ -7,7 +7,7 @@ import pytest
 from conftest import engine, experiment
 
 from pdwctl.analysis import find_gait
-from pdwctl.walker.simulate import simulate
+from pdwctl.walker.engine import simulate
 
 
 def test_compass_gait_reaches_goswamis_published_fixed_point():

@@ -6,9 +6,12 @@ import numpy as np
 import pytest
 from conftest import engine, experiment
 
+from pdwctl.walker import dynamics as dyn
 from pdwctl.walker import hybrid as hy
+from pdwctl.walker import impacts as im
 from pdwctl.walker import model as m
-from pdwctl.walker.simulate import expand, simulate
+from pdwctl.walker.engine import simulate
+from pdwctl.walker.record import expand
 from pdwctl.walker.terrain import Terrain
 
 ACTIONS = np.array([[7.0, 5.0, 1.0, 0.3, -0.2, -0.4]])
@@ -32,8 +35,8 @@ def test_null_space_dynamics_equal_eq5_kkt_solve(name, rng):
             if knee == m.KNEE_LOCKED:
                 y[2], y[5] = y[1], y[4]
             q, qd = m.full_state(y, par)
-            qdd_kkt, lam_kkt = m.accelerations(q, qd, par, knee)
-            qdd, lam = m.dynamics(y, par, knee)
+            qdd_kkt, lam_kkt = dyn.accelerations(q, qd, par, knee)
+            qdd, lam = dyn.dynamics(y, par, knee)
             np.testing.assert_allclose(qdd, qdd_kkt, atol=1e-10)
             np.testing.assert_allclose(lam, lam_kkt, atol=1e-10)
 
@@ -155,13 +158,13 @@ def test_left_right_mirror_symmetry(rng):
         mpar[m.P_K1 : m.P_K1 + 3] = par[m.P_K1 : m.P_K1 + 3]
         mpar[m.P_PHI1 : m.P_PHI1 + 3] = -par[m.P_PHI1 : m.P_PHI1 + 3]
         for knee in (m.KNEE_FREE, m.KNEE_LOCKED):
-            qdd, lam = m.dynamics(y, par, knee)
-            mqdd, mlam = m.dynamics(mirror(y), mpar, knee)
+            qdd, lam = dyn.dynamics(y, par, knee)
+            mqdd, mlam = dyn.dynamics(mirror(y), mpar, knee)
             np.testing.assert_allclose(mqdd, [-qdd[0], qdd[1], *(-qdd[2:])], atol=1e-10)
             np.testing.assert_allclose(mlam, [-lam[0], lam[1], -lam[2], -lam[3]], atol=1e-10)
         y[2], y[5] = y[1], y[4]
-        _, qdp, pt, pn = m.heel_strike_impact(y, par)
-        _, mqdp, mpt, mpn = m.heel_strike_impact(mirror(y), mpar)
+        _, qdp, pt, pn = im.heel_strike_impact(y, par)
+        _, mqdp, mpt, mpn = im.heel_strike_impact(mirror(y), mpar)
         np.testing.assert_allclose(mqdp, [-qdp[0], qdp[1], *(-qdp[2:])], atol=1e-10)
         assert mpn == pytest.approx(pn, abs=1e-10)
         assert mpt == pytest.approx(-pt, abs=1e-10)
@@ -182,7 +185,7 @@ def test_post_impact_contact_velocity_is_zero(name):
     eng, walk, _ = one_step(exp)
     par = walk.step_par[0]
     j = int(np.flatnonzero(walk.ev_kind == hy.EV_C)[0])
-    q, qdp, _, pn = m.heel_strike_impact(walk.ev_y[j, 0], par)
+    q, qdp, _, pn = im.heel_strike_impact(walk.ev_y[j, 0], par)
     r, d, gam = eng.walker.foot_radius, eng.walker.arc_centre_distance, eng.walker.slope
     # the new stance foot's material contact point, from the 6-coordinate impact solution
     vx = qdp[0] + (d * np.cos(q[3]) + r * np.cos(gam)) * qdp[3]
@@ -193,7 +196,7 @@ def test_post_impact_contact_velocity_is_zero(name):
     assert pn > 0  # the ground pushes
     if name == "paper-flat":
         f = int(np.flatnonzero(walk.ev_kind == hy.EV_F)[0])
-        y1, _, _ = m.knee_strike_impact(walk.ev_y[f, 0], par)
+        y1, _, _ = im.knee_strike_impact(walk.ev_y[f, 0], par)
         _q1, qd1 = m.full_state(y1, par)
         _, qd_raw = m.full_state(walk.ev_y[f, 0], par)
         assert y1[5] == pytest.approx(y1[4], abs=1e-12)  # the knee stops dead
@@ -265,7 +268,7 @@ def test_expand_compiled_over_all_samples_equals_the_model_sample_by_sample():
 
     from pdwctl.app.core import run_simulation
     from pdwctl.walker import model as m
-    from pdwctl.walker.simulate import phase_par
+    from pdwctl.walker.record import phase_par
 
     sim = run_simulation(experiment("paper-uneven"), 6)
     walk, ex = sim.walk, sim.expanded
@@ -275,7 +278,7 @@ def test_expand_compiled_over_all_samples_equals_the_model_sample_by_sample():
         par, y = phase_par(walk, k, p), walk.samples_y[i]
         q, qd = m.full_state(y, par)
         knee = m.KNEE_LOCKED if p == 3 or abs(y[2] - y[1]) < 1e-14 else m.KNEE_FREE
-        fx, fy, _ = m.ground_force(y, par, knee)
+        fx, fy, _ = dyn.ground_force(y, par, knee)
         np.testing.assert_array_equal(ex.q[i], q)
         np.testing.assert_array_equal(ex.qd[i], qd)
         np.testing.assert_array_equal(ex.ground_force[i], [fx, fy])
@@ -295,7 +298,7 @@ def test_the_compiled_events_and_servo_work_equal_a_python_walk_through_them(nam
 
     from pdwctl.walker import hybrid as hy
     from pdwctl.walker import model as m
-    from pdwctl.walker.simulate import _post_heel_par, event_states, servo_work
+    from pdwctl.walker.record import _post_heel_par, event_states, servo_work
 
     walk = simulate(*_walker_args(experiment(name)), steps, record=False)
     assert walk.ev_t.size > 3 and (name == "paper-flat") == (walk.failure == "")
@@ -349,7 +352,7 @@ def test_the_streamed_trajectory_is_the_expansion_in_memory(tmp_path):
     from conftest import experiment
 
     from pdwctl import results
-    from pdwctl.walker.simulate import Expansion
+    from pdwctl.walker.record import Expansion
 
     walk = simulate(*_walker_args(experiment("paper-uneven")), 3)
     stream = Expansion(walk)
@@ -373,8 +376,8 @@ def test_the_compiled_segments_are_the_python_ones(name, steps):
     whose last step has no next one, included)."""
     from conftest import experiment
 
-    from pdwctl.walker.simulate import Expansion, phase_par
-    from pdwctl.walker.simulate import segments as sample_segments
+    from pdwctl.walker.record import Expansion, phase_par
+    from pdwctl.walker.record import segments as sample_segments
 
     walk = simulate(*_walker_args(experiment(name)), steps)
     ex = Expansion(walk)
@@ -399,7 +402,7 @@ def test_the_expansion_in_two_threads_is_the_expansion_in_one(monkeypatch):
     one thread writes for the whole record in one block, bit for bit."""
     from conftest import experiment
 
-    from pdwctl.walker import simulate as sim
+    from pdwctl.walker import record as sim
 
     walk = simulate(*_walker_args(experiment("compass-gait")), 12)
     ex = sim.Expansion(walk)
@@ -422,7 +425,7 @@ def test_blocks_expanded_while_the_walk_goes_on_are_the_final_ones(monkeypatch):
     helper and those expanded at the end, must be the plain expansion's, bit for bit."""
     from conftest import experiment
 
-    from pdwctl.walker import simulate as sim
+    from pdwctl.walker import record as sim
 
     monkeypatch.setattr(sim.Expansion, "block_rows", 1001)  # a block about every 1.4 steps
     monkeypatch.setattr(sim.ExpansionAhead, "max_blocks", 4)  # and more blocks than it holds
@@ -449,9 +452,8 @@ def test_blocks_expanded_while_the_walk_goes_on_are_the_final_ones(monkeypatch):
 
 
 def _walker_args(exp):
-    from pdwctl.walker.simulate import Engine
 
-    eng = Engine(exp.to_walker(), exp.to_settings())
+    eng = exp.engine()
     return eng, exp.actions.array(), exp.initial.section(), exp.terrain.to_terrain()
 
 
