@@ -25,7 +25,8 @@ from bench_simulate_cli import (  # this folder is the script's: on sys.path
     hand_written_walk_us,
 )
 
-from pdwctl import results, run
+from pdwctl import results
+from pdwctl.app import core as run
 from pdwctl.config import load_experiment
 from pdwctl.walker.engine import Engine, simulate
 from pdwctl.walker.record import Expansion, ExpansionAhead, expand_threads
@@ -35,7 +36,7 @@ ROOT = Path(__file__).resolve().parent.parent
 
 def parts(exp, engine: Engine, steps: int, folder: Path) -> np.ndarray:
     """Seconds of (walk, outcome, expansion alone, expansion and write) for one walk, as
-    ``pdwctl simulate`` runs them (``run.run_simulation(..., overlap=True)``): the walk's
+    ``pdwctl simulate`` runs them (``app.core.run_simulation(..., overlap=True)``): the walk's
     first blocks expanded by a helper thread while it goes on. The expansion alone is of the
     whole record, without that help (information; not in the sum)."""
     ahead = ExpansionAhead() if expand_threads() > 1 else None

@@ -20,7 +20,8 @@ from pathlib import Path
 from pdwctl import results
 from pdwctl.config import apply_overrides, load_experiment
 from pdwctl.evaluate import held_out_seed
-from pdwctl.learning.train_fal import greedy_walk, target_from, train_fal
+from pdwctl.learning.train_fal import greedy_walk, train_fal
+from pdwctl.policy.target import target_from
 from pdwctl.search import StepSearch
 from pdwctl.walker.terrain import Terrain
 

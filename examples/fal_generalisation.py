@@ -23,8 +23,9 @@ import numpy as np
 
 from pdwctl import results
 from pdwctl.config import apply_overrides, load_experiment
-from pdwctl.learning.train_fal import FALWalker, greedy_controller, target_from, train_fal
-from pdwctl.walker.simulate import simulate
+from pdwctl.learning.train_fal import FALWalker, greedy_controller, train_fal
+from pdwctl.policy.target import target_from
+from pdwctl.walker.engine import simulate
 from pdwctl.walker.terrain import Terrain
 
 RANGES = [

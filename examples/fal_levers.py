@@ -21,7 +21,8 @@ import numpy as np
 
 from pdwctl import results
 from pdwctl.config import apply_overrides, load_experiment
-from pdwctl.learning.train_fal import greedy_walk, target_from, train_fal
+from pdwctl.learning.train_fal import greedy_walk, train_fal
+from pdwctl.policy.target import target_from
 
 VALIDATION_SEED_BASE = 2_000_000_000
 

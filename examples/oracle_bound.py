@@ -26,10 +26,10 @@ import numpy as np
 from pdwctl import results
 from pdwctl.config import load_experiment
 from pdwctl.evaluate import EVAL_SEED_BASE
-from pdwctl.learning.train_fal import apply_offsets, target_from
+from pdwctl.policy.target import apply_offsets, target_from
 from pdwctl.search import StepSearch
 from pdwctl.walker import hybrid as hy
-from pdwctl.walker.simulate import Stepper
+from pdwctl.walker.engine import Stepper
 from pdwctl.walker.terrain import Terrain
 
 ROOT = Path(__file__).resolve().parent.parent

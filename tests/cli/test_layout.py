@@ -192,3 +192,35 @@ def test_compiled_code_lives_where_the_cache_key_looks():
             if any(n in ("compiled", "compiled_nogil", "njit", "jit") for n in names):
                 users.add(path.relative_to(PACKAGE).parts[0])
     assert users and users <= set(COMPILED_FOLDERS), users
+
+
+def test_every_name_the_examples_and_benchmarks_import_exists():
+    """examples/ and benchmarks/ run on demand, outside the suite: a module moved in the
+    package must not break them unseen. Every ``from pdwctl... import name`` in them names a
+    module and an attribute that exist."""
+    import importlib
+
+    root = PACKAGE.parent
+    missing = []
+    for path in sorted([*(root / "examples").glob("*.py"), *(root / "benchmarks").glob("*.py")]):
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.ImportFrom) and (node.module or "").startswith("pdwctl"):
+                try:
+                    module = importlib.import_module(node.module)
+                except ImportError as exc:
+                    missing.append(f"{path.name}:{node.lineno}: {exc}")
+                    continue
+                for alias in node.names:
+                    if not hasattr(module, alias.name):
+                        try:
+                            importlib.import_module(f"{node.module}.{alias.name}")
+                        except ImportError:
+                            missing.append(f"{path.name}:{node.lineno}: {node.module}.{alias.name}")
+            elif isinstance(node, ast.Import):
+                for alias in node.names:
+                    if alias.name.startswith("pdwctl"):
+                        try:
+                            importlib.import_module(alias.name)
+                        except ImportError as exc:
+                            missing.append(f"{path.name}:{node.lineno}: {exc}")
+    assert missing == []
