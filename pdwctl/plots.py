@@ -42,9 +42,9 @@ def _read(path: Path) -> dict[str, Any]:
     return results.read_trajectory(path)
 
 
-def caption(path: Path) -> str:
-    """Which run a figure shows: the experiment, the seed, and the walk's outcome ("walked 15
-    steps", "slip at step 2")."""
+def caption(path: Path, walk: bool = True) -> str:
+    """Which run a figure shows: the experiment, the seed, and (``walk``) the recorded walk's
+    outcome ("walked 15 steps", "slip at step 2")."""
     import yaml
 
     attrs = results.root_attrs(path)
@@ -53,7 +53,7 @@ def caption(path: Path) -> str:
     except (yaml.YAMLError, AttributeError):
         name = path.stem
     text = f"{name}, seed {int(attrs.get('seed', 0))}"
-    if "trajectory" in results.groups(path):
+    if walk and "trajectory" in results.groups(path):
         t = results.read_trajectory(path, data=False)["attrs"]
         steps, failure = int(t.get("steps", 0)), str(t.get("failure", ""))
         text += (
@@ -184,15 +184,22 @@ def _evaluation_plot(path: Path, outdir: Path, plt: Any) -> Path:
         mine = [r for r in ranges if floors[r].kind == kind and not floors[r].flat]
         mine.sort(key=lambda r: floors[r].width)
         shown = (["flat"] if "flat" in ranges else []) + mine
-        for c in ctrls:
+        for k, c in enumerate(ctrls):  # own marker, size and dash: coinciding lines both show
             ax.plot(
-                [floors[r].label for r in shown],
+                [floors[r].span for r in shown],
                 [100 * rates[r, c] for r in shown],
-                marker="o",
+                marker="osD^v"[k % 5],
+                ms=9 - 2 * (k % 3),
+                ls=("-", "--", ":")[k % 3],
+                lw=2.2 - 0.6 * (k % 3),
                 label=c,
             )
         ax.set(xlabel=f"floor range ({kind})", ylim=(-3, 103), title=f"{kind} floors")
         ax.grid(alpha=0.3)
+        if len(shown) > 4:  # more spans than fit side by side at this width
+            ax.tick_params(axis="x", labelrotation=35)
+            for t in ax.get_xticklabels():
+                t.set_horizontalalignment("right")
     axes[0][0].set_ylabel("success rate (%)")
     _legend_outside(axes[0][-1], frameon=True)
     fig.suptitle(
@@ -267,12 +274,13 @@ def _trajectory_plots(path: Path, outdir: Path, plt: Any) -> list[Path]:
         fig, ax = plt.subplots(figsize=(8, 3.5), dpi=120)
         for leg in (0, 1):
             ax.plot(d["t"], series[:, leg], color=colours[leg], lw=1.2, label=f"leg {leg}")
-        ax.set(xlabel="time (s)", ylabel=ylabel, title=f"{title} — {run}")
+        ax.set(xlabel="time (s)", ylabel=ylabel)
+        ax.set_title(f"{title}\n{run}", fontsize=10)
         ax.grid(alpha=0.3)
         _legend_outside(ax)
         fig.tight_layout()
         written.append(_save(fig, outdir / name, plt))
-    fig = _hip_phase_plane(j, f"Hip phase portrait — {run}", plt)
+    fig = _hip_phase_plane(j, f"Hip phase portrait\n{run}", plt)
     written.append(_save(fig, outdir / "hip_phase_portrait.png", plt))
     curve = _learning_curve(path, outdir, plt)
     if curve is not None:
@@ -284,11 +292,15 @@ def _hip_phase_plane(j: dict[str, np.ndarray], title: str, plt: Any, start: bool
     """Both legs' hip joints in their phase plane; ``start``: the first sample marked (s*
     when the walk starts on a gait's fixed point)."""
     fig, ax = plt.subplots(figsize=(5.5, 5), dpi=120)
-    for leg, colour in ((0, "tab:blue"), (1, "tab:orange")):
-        ax.plot(j["hip"][:, leg], j["hip_rate"][:, leg], color=colour, lw=0.9, label=f"leg {leg}")
+    for leg, colour, lw, ls in ((0, "tab:blue", 2.4, "-"), (1, "tab:orange", 1.0, "--")):
+        # leg 0 wide and solid under leg 1 dashed: a symmetric gait's two legs share one curve
+        ax.plot(
+            j["hip"][:, leg], j["hip_rate"][:, leg], color=colour, lw=lw, ls=ls, label=f"leg {leg}"
+        )
     if start:
         ax.plot(j["hip"][0], j["hip_rate"][0], "k*", ms=10, ls="none", label="s* (heel strike)")
-    ax.set(xlabel="hip joint angle φ (rad)", ylabel="hip joint velocity φ̇ (rad/s)", title=title)
+    ax.set(xlabel="hip joint angle φ (rad)", ylabel="hip joint velocity φ̇ (rad/s)")
+    ax.set_title(title, fontsize=10)  # what, then the run on its own line
     ax.grid(alpha=0.3)
     _legend_outside(ax)
     fig.tight_layout()
@@ -306,7 +318,7 @@ def _limit_cycle(path: Path, outdir: Path, plt: Any) -> Path:
     sim = run_simulation(apply_overrides(exp, gait_overrides(gait)), 2)
     ex = sim.expanded
     j = physical_joints(ex.q, ex.qd, ex.stance_leg.astype(int))
-    fig = _hip_phase_plane(j, f"Limit cycle, two steps from s* — {caption(path)}", plt, True)
+    fig = _hip_phase_plane(j, f"Limit cycle, two steps from s*\n{caption(path)}", plt, True)
     return _save(fig, outdir / "limit_cycle.png", plt)
 
 
@@ -323,15 +335,29 @@ def _sweep_plots(path: Path, outdir: Path, plt: Any) -> list[Path]:
     fig, panels = plt.subplots(
         len(numeric), 1, figsize=(7, 2.6 * len(numeric)), dpi=120, sharex=True, squeeze=False
     )
+    from matplotlib.ticker import MaxNLocator
+
+    order = np.argsort(x, kind="stable")
     for ax, (name, y) in zip(panels[:, 0], numeric.items(), strict=True):
-        order = np.argsort(x, kind="stable")
-        ax.plot(x[order], y[order].astype(float), marker="o", lw=1.0)
+        if y.dtype.kind == "b":  # a yes/no figure: points, not a line through 0.5
+            ax.plot(x[order], y[order].astype(float), marker="o", ls="none")
+            ax.set_yticks([0, 1], ["no", "yes"])
+            ax.set_ylim(-0.3, 1.3)
+        else:
+            ax.plot(x[order], y[order].astype(float), marker="o", lw=1.0)
+            if y.dtype.kind in "iu":
+                ax.yaxis.set_major_locator(MaxNLocator(integer=True))
         ax.set(ylabel=name)
         ax.grid(alpha=0.3)
+    if x.dtype.kind in "iu" or np.all(x == np.round(x)):  # seeds, step counts: whole ticks
+        panels[-1, 0].xaxis.set_major_locator(MaxNLocator(integer=True))
     panels[-1, 0].set_xlabel(x_name)
     panels[0, 0].set_title(f"Sweep: headline figures against {x_name} ({x.size} runs)")
     fig.tight_layout()
     return [_save(fig, outdir / "sweep.png", plt)]
+
+
+PAPER_FAL_TRIALS = 100  # the paper: FAL learns to walk the uneven floor within 100 trials
 
 
 def moving_average(x: np.ndarray, n: int = 20) -> np.ndarray:
@@ -365,9 +391,24 @@ def _learning_curve(path: Path, outdir: Path, plt: Any) -> Path | None:
                 lw=1.0,
                 label=f"seed {sd} (20-trial average)",
             )
+    fal = "learned_at" in attrs  # train-fal's curve; learn-gait's has trials_to_gait
+    word = "walking learned" if fal else "gait found"
     if found > 0:
-        ax.axvline(found, color="tab:green", ls="--", lw=1, label=f"learned (trial {found})")
-    ax.set(xlabel="trial", ylabel="return", title=f"Learning curve — {caption(path)}")
+        ax.axvline(found, color="tab:green", ls="--", lw=1, label=f"{word} (trial {found})")
+    if fal and ret.size >= PAPER_FAL_TRIALS:
+        ax.axvline(
+            PAPER_FAL_TRIALS,
+            color="k",
+            ls=":",
+            lw=0.8,
+            label="the paper: learned within 100 trials",
+        )
+    if found > 0:
+        outcome = f"{word} at trial {found}"
+    else:
+        outcome = f"{'not learned' if fal else 'no gait'} in {ret.size} trials"
+    ax.set(xlabel="trial", ylabel="return")
+    ax.set_title(f"Learning curve\n{caption(path, walk=False)}: {outcome}", fontsize=10)
     if ret.size and np.max(np.abs(ret)) > 20:  # a +100 gait trial: the averages stay readable
         shown = (
             moving_average(ret)
@@ -449,7 +490,10 @@ def animate_result(path: Path, output: Path, fps: int = 25, on_frame: Any = None
     _draw_terrain(ax, contacts, slope, x0, x1)
     leg_len = exp.robot.thigh.length + exp.robot.shin.length
     ax.set_aspect("equal")
-    ax.set_ylim(-0.15 - np.tan(slope) * (x1 - x0), leg_len + exp.robot.trunk.length + 0.1)
+    low, high = min(0.0, contacts[:, 1].min()), max(0.0, contacts[:, 1].max())  # the floor's span
+    ax.set_ylim(
+        low - 0.15 - np.tan(slope) * (x1 - x0), high + leg_len + exp.robot.trunk.length + 0.1
+    )
     lines = {
         k: ax.plot([], [], lw=lw, color=c)[0]
         for k, lw, c in (("stance", 3, "tab:blue"), ("swing", 3, "tab:orange"), ("trunk", 4, "0.3"))
@@ -457,6 +501,8 @@ def animate_result(path: Path, output: Path, fps: int = 25, on_frame: Any = None
     arcs = [ax.plot([], [], lw=2, color=c)[0] for c in ("tab:blue", "tab:orange")]
     label = ax.text(0.02, 0.92, "", transform=ax.transAxes)
     ax.set(xlabel="x (m)", ylabel="height (m)", title=caption(path))
+    ax.set_xlim(x0, x0 + 2.0)  # the view's width, as every frame has it, for the layout
+    fig.tight_layout()  # the labels inside the frame (they were cut at the bottom)
     failure = str(d["attrs"].get("failure", ""))
     ended = ax.text(
         0.98, 0.92, "", transform=ax.transAxes, ha="right", color="tab:red", fontweight="bold"

@@ -58,12 +58,16 @@ class FloorRange:
         return "flat" if self.flat else f"{self.kind}_{self.low:g}_{self.high:g}"
 
     @property
-    def label(self) -> str:
+    def span(self) -> str:
+        """The heights as a reader says them: "±1 cm", "−4/+2 cm", "flat"."""
         if self.flat:
             return "flat"
         lo, hi = 100 * self.low, 100 * self.high
-        span = f"±{hi:g} cm" if lo == -hi else f"{lo:+g}/{hi:+g} cm".replace("-", "−")
-        return f"{span} ({self.kind})"
+        return f"±{hi:g} cm" if lo == -hi else f"{lo:+g}/{hi:+g} cm".replace("-", "−")
+
+    @property
+    def label(self) -> str:
+        return "flat" if self.flat else f"{self.span} ({self.kind})"
 
     @property
     def width(self) -> float:
