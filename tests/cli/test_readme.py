@@ -128,3 +128,45 @@ def test_no_link_in_the_docs_leaves_the_repository():
             assert not re.match(r"[a-z]+://", target), f"{page.name}: {target} leaves the repo"
             path = (page.parent / target.split("#", 1)[0]).resolve()
             assert path.exists(), f"{page.name}: {target} does not exist"
+
+
+def _command_table() -> dict[str, set[str]]:
+    """The README's command table: each command it lists and the options its rows name."""
+    rows: dict[str, set[str]] = {}
+    for line in README.read_text(encoding="utf-8").splitlines():
+        m = re.match(r"\| `pdwctl ([a-z-]+)([^`]*)` \|", line)
+        if m:
+            rows.setdefault(m.group(1), set()).update(
+                re.findall(r"(?<![\w-])(--?[a-z][\w-]*)", m.group(2))
+            )
+    return rows
+
+
+def test_the_readme_command_table_is_the_cli():
+    """Every command has a row, every option a row names exists, and every option the
+    command takes is named in its rows (`-o` for `--output`/`--outdir`): the table is
+    checked against the CLI itself, so it cannot drift from the tool."""
+    from typer.main import get_command
+
+    from pdwctl.cli import app
+
+    table = _command_table()
+    commands = get_command(app).commands  # type: ignore[attr-defined]
+    problems = [
+        f"{name}: no row in the README's command table" for name in commands if name not in table
+    ]
+    for name, named in sorted(table.items()):
+        if name not in commands:
+            problems.append(f"{name}: in the table, not a command")
+            continue
+        params = [p for p in commands[name].params if p.param_type_name == "option"]
+        known = {o for p in params for o in (*p.opts, *p.secondary_opts)}
+        problems += [
+            f"{name}: the table names {o}, which it does not take" for o in sorted(named - known)
+        ]
+        for p in params:
+            if "--help" in p.opts:
+                continue
+            if not set(p.opts) & named:
+                problems.append(f"{name}: takes {'/'.join(p.opts)}, which its row does not name")
+    assert problems == []
