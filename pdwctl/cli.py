@@ -212,20 +212,14 @@ def simulate(
 ) -> None:
     """Walk the robot and write /trajectory and /events (docs/results.md)."""
     from .app.commands import Simulate
-    from .app.report import summary_line
 
     exp = inputs.simulated_experiment(experiment, gait, steps, set_)
-    n = exp.simulation.steps
-    out = flows.output(exp, "simulation", output, exp.terrain.seed)
-    message = "stopping after this step; Ctrl-C again to stop at once"
+    stem = inputs.run_stem(experiment, set_, gait=gait.stem if gait else None)
+    out = flows.output(exp, "simulation", output, exp.terrain.seed, stem=stem)
+    n, message = exp.simulation.steps, "stopping after this step; Ctrl-C again to stop at once"
     with graceful_interrupt(message) as stop, terminal.step_progress(n, "walking") as on_step:
         done = Simulate(exp).run(on_step, lambda: stop.requested, overlap=True)
-    done.write(out)
-    typer.echo(f"{summary_line(done.value.outcome)} -> {out}")
-    if done.interrupted:
-        raise RunInterruptedError(
-            f"interrupted after {done.value.walk.steps} of {n} steps; the file holds them"
-        )
+    _finish(flows.simulated(done, out, n))
 
 
 @app.command("find-gait")
@@ -239,7 +233,7 @@ def find_gait(
 
     terminal.as_json[0] = as_json
     exp = inputs.overridden(experiment, {}, set_)
-    out = flows.output(exp, "gait", output)
+    out = flows.output(exp, "gait", output, stem=inputs.run_stem(experiment, set_))
     done = FindGait(exp).run()
     done.write(out)
     _finish(flows.Finished([*gait_lines(done.value), f"-> {out}"], json=out))
@@ -264,7 +258,8 @@ def learn_gait(
     exp = inputs.overridden(experiment, {"learn_gait.seed": seed}, set_)
     previous, exp = inputs.resumed(resume, exp, seeds, inputs.asked_seed(exp, seed, set_))
     inputs.check_seeds(exp.learn_gait.seed, seeds)
-    out = flows.output(exp, "learn-gait", output or resume, exp.learn_gait.seed)  # resume: in place
+    stem = inputs.run_stem(experiment, set_, seed=seed)
+    out = flows.output(exp, "learn-gait", output or resume, exp.learn_gait.seed, stem=stem)
     with terminal.seed_runs(seeds, None) as hooks:  # no trial total: it stops at its first gait
         got = flows.learn_gait_runs(exp, seeds, workers, previous, *hooks)
     _finish(flows.learned_gait(exp, got, workers, experiment, out))
@@ -288,7 +283,8 @@ def train_fal(
     exp = inputs.overridden(experiment, {"fal.seed": seed}, set_)
     inputs.check_seeds(exp.fal.seed, seeds, floors=True)
     target = TrainFal(exp, Inputs(gait=gait)).target  # a bad file fails before the run
-    out = flows.output(exp, "fal", output, exp.fal.seed, training_floors(exp))
+    stem = inputs.run_stem(experiment, set_, seed=seed)
+    out = flows.output(exp, "fal", output, exp.fal.seed, training_floors(exp), stem)
     with terminal.seed_runs(seeds, exp.fal.trials) as hooks:
         got = flows.fal_runs(exp, target, seeds, workers, *hooks)
     _finish(flows.trained_fal(exp, target, got, out, experiment, gait))
@@ -313,7 +309,8 @@ def evaluate(
         experiment, {"evaluate.terrains": terrains, "evaluate.seed": seed}, set_
     )
     command = Evaluate(exp, Inputs(policy=policy))  # a bad file fails before the announcement
-    out = flows.output(exp, "evaluation", output, exp.evaluate.seed)
+    stem = inputs.run_stem(experiment, set_, terrains=terrains, seed=seed)
+    out = flows.output(exp, "evaluation", output, exp.evaluate.seed, stem=stem)
     message = "stopping after this floor range's controller; Ctrl-C again to stop at once"
     with graceful_interrupt(message) as stop, terminal.counted(1, "evaluating") as hooks:
         done = command.run(*hooks, lambda: stop.requested)
@@ -419,8 +416,7 @@ def _flash_bytes(
         for line in deploy.dry_run_lines(image, port, baud, no_commit, trace):
             typer.echo(line)
         return
-    say = (lambda line: typer.echo(line, err=True)) if trace else None
-    host = deploy.connect(port, baud, timeout, retries, say)
+    host = deploy.connect(port, baud, timeout, retries, terminal.trace_lines() if trace else None)
     with terminal.bar(len(image), "flashing") as (bar, task):
         res = host.flash(
             image,
@@ -541,8 +537,17 @@ def sweep(
 @app.command()
 @reported
 def reproduce(
-    quick: Annotated[bool, typer.Option("--quick", help="A reduced run of a few minutes.")] = False,
-    outdir: Annotated[Path | None, typer.Option("-o", "--outdir", help="Where to put it.")] = None,
+    quick: Annotated[
+        bool, typer.Option("--quick", help="A reduced run (minutes, not an hour).")
+    ] = False,
+    outdir: Annotated[
+        Path | None,
+        typer.Option(
+            "-o",
+            "--outdir",
+            help="Where to put it [default: results/reproduce, -quick with --quick].",
+        ),
+    ] = None,
     workers: PoolOpt = 2,
     scheduler: SchedulerOpt = None,
 ) -> None:

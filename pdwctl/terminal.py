@@ -48,6 +48,21 @@ def say(text: str) -> None:
     typer.echo(text, err=as_json[0])
 
 
+def trace_lines() -> Callable[[str], None]:
+    """--trace's hex dumps, a line each on stderr. A reader that goes away (``flash --trace
+    2>&1 | head``) ends the trace, not the upload: the device still gets the whole image."""
+    live = [True]
+
+    def say(line: str) -> None:
+        if live[0]:
+            try:
+                typer.echo(line, err=True)
+            except BrokenPipeError:
+                live[0] = False
+
+    return say
+
+
 def json_text(value: Any) -> str:
     """JSON for scripts: non-finite numbers become null (strict JSON has no NaN)."""
     import json

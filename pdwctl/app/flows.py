@@ -37,14 +37,20 @@ class Finished:
 
 
 def output(
-    exp: Experiment, kind: str, given: Path | None, seed: int | None = None, what: str = ""
+    exp: Experiment,
+    kind: str,
+    given: Path | None,
+    seed: int | None = None,
+    what: str = "",
+    stem: str | None = None,
 ) -> Path:
-    """The result file to write (``results/<experiment>-<kind>.h5`` unless given), checked
+    """The result file to write (``results/<stem>-<kind>.h5`` unless given, ``stem``
+    inputs.run_stem's, else the experiment's name), checked
     before any work starts, so a long run never ends unable to write; and the line that says
     what is starting: the experiment, its seed, ``what`` it runs on, where the result goes."""
     from .. import files
 
-    out = given if given is not None else Path("results") / f"{exp.name}-{kind}.h5"
+    out = given if given is not None else Path("results") / f"{stem or exp.name}-{kind}.h5"
     files.check_writable(out)
     if out.is_file():  # said before the work, so a run that would clobber can be stopped
         log.info(f"{out} exists: it is replaced when this run ends")
@@ -81,6 +87,18 @@ def write_schema(out: Path) -> None:
 
     files.check_writable(out)
     files.atomic_write(out, config.json_schema().encode("utf-8"))
+
+
+def simulated(done: Any, out: Path, steps: int) -> Finished:
+    """simulate after its walk: the file written, the summary line, and what a stop kept."""
+    from .report import summary_line
+
+    done.write(out)
+    finished = Finished([f"{summary_line(done.value.outcome)} -> {out}"])
+    if done.interrupted:
+        walked = done.value.walk.steps
+        finished.stopped = f"interrupted after {walked} of {steps} steps; the file holds them"
+    return finished
 
 
 # --- learn-gait and train-fal: one seed with a trial bar, or several on a pool
@@ -243,11 +261,11 @@ def analysis_inputs(result: Path, sets: list[str] | None) -> tuple[Experiment, t
     --set) and its default result file, ``results/<RESULT's stem>-robustness.h5``."""
     from .. import results
     from .core import analysis_experiment
-    from .inputs import overridden
+    from .inputs import overridden, run_stem
 
     policy = results.read_policy(result)  # a bad file fails before the run is announced
     exp = overridden(analysis_experiment(result), {}, sets)
-    return exp, policy, Path("results") / f"{result.stem}-robustness.h5"
+    return exp, policy, Path("results") / f"{run_stem(result, sets)}-robustness.h5"
 
 
 def analyze(
@@ -354,13 +372,20 @@ def swept(counts: dict[str, int], outcomes: list, out: Path, resume_with: str) -
     return done
 
 
+def reproduction_folder(quick: bool) -> Path:
+    """Where reproduce writes unless told: ``results/reproduce[-quick]``, never the
+    repository's committed results/reproduction/ (that is written only when asked, with
+    ``-o results/reproduction``)."""
+    return Path("results") / ("reproduce-quick" if quick else "reproduce")
+
+
 def reproduce(quick: bool, outdir: Path | None, where: tuple) -> Path:
-    """The paper's pipeline into ``outdir`` (``results/reproduction[-quick]`` unless given);
-    the report it wrote."""
+    """The paper's pipeline into ``outdir`` (``reproduction_folder`` unless given); the
+    report it wrote."""
     from .. import files
     from ..reproduce import reproduce as run_all
 
-    out = outdir or Path("results") / ("reproduction-quick" if quick else "reproduction")
+    out = outdir or reproduction_folder(quick)
     files.check_folder(out)
     resume_with = f"pdwctl reproduce{' --quick' if quick else ''} -o {out}"
     compile_notice()

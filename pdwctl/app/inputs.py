@@ -5,11 +5,33 @@ these; a problem is a ConfigError naming the option."""
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:  # imported where used: the CLI's start need not build the models
     from .. import config
+
+
+NAME_CHARS = re.compile(r"[^A-Za-z0-9._=+,-]+")  # what a default file name keeps as it is
+LONGEST_STEM = 96
+
+
+def run_stem(experiment: Path | str, sets: list[str] | None = None, **given: Any) -> str:
+    """The stem of a run's default result name: the experiment file's own stem (a bundled
+    experiment's name), then each ``--set`` and each option ``given`` (None: not given) as
+    FIELD=VALUE, so that runs that differ never share a default name (``paper-flat``,
+    ``paper-flat-terrain.kind=steps-seed=3``). A stem past LONGEST_STEM characters keeps
+    its start and a hash of the whole."""
+    import hashlib
+
+    parts = [Path(str(experiment)).stem, *(s.strip() for s in sets or [])]
+    parts += [f"{k}={v}" for k, v in given.items() if v is not None]
+    whole = "-".join(parts)
+    stem = NAME_CHARS.sub("_", whole)
+    if len(stem) > LONGEST_STEM:
+        stem = f"{stem[: LONGEST_STEM - 9]}-{hashlib.sha1(whole.encode()).hexdigest()[:8]}"
+    return stem
 
 
 def simulated_experiment(

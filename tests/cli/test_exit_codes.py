@@ -784,3 +784,37 @@ def test_a_gait_of_another_robot_is_refused_naming_what_differs(found_gait, tmp_
     (line,) = result.stderr.strip().splitlines()
     assert "made for another robot (paper-flat)" in line and "robot.trunk" in line
     assert not (tmp_path / "x.h5").exists()
+
+
+def test_default_names_keep_runs_that_differ_apart(tmp_path, monkeypatch):
+    """`--set terrain.kind=steps`, another `--seed` or an edited copy of an experiment wrote
+    over the baseline's default result (issue 33): the default name now carries the file's
+    stem, every --set and the seed asked for; a plain run keeps its name."""
+    monkeypatch.chdir(tmp_path)
+    copy = tmp_path / "my-flat.yaml"
+    copy.write_text((EXPERIMENTS / "paper-flat.yaml").read_text())  # name: paper-flat inside
+    for args in (
+        ["simulate", "paper-flat", "--steps", "1"],
+        ["simulate", "paper-flat", "--steps", "1", "--set", "terrain.kind=steps"],
+        ["simulate", str(copy), "--steps", "1"],
+        ["find-gait", "paper-flat", "--set", "simulation.rtol=1e-9"],
+    ):
+        result = run(*args)
+        assert result.exit_code in (0, 3), result.output
+    made = sorted(p.name for p in (tmp_path / "results").iterdir())
+    assert made == [
+        "my-flat-simulation.h5",
+        "paper-flat-simulation.h5",
+        "paper-flat-simulation.rtol=1e-9-gait.h5",
+        "paper-flat-terrain.kind=steps-simulation.h5",
+    ]
+
+
+def test_a_default_name_stays_a_name():
+    from pdwctl.app.inputs import LONGEST_STEM, run_stem
+
+    assert run_stem("experiments/paper-flat.yaml") == "paper-flat"
+    assert run_stem("paper-flat", ["a.b=[1, 2]"], seed=3) == "paper-flat-a.b=_1,_2_-seed=3"
+    long = run_stem("paper-flat", [f"x.y{i}=1" for i in range(40)])
+    assert len(long) == LONGEST_STEM and "/" not in long
+    assert long != run_stem("paper-flat", [f"x.y{i}=1" for i in range(41)])  # the hash

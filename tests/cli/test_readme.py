@@ -170,3 +170,35 @@ def test_the_readme_command_table_is_the_cli():
             if not set(p.opts) & named:
                 problems.append(f"{name}: takes {'/'.join(p.opts)}, which its row does not name")
     assert problems == []
+
+
+DURATION = re.compile(
+    r"\b(?:ran|runs|took|takes|in about|in|about)\s+(?:about\s+)?\d[\d.,–]*\s*(?:s|min|minutes)\b"
+)
+DATED = re.compile(r"20\d\d-\d\d-\d\d")
+
+
+def _paragraphs() -> list[str]:
+    """The README's prose, a paragraph (or list item, or table row) a string; code blocks
+    left out (the console blocks run in the suite)."""
+    out, current, fenced = [], [], False
+    for line in README.read_text(encoding="utf-8").splitlines():
+        if line.startswith("```"):
+            fenced = not fenced
+            continue
+        if fenced:
+            continue
+        if not line.strip() or line.startswith(("- ", "| ", "#")):
+            if current:
+                out.append(" ".join(current))
+            current = [line] if line.strip() else []
+        else:
+            current.append(line)
+    return [*out, " ".join(current)] if current else out
+
+
+def test_every_timing_in_the_readme_is_dated():
+    """A wall time in prose goes stale as the code and the machine change: each says when it
+    was measured (the console blocks, which the suite runs, need not)."""
+    undated = [p[:100] for p in _paragraphs() if DURATION.search(p) and not DATED.search(p)]
+    assert undated == []

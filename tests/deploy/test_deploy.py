@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import shlex
 import shutil
 import struct
 import subprocess
@@ -779,3 +780,27 @@ def test_monitor_on_a_device_whose_read_returns_no_bytes_ends_with_a_protocol_er
     with pytest.raises(ProtocolError, match="READ reply has 0 bytes") as exc:
         Host(port, timeout=0.2, retries=0).active_image()
     assert exc.value.exit_code == 17
+
+
+def test_a_trace_whose_reader_goes_away_still_flashes_the_whole_image(tmp_path, images, emulator):
+    """`flash --trace 2>&1 | head` aborted the upload half way (issue 33): the trace ends
+    with its reader, the upload goes on, and the device holds the whole image."""
+    proc, link = emulator(tmp_path)
+    image = tmp_path / "a.pdwc"
+    image.write_bytes(images[0][1])
+    try:
+        shell = (
+            f"set -o pipefail; {shlex.quote(sys.executable)} -m pdwctl flash {image} "
+            f"--port {link} --trace 2>&1 | head -n 2"
+        )
+        piped = subprocess.run(["bash", "-c", shell], capture_output=True, text=True, cwd=ROOT)
+        assert len(piped.stdout.splitlines()) == 2  # head read its two lines, then left
+        assert "Traceback" not in piped.stdout + piped.stderr
+        port = open_port(str(link), 115200, 1.0)
+        try:
+            active = Host(port).active_image()
+        finally:
+            port.close()
+    finally:
+        proc.kill()
+    assert active == stamp(images[0][1], 1)  # committed, every byte

@@ -98,3 +98,31 @@ def test_report_check_spots_an_empty_row():
     text = "| claim | the paper | pdwctl |\n| --- | --- | --- |\n" + "| a | b | c |\n" * 3
     assert not report_is_filled(text + "| d | e |  |\n")
     assert report_is_filled(text + "| d | e | f |\n")
+
+
+def test_reproduce_writes_into_no_tracked_file_unless_asked():
+    """A plain `pdwctl reproduce` in a checkout must not rewrite the committed report: its
+    default folders hold no file git tracks (results/reproduction/ is written only with
+    `-o results/reproduction`)."""
+    import pytest
+
+    from pdwctl.app.flows import reproduction_folder
+
+    if not (ROOT / ".git").exists():
+        pytest.skip("not a git checkout")
+    for quick in (False, True):
+        folder = reproduction_folder(quick)
+        tracked = subprocess.run(
+            ["git", "-C", str(ROOT), "ls-files", "--", str(folder)],
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout
+        assert tracked == "", f"{folder} holds tracked files"
+    committed = subprocess.run(
+        ["git", "-C", str(ROOT), "ls-files", "--", "results/reproduction/REPORT.md"],
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
+    assert committed.strip() == "results/reproduction/REPORT.md"  # the check can fail
