@@ -72,9 +72,16 @@ def source_commit() -> str | None:
 
 @contextlib.contextmanager
 def result_file(
-    path: str | Path, kind: str, seed: int, config_yaml: str, command: str | None = None
+    path: str | Path,
+    kind: str,
+    seed: int,
+    config_yaml: str,
+    command: str | None = None,
+    seeds: Any = None,
 ) -> Iterator[h5py.File]:
     """Open a new result file with docs/results.md's root attributes; in place on success.
+    ``seeds``: the seeds of a file of several runs (a multi-seed file, a sweep's summary over
+    a seed axis), its root ``seeds``; ``seed`` is then the first.
 
     The file is built in memory (HDF5's core driver, no backing store) and its image written
     by ``files.replacing``: HDF5 never meets the disk itself. When the library's own writes
@@ -88,6 +95,8 @@ def result_file(
         f.attrs["command"] = command if command is not None else " ".join(sys.argv)
         f.attrs["created"] = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
         f.attrs["seed"] = int(seed)
+        if seeds is not None and len(seeds):
+            f.attrs["seeds"] = np.asarray([int(s) for s in seeds], dtype=np.int64)
         f.attrs["config_yaml"] = config_yaml
         commit = source_commit()
         if commit:
@@ -626,7 +635,7 @@ def _is_text(v: Any) -> bool:
     )
 
 
-PROVENANCE = ("kind", "pdwctl_version", "source_commit", "seed", "created", "command")
+PROVENANCE = ("kind", "pdwctl_version", "source_commit", "seed", "seeds", "created", "command")
 
 
 def describe(path: str | Path) -> dict[str, Any]:
@@ -1384,7 +1393,8 @@ def _column(values: list[Any]) -> np.ndarray:
 def write_sweep_summary(path: Path, sweep_yaml: str, columns: dict[str, list[Any]]) -> None:
     """``summary.h5`` of a sweep (kind ``sweep``): one dataset per column under ``/sweep``,
     one row per run; axis values keep their type (an integer axis stays integer)."""
-    with result_file(path, "sweep", 0, sweep_yaml) as f:
+    seeds = sorted({int(s) for s in columns.get("axes/seed", [])})  # a seed axis: its seeds
+    with result_file(path, "sweep", seeds[0] if seeds else 0, sweep_yaml, seeds=seeds) as f:
         g = f.create_group("sweep")
         for name, values in columns.items():
             g.create_dataset(name, data=_column(values))

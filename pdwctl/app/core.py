@@ -250,10 +250,13 @@ RunAttrs = tuple[str, bool, dict[str, Any]] | None
 
 
 @contextmanager
-def _result(out: Any, kind: str, seed: int, exp: Experiment, run_attrs: RunAttrs) -> Iterator[Any]:
+def _result(
+    out: Any, kind: str, seed: int, exp: Experiment, run_attrs: RunAttrs, runs: list | None = None
+) -> Iterator[Any]:
     from .. import results
 
-    with results.result_file(out, kind, seed, exp.to_yaml()) as f:
+    seeds = [r.seed for r in runs] if runs is not None else None  # a file of several seeds
+    with results.result_file(out, kind, seed, exp.to_yaml(), seeds=seeds) as f:
         if run_attrs is not None:
             results.write_run_attrs(f, *run_attrs)
         yield f
@@ -312,7 +315,7 @@ def write_trained(
     with the greedy walk as /trajectory and, with several seeds, the per-seed table."""
     from .. import results
 
-    with _result(out, "gait" if target is None else "fal", run.seed, exp, run_attrs) as f:
+    with _result(out, "gait" if target is None else "fal", run.seed, exp, run_attrs, runs) as f:
         if target is None:
             if run.gait is not None:
                 extra = {

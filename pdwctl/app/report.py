@@ -193,7 +193,7 @@ def description_lines(d: dict[str, Any]) -> list[str]:
     lines = [
         f"{d['file']}: {prov.get('kind', '?')} result",
         f"  pdwctl {prov.get('pdwctl_version', '?')}, commit {prov.get('source_commit', '-')}, "
-        f"seed {prov.get('seed', '?')}, created {prov.get('created', '?')}",
+        f"{_seeds_of(prov)}, created {prov.get('created', '?')}",
         f"  command: {prov.get('command', '?')}",
     ]
     for name, group in sorted(d["groups"].items()):
@@ -210,3 +210,13 @@ def description_lines(d: dict[str, Any]) -> list[str]:
     yaml_lines = d["config_yaml"].count("\n")
     lines.append(f"experiment: {yaml_lines} lines of YAML (--config FILE writes it)")
     return lines
+
+
+def _seeds_of(prov: dict[str, Any]) -> str:
+    """``seed 3``, or a file of several runs' ``seeds 0–9`` (``seeds 0, 2, 5``)."""
+    seeds = prov.get("seeds")
+    if not seeds or len(seeds) < 2:
+        return f"seed {prov.get('seed', '?')}"
+    if list(seeds) == list(range(seeds[0], seeds[0] + len(seeds))):
+        return f"seeds {seeds[0]}–{seeds[-1]}"
+    return "seeds " + ", ".join(str(s) for s in seeds)

@@ -332,3 +332,30 @@ def test_figure_captions_name_the_run_and_how_it_ended(sim_file, tmp_path):
     assert caption(out) == "paper-flat, seed 0: off foot at step 1"
     assert FloorRange("uniform", -0.01, 0.01).label == "±1 cm (uniform)"
     assert FloorRange.from_name("steps_-0.04_0.02").label == "−4/+2 cm (steps)"
+
+
+def test_a_file_of_several_seeds_says_which(found_gait, tmp_path):
+    """Multi-seed files and sweep summaries said "seed 0" (issue 33): their root `seeds`
+    holds every seed they are of, and `show` names them."""
+    fal = tmp_path / "fal.h5"
+    args = ["train-fal", str(EXPERIMENTS / "paper-uneven.yaml"), "--gait", str(found_gait)]
+    r = CliRunner().invoke(
+        app, [*args, "--seeds", "2", "--workers", "1", "--set", "fal.trials=2", "-o", str(fal)]
+    )
+    assert r.exit_code == 0, r.output
+    sweep = tmp_path / "s.yaml"
+    sweep.write_text(
+        f"name: s\nexperiment: {PAPER}\ncommand: simulate\n"
+        "axes: {seed: [3, 4], simulation.steps: [1, 2]}\n"
+    )
+    r = CliRunner().invoke(app, ["sweep", str(sweep), "-o", str(tmp_path / "sw"), "--workers", "1"])
+    assert r.exit_code == 0, r.output
+    summary = tmp_path / "sw" / "summary.h5"
+    for path, seeds, shown in ((fal, [0, 1], "seeds 0–1"), (summary, [3, 4], "seeds 3–4")):
+        assert list(results.root_attrs(path)["seeds"]) == seeds
+        assert shown in CliRunner().invoke(app, ["show", str(path)]).stdout
+    single = tmp_path / "one.h5"
+    r = CliRunner().invoke(app, ["simulate", PAPER, "--steps", "1", "-o", str(single)])
+    assert r.exit_code == 0, r.output
+    assert "seeds" not in results.root_attrs(single)
+    assert "seed 0," in CliRunner().invoke(app, ["show", str(single)]).stdout
