@@ -70,32 +70,37 @@ def _legend_outside(ax: Any, **kw: Any) -> None:
 
 
 def plot_result(path: Path, outdir: Path) -> list[Path]:
-    """Every figure a result file supports: Figs. 6–8 of its trajectory, its learning curve
-    (Fig. 11 for train-fal), its evaluation's success rate against floor range."""
+    """Every figure a result file supports, by its kind (``FIGURES``): Figs. 6–8 of its
+    trajectory, its learning curve (Fig. 11 for train-fal), a gait's limit cycle, success by
+    floor range, first-passage times, a sweep's headlines, telemetry."""
     plt = _pyplot()
-    held = results.groups(path)
+    kind = results.root_attrs(path).get("kind")
+    figures = FIGURES.get(str(kind))
+    if figures is None:
+        raise results.ResultFileError(f"{path}: a {kind} result has no figures")
     files.check_folder(outdir)  # before any figure is drawn
-    has_traj, has_eval = "trajectory" in held, "evaluation" in held
-    has_tele = "telemetry" in held
-    has_learning = "learning" in held
-    written = []
-    if has_eval:
-        written.append(_evaluation_plot(path, outdir, plt))
-    if has_tele:
-        written.append(_telemetry_plot(path, outdir, plt))
-    if has_traj:
-        written.extend(_trajectory_plots(path, outdir, plt))
-    elif has_learning:
-        written.append(_learning_curve(path, outdir, plt))
-    if "robustness" in held:
-        written.append(_robustness_plot(path, outdir, plt))
-    elif "gait" in held and "fal" not in held:
-        written.append(_limit_cycle(path, outdir, plt))
-    if "sweep" in held:
-        written.extend(_sweep_plots(path, outdir, plt))
+    held = results.groups(path)
+    written = [p for draw in figures for p in draw(path, outdir, plt, held)]
     if not written:
         raise results.ResultFileError(f"{path}: nothing to plot")
     return written
+
+
+def _walk_figures(path: Path, outdir: Path, plt: Any, held: frozenset[str]) -> list[Path]:
+    """Figs. 6–8 of the recorded walk and the learning curve; the curve alone without one."""
+    if "trajectory" in held:
+        return _trajectory_plots(path, outdir, plt)
+    curve = _learning_curve(path, outdir, plt) if "learning" in held else None
+    return [curve] if curve is not None else []
+
+
+def _one(draw: Any, needs: str) -> Any:
+    """A figure that needs group ``needs``, as FIGURES calls it."""
+    return lambda path, outdir, plt, held: [draw(path, outdir, plt)] if needs in held else []
+
+
+def _sweep_figures(path: Path, outdir: Path, plt: Any, held: frozenset[str]) -> list[Path]:
+    return _sweep_plots(path, outdir, plt) if "sweep" in held else []
 
 
 def _telemetry_plot(path: Path, outdir: Path, plt: Any) -> Path:
@@ -560,3 +565,16 @@ def _draw_terrain(ax: Any, contacts: np.ndarray, slope: float, x0: float, x1: fl
         ax.plot(
             [xa, xb], [hs[k] - xa * np.tan(slope), hs[k] - xb * np.tan(slope)], color="0.2", lw=1.5
         )
+
+
+# What each kind of result (its root ``kind``) is drawn as, in order; each entry draws what
+# the file holds (a learn-gait run that found no gait has no /gait to draw a cycle of).
+FIGURES: dict[str, tuple[Any, ...]] = {
+    "simulation": (_walk_figures,),
+    "gait": (_walk_figures, _one(_limit_cycle, "gait")),  # learn-gait's and find-gait's
+    "fal": (_walk_figures,),
+    "evaluation": (_one(_evaluation_plot, "evaluation"),),
+    "robustness": (_one(_robustness_plot, "robustness"),),
+    "sweep": (_sweep_figures,),
+    "telemetry": (_one(_telemetry_plot, "telemetry"),),
+}
