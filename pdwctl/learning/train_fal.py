@@ -76,6 +76,10 @@ class FALRun:
     validation: list[tuple[int, float]] = field(default_factory=list)
     kept_at: int | None = None  # the trial whose advantages w holds (None: the last)
     policy: Any = None  # fal.variant 'focused': its FocusedPolicy (w is [policy.w])
+    # what a resumed run continues from: the advantages after the last whole trial (w is
+    # the kept ones with fal.keep 'best') and the exploration generator's state then
+    w_last: list[np.ndarray] | None = None
+    rng_state: dict[str, Any] | None = None
 
     @property
     def trials(self) -> int:
@@ -252,23 +256,31 @@ def train_fal(
     target: TargetGait,
     seed: int,
     on_trial: OnTrial | None = None,
+    resume: FALRun | None = None,
 ) -> FALRun:
     """Eq. 17, then trials on fresh floors; ``learned_at`` by the configured criterion.
-    ``fal.variant: focused`` is learning/focused.py's learner."""
+    ``resume``: a run of the same experiment, target and seed that stopped, continued from
+    its last whole trial (the numbers of an unbroken run). ``fal.variant: focused`` is
+    learning/focused.py's learner."""
     if exp.fal.variant == "focused":
         from .focused import train_focused
 
+        if resume is not None:
+            raise ValueError("fal.variant 'focused' cannot resume yet")
         return train_focused(exp, target, seed, on_trial)
     walker = FALWalker(exp, target, seed)
-    walker.initialise()
-    run = FALRun(seed=seed, w=[lr.w_ for lr in walker.fal.learners])
+    learners = walker.fal.learners
     cfg = exp.fal
     keep_best = cfg.keep == "best"
-    if keep_best:
-        floors = walker.validation_floors()
-        run.validation.append((0, walker.validate(floors)))
-        best = (run.validation[0][1], 0, [lr.w_.copy() for lr in walker.fal.learners])
-    learners = walker.fal.learners
+    floors = walker.validation_floors() if keep_best else []
+    if resume is None:
+        walker.initialise()
+        run = FALRun(seed=seed, w=[lr.w_ for lr in learners])
+        if keep_best:
+            run.validation.append((0, walker.validate(floors)))
+            best = (run.validation[0][1], 0, [lr.w_.copy() for lr in learners])
+    else:
+        run, best = _resumed(resume, walker, keep_best)
 
     def trial(i: int) -> tuple[float, int, bool]:
         ret, steps = walker.trial(walker.floor(i))
@@ -283,18 +295,50 @@ def train_fal(
                 best = (score, i + 1, [lr.w_.copy() for lr in learners])
         return False
 
-    def restore(saved: list[np.ndarray]) -> None:
-        for lr, w in zip(learners, saved, strict=True):
-            lr.w_[...] = w
+    def snapshot() -> tuple[list[np.ndarray], dict[str, Any]]:
+        return [lr.w_.copy() for lr in learners], walker.rng.bit_generator.state
 
-    run.interrupted = run_trials(
-        0, cfg.trials, trial, lambda: [lr.w_.copy() for lr in learners], restore, after, on_trial
-    )
+    def restore(saved: tuple[list[np.ndarray], dict[str, Any]]) -> None:
+        for lr, w in zip(learners, saved[0], strict=True):
+            lr.w_[...] = w
+        walker.rng.bit_generator.state = saved[1]  # as it was after the last whole trial
+
+    run.interrupted = run_trials(run.trials, cfg.trials, trial, snapshot, restore, after, on_trial)
+    run.w_last = [lr.w_.copy() for lr in learners]
+    run.rng_state = walker.rng.bit_generator.state
     if keep_best:
         run.kept_at, run.w = best[1], best[2]
     else:
-        run.w = [lr.w_.copy() for lr in walker.fal.learners]
+        run.w = [w.copy() for w in run.w_last]
     return run
+
+
+def _resumed(
+    previous: FALRun, walker: FALWalker, keep_best: bool
+) -> tuple[FALRun, tuple[float, int, list[np.ndarray]] | None]:
+    """A stopped run's state put back into ``walker``: its advantages after its last whole
+    trial and its generator, and the run so far (with fal.keep 'best', the best validation
+    and the advantages it kept)."""
+    if previous.w_last is None or previous.rng_state is None:
+        raise ValueError("the run holds no state to resume from (w_last, rng_state)")
+    for lr, w in zip(walker.fal.learners, previous.w_last, strict=True):
+        lr.w_[...] = w
+    walker.rng.bit_generator.state = previous.rng_state
+    run = FALRun(
+        seed=previous.seed,
+        w=[lr.w_ for lr in walker.fal.learners],
+        returns=list(previous.returns),
+        steps=list(previous.steps),
+        success=list(previous.success),
+        learned_at=previous.learned_at,
+        validation=list(previous.validation),
+    )
+    best = None
+    if keep_best:
+        at = previous.kept_at or 0
+        score = dict(previous.validation)[at]
+        best = (score, at, [w.copy() for w in previous.w])
+    return run, best
 
 
 def greedy_walk(exp: Experiment, target: TargetGait, run: FALRun) -> Any:

@@ -62,8 +62,7 @@ def _fal_exp(n: int) -> Experiment:
 def _run_fal(exp: Experiment, seed: int, on_trial=None, resume=None) -> Any:
     from pdwctl.learning.train_fal import train_fal
 
-    assert resume is None
-    return train_fal(exp, _target(), seed, on_trial)
+    return train_fal(exp, _target(), seed, on_trial, resume=resume)
 
 
 def _focused_exp(n: int) -> Experiment:
@@ -92,7 +91,7 @@ LEARNERS = [
         _run_fal,
         lambda r: list(r.w),
         ("pdwctl.learning.train_fal", "FALWalker"),
-        resumes=False,
+        resumes=True,
     ),
     Learner(
         "train-fal focused",
@@ -158,9 +157,24 @@ def test_a_second_ctrl_c_mid_trial_keeps_the_trials_before_it(lr, monkeypatch):
 @pytest.mark.parametrize("lr", LEARNERS, ids=IDS)
 def test_a_resumed_run_equals_a_straight_one(lr):
     if not lr.resumes:
-        pytest.skip(f"{lr.name} cannot resume yet (train-fal has no --resume)")
+        pytest.skip(f"{lr.name} cannot resume yet")
     straight = lr.run(lr.exp(3 * K), 2)
     part = lr.run(lr.exp(3 * K), 2, _stop_at(K))
     rest = lr.run(lr.exp(3 * K), 2, resume=part)
     assert rest.trials == straight.trials
     assert _same(lr.tables(rest), lr.tables(straight))
+
+
+def test_a_resumed_fal_run_keeping_its_best_equals_a_straight_one():
+    """fal.keep 'best' carries validations and the advantages it kept across the stop: a run
+    stopped after 15 trials and resumed to 30 validates, keeps and learns as one of 30."""
+    over = {"fal.trials": 30, "fal.steps_per_trial": 8, "fal.keep": "best"}
+    over |= {"fal.validate_every": 10, "fal.validation_floors": 3}
+    exp = apply_overrides(experiment("fal-moderate"), over)
+    straight = _run_fal(exp, 3)
+    part = _run_fal(exp, 3, _stop_at(15))
+    assert part.interrupted and part.trials == 15
+    rest = _run_fal(exp, 3, resume=part)
+    assert rest.validation == straight.validation and rest.kept_at == straight.kept_at
+    assert rest.returns == straight.returns and rest.learned_at == straight.learned_at
+    assert _same(rest.w, straight.w) and _same(rest.w_last, straight.w_last)
