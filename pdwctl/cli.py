@@ -97,6 +97,9 @@ def _json_result(out: Path | None) -> None:
         typer.echo(terminal.json_text(flows.described(out)))
 
 
+ResumeOpt = Annotated[
+    Path | None, typer.Option(help="Continue an interrupted run; written back (without -o).")
+]
 SetOpt = Annotated[
     list[str] | None,
     typer.Option(
@@ -247,9 +250,7 @@ def learn_gait(
     seed: Annotated[int | None, typer.Option(help="Seed (default: the experiment's).")] = None,
     seeds: Annotated[int, typer.Option(min=1, help="Independent seeds from --seed on.")] = 1,
     workers: SeedWorkersOpt = 2,
-    resume: Annotated[
-        Path | None, typer.Option(help="Continue an interrupted run; written back (without -o).")
-    ] = None,
+    resume: ResumeOpt = None,
     set_: SetOpt = None,
     as_json: JsonOpt = False,
 ) -> None:
@@ -274,6 +275,7 @@ def train_fal(
     seed: Annotated[int | None, typer.Option(help="Seed (default: the experiment's).")] = None,
     seeds: Annotated[int, typer.Option(min=1, help="Independent seeds from --seed on.")] = 1,
     workers: SeedWorkersOpt = 2,
+    resume: ResumeOpt = None,
     set_: SetOpt = None,
 ) -> None:
     """Stage 2: fuzzy advantage learning corrects the target gait on uneven floor; writes /fal."""
@@ -281,12 +283,13 @@ def train_fal(
     from .app.report import training_floors
 
     exp = inputs.overridden(experiment, {"fal.seed": seed}, set_)
-    inputs.check_seeds(exp.fal.seed, seeds, floors=True)
     target = TrainFal(exp, Inputs(gait=gait)).target  # a bad file fails before the run
+    previous, exp = inputs.resumed_fal(resume, exp, seeds, target, seed)
+    inputs.check_seeds(exp.fal.seed, seeds, floors=True)
     stem = inputs.run_stem(experiment, set_, seed=seed)
-    out = flows.output(exp, "fal", output, exp.fal.seed, training_floors(exp), stem)
+    out = flows.output(exp, "fal", output or resume, exp.fal.seed, training_floors(exp), stem)
     with terminal.seed_runs(seeds, exp.fal.trials) as hooks:
-        got = flows.fal_runs(exp, target, seeds, workers, *hooks)
+        got = flows.fal_runs(exp, target, seeds, workers, *hooks, previous)
     _finish(flows.trained_fal(exp, target, got, out, experiment, gait))
 
 

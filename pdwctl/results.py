@@ -167,6 +167,7 @@ LAYOUT: tuple[tuple[str, str, tuple[str, ...]], ...] = (  # (path pattern, units
     (r"fal/actions/(phi_hip|phi_knee)", "rad", ("{0}",)),
     (r"fal/actions/(k_hip)", "N m/rad", ("{0}",)),
     (r"fal/advantages/(phi_hip|k_hip|phi_knee)", "1", ("rule", "{0}_action")),
+    (r"learning/w_last/(phi_hip|k_hip|phi_knee)", "1", ("rule", "{0}_action")),
     (r"fal/greedy", "1", ("rule", "output")),
     (r"fal/offsets", "rad, N m/rad, rad", ("offset", "output")),
     (r"fal/advantages/joint", "1", ("rule", "offset")),
@@ -874,6 +875,56 @@ def read_learning(path: str | Path) -> dict[str, Any]:
         }
 
 
+FAL_OUTPUTS = ("phi_hip", "k_hip", "phi_knee")
+
+
+def read_fal_resume(path: str | Path) -> dict[str, Any]:
+    """What ``train-fal --resume`` needs from a train-fal file: /learning's curves and the
+    state after the last whole trial (``w_last``, ``rng_state``), the kept advantages
+    (/fal), the seeds it holds and its experiment."""
+    fal = read_fal(path)
+    with _reading(path, need="learning") as f:
+        g = f["learning"]
+        if "w_last" not in g or "rng_state" not in g.attrs:
+            raise ResultFileError(
+                f"{path}: /learning holds no state to resume from (w_last, rng_state): "
+                "written by a pdwctl that could not resume train-fal, or a focused policy"
+            )
+        returns = _array(f, "learning/return", (None,))
+        n = returns.shape[0]
+        w_last = [
+            _array(f, f"learning/w_last/{name}", w.shape)
+            for name, w in zip(FAL_OUTPUTS, fal["w"], strict=True)
+        ]
+        try:
+            rng = json.loads(_text(g, "rng_state", path))
+            seed, kept = int(g.attrs["seed"]), g.attrs.get("kept_at")
+            learned = int(g.attrs.get("learned_at", -1))
+        except (KeyError, TypeError, ValueError):
+            raise ResultFileError(
+                f"{path}: /learning's seed or generator state is unreadable"
+            ) from None
+        validation = (
+            [(int(t), float(v)) for t, v in _array(f, "learning/validation", (None, 2))]
+            if "validation" in g
+            else []
+        )
+        return {
+            "seed": seed,
+            "returns": returns.tolist(),
+            "steps": _array(f, "learning/steps", (n,), kinds="iu").tolist(),
+            "success": _array(f, "learning/success", (n,), kinds="biu").astype(bool).tolist(),
+            "learned_at": learned if learned > 0 else None,
+            "validation": validation,
+            "kept_at": int(kept) if kept is not None else None,
+            "w": fal["w"],
+            "w_last": w_last,
+            "rng_state": rng,
+            "seeds": len(g["seeds"]) if "seeds" in g else 1,
+            "config_yaml": config_text(f),
+        }
+
+
 def write_seed_table(
     f: h5py.File,
     rows: list[dict[str, Any]],
@@ -1263,6 +1314,10 @@ def write_fal_learning(
     if run.validation:  # fal.keep 'best': which trial's advantages /fal holds, and why
         g.create_dataset("validation", data=np.asarray(run.validation, dtype=float))
         g.attrs["kept_at"] = run.kept_at
+    if getattr(run, "w_last", None) is not None and run.rng_state is not None:  # --resume's
+        for name, w in zip(FAL_OUTPUTS, run.w_last, strict=True):
+            g.create_dataset(f"w_last/{name}", data=w)
+        g.attrs["rng_state"] = json.dumps(run.rng_state)
     if runs:
         g.attrs["interrupted"] = bool(interrupted or run.interrupted)
         g.attrs["not_started"] = ", ".join(str(s) for s in not_started)

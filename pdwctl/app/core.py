@@ -418,6 +418,64 @@ def resumed_learning(path: Any, exp: Experiment, seeds: int) -> Any:
     )
 
 
+def resumed_fal(path: Any, exp: Experiment, seeds: int, target: Any) -> Any:
+    """The train-fal run of an interrupted one-seed file, to continue exactly on ``target``
+    (--gait); ConfigError if it cannot be (several seeds, the focused variant, another
+    experiment or target, a finished run), ResultFileError if the file cannot say."""
+    from .. import results
+    from ..learning.train_fal import FALRun
+
+    if seeds != 1:
+        raise ConfigError([f"{path}: --resume continues one seed's run; drop --seeds"])
+    if exp.fal.variant != "paper":
+        raise ConfigError(
+            [f"{path}: --resume continues fal.variant 'paper' runs; 'focused' cannot resume yet"]
+        )
+    state = results.read_fal_resume(path)
+    if state["seeds"] != 1:
+        raise ConfigError([f"{path}: holds {state['seeds']} seeds; --resume continues one"])
+    _same_experiment(path, state["config_yaml"], exp, {"fal.trials", "fal.seed"})
+    held = results.read_fal(path)["gait"]
+    if any(not np.array_equal(held[k], getattr(target, k)) for k in ("state", "actions")):
+        raise ConfigError([f"--gait: not the target gait {path} was trained on (its /gait)"])
+    if len(state["returns"]) >= exp.fal.trials:
+        raise ConfigError(
+            [
+                f"{path}: its {len(state['returns'])} trials reach fal.trials "
+                f"({exp.fal.trials}): raise it to continue"
+            ]
+        )
+    fields = ("seed", "returns", "steps", "success", "learned_at", "validation", "kept_at")
+    return FALRun(
+        w=state["w"], w_last=state["w_last"], rng_state=state["rng_state"],
+        **{k: state[k] for k in fields},
+    )  # fmt: skip
+
+
+def _same_experiment(path: Any, stored: str, exp: Experiment, free: set[str]) -> None:
+    """ConfigError unless the file's experiment is ``exp`` but for the fields ``free`` (the
+    trial cap, which may be raised; the seed, which is the file's own)."""
+    from .. import results
+    from ..config import apply_overrides
+
+    before = results.stored_experiment(path, stored)
+    same = apply_overrides(before, {k: _field(exp, k) for k in free})
+    if same != exp:
+        a, b = same.model_dump(), exp.model_dump()
+        differ = sorted(k for k in a if a[k] != b[k])
+        raise ConfigError(
+            [
+                f"{path}: learned with another experiment (it differs in {', '.join(differ)}); "
+                "resume with the experiment the file holds (`pdwctl validate` shows it)"
+            ]
+        )
+
+
+def _field(exp: Experiment, dotted: str) -> Any:
+    section, name = dotted.split(".")
+    return getattr(getattr(exp, section), name)
+
+
 def _check_resumed_state(path: Any, state: dict, exp: Experiment) -> None:
     """The learner's state in the file is what this experiment's learner holds: a Q-table of
     its shape (a 1×24 table was stretched to 60×24) and a generator state of its kind (an
@@ -457,22 +515,8 @@ def _check_resume(path: Any, state: dict, exp: Experiment, seeds: int) -> None:
                 f"{state['trials_to_gait']}"
             ]
         )
-    from .. import results
-    from ..config import apply_overrides
-
-    before = results.stored_experiment(path, state["config_yaml"])
-    same = apply_overrides(  # the trial cap may be raised; the seed is the file's own
-        before, {"learn_gait.trials": exp.learn_gait.trials, "learn_gait.seed": exp.learn_gait.seed}
-    )
-    if same != exp:
-        a, b = same.model_dump(), exp.model_dump()
-        differ = sorted(k for k in a if a[k] != b[k])
-        raise ConfigError(
-            [
-                f"{path}: learned with another experiment (it differs in {', '.join(differ)}); "
-                "resume with the experiment the file holds (`pdwctl validate` shows it)"
-            ]
-        )
+    # the trial cap may be raised; the seed is the file's own
+    _same_experiment(path, state["config_yaml"], exp, {"learn_gait.trials", "learn_gait.seed"})
     if len(state["returns"]) >= exp.learn_gait.trials:
         raise ConfigError(
             [

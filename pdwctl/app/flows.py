@@ -201,14 +201,21 @@ def seeds_interrupted(command: str, got: Any, experiment: Path, out: Path) -> st
 
 
 def fal_runs(
-    exp: Experiment, target: Any, seeds: int, workers: int, on_trial: Any, on_seed: Any
+    exp: Experiment,
+    target: Any,
+    seeds: int,
+    workers: int,
+    on_trial: Any,
+    on_seed: Any,
+    previous: Any = None,
 ) -> Any:
-    """train-fal's seeds on the target gait."""
+    """train-fal's seeds on the target gait, the first continuing ``previous`` (--resume)."""
     from ..learning.train_fal import train_fal
     from .core import fal_many
 
+    one = partial(train_fal, exp, target, resume=previous)
     many = partial(fal_many, exp, target, workers=workers)
-    return seeded(exp.fal.seed, seeds, partial(train_fal, exp, target), many, on_trial, on_seed)
+    return seeded(exp.fal.seed, seeds, one, many, on_trial, on_seed)
 
 
 def trained_fal(
@@ -233,7 +240,11 @@ def trained_fal(
     if got.many and got.interrupted:
         done.stopped = seeds_interrupted(f"train-fal --gait {gait}", got, experiment, out)
     elif runs[0].interrupted:
-        done.stopped = f"interrupted after {runs[0].trials} trials; the file holds that policy"
+        again = f"pdwctl train-fal {experiment} --gait {gait} --resume {out}"
+        held = "the file holds that policy"
+        if exp.fal.variant == "paper":
+            held += f"; resume with: {again}"
+        done.stopped = f"interrupted after {runs[0].trials} trials; {held}"
     return done
 
 

@@ -88,6 +88,24 @@ def resumed(
     return previous, config.apply_overrides(exp, {"learn_gait.seed": previous.seed})
 
 
+def resumed_fal(
+    resume: Path | None, exp: config.Experiment, seeds: int, target: Any, seed: int | None
+) -> tuple[Any, config.Experiment]:
+    """train-fal --resume's run (None without it), and the experiment with that run's seed;
+    a --seed that names another is refused."""
+    from .. import config
+    from .core import resumed_fal as read
+
+    if resume is None:
+        return None, exp
+    previous = read(resume, exp, seeds, target)
+    if seed is not None and seed != previous.seed:
+        raise config.ConfigError(
+            [f"--seed {seed}: {resume} continues seed {previous.seed}; drop --seed"]
+        )
+    return previous, config.apply_overrides(exp, {"fal.seed": previous.seed})
+
+
 def check_seeds(first: int, seeds: int, floors: bool = False) -> None:
     """ConfigError, before the run is announced, when ``--seeds`` runs past the last seed a
     file can keep or, where the seeds draw training floors, past config.MAX_FLOOR_SEED."""

@@ -373,3 +373,44 @@ def test_the_start_line_names_the_training_floors_whatever_terrain_says(tmp_path
     assert r.exit_code == 0, r.output
     start = next(line for line in r.stderr.splitlines() if line.startswith("fal: experiment"))
     assert "training on one uniform -1…+2 cm floor (seed 0) every trial" in start, start
+
+
+def test_train_fal_resumes_an_interrupted_file_to_the_numbers_of_an_unbroken_run(
+    found_gait, tmp_path, monkeypatch
+):
+    """train-fal had no --resume (issue 33): a run stopped by Ctrl-C after 6 trials and
+    continued with `--resume FILE` (written back to FILE) holds the curves and advantages of
+    one that ran its 30 trials unbroken; another seed or target is refused."""
+    from pdwctl.learning.train_fal import FALWalker
+
+    exp = str(EXPERIMENTS / "fal-moderate.yaml")
+    sets = ["--set", "fal.trials=30", "--set", "fal.steps_per_trial=8", "--set", "fal.keep=best"]
+    sets += ["--set", "fal.validate_every=10", "--set", "fal.validation_floors=2"]
+    base = ["train-fal", exp, "--gait", str(found_gait), *sets]
+    straight, cut = tmp_path / "straight.h5", tmp_path / "cut.h5"
+    assert CliRunner().invoke(app, [*base, "-o", str(straight)]).exit_code == 0
+    real, calls = FALWalker.trial, {"n": 0}
+
+    def ctrl_c_in_the_seventh(self, terrain):
+        calls["n"] += 1
+        if calls["n"] == 7:
+            raise KeyboardInterrupt
+        return real(self, terrain)
+
+    with monkeypatch.context() as mp:
+        mp.setattr(FALWalker, "trial", ctrl_c_in_the_seventh)
+        stopped = CliRunner().invoke(app, [*base, "-o", str(cut)])
+    assert stopped.exit_code == 130 and f"--resume {cut}" in stopped.stderr
+    other = CliRunner().invoke(app, [*base, "--resume", str(cut), "--seed", "4"])
+    assert other.exit_code == 1 and "continues seed 0" in other.stderr
+    resumed = CliRunner().invoke(app, [*base, "--resume", str(cut)])
+    assert resumed.exit_code == 0, resumed.output
+    with h5py.File(straight) as a, h5py.File(cut) as b:
+        for name in ("learning/return", "learning/steps", "learning/validation"):
+            np.testing.assert_array_equal(a[name][()], b[name][()])
+        for out in ("phi_hip", "k_hip", "phi_knee"):
+            name = f"fal/advantages/{out}"
+            np.testing.assert_array_equal(a[name][()], b[name][()])
+        assert a["learning"].attrs["kept_at"] == b["learning"].attrs["kept_at"]
+    done = CliRunner().invoke(app, [*base, "--resume", str(cut), "-o", str(tmp_path / "x.h5")])
+    assert done.exit_code == 1 and "raise it to continue" in done.stderr
