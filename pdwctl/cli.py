@@ -263,7 +263,7 @@ def learn_gait(
     out = flows.output(exp, "learn-gait", output or resume, exp.learn_gait.seed, stem=stem)
     with terminal.seed_runs(seeds, None) as hooks:  # no trial total: it stops at its first gait
         got = flows.learn_gait_runs(exp, seeds, workers, previous, *hooks)
-    _finish(flows.learned_gait(exp, got, workers, experiment, out))
+    _finish(flows.learned_gait(exp, got, workers, experiment, out, set_))
 
 
 @app.command("train-fal")
@@ -290,7 +290,7 @@ def train_fal(
     out = flows.output(exp, "fal", output or resume, exp.fal.seed, training_floors(exp), stem)
     with terminal.seed_runs(seeds, exp.fal.trials) as hooks:
         got = flows.fal_runs(exp, target, seeds, workers, *hooks, previous)
-    _finish(flows.trained_fal(exp, target, got, out, experiment, gait))
+    _finish(flows.trained_fal(exp, target, got, out, experiment, gait, set_))
 
 
 @app.command()

@@ -137,7 +137,9 @@ def learn_gait_runs(
     return seeded(exp.learn_gait.seed, seeds, one, many, on_trial, on_seed)
 
 
-def learned_gait(exp: Experiment, got: Any, workers: int, experiment: Path, out: Path) -> Finished:
+def learned_gait(
+    exp: Experiment, got: Any, workers: int, experiment: Path, out: Path, sets: Any = None
+) -> Finished:
     """learn-gait after its runs: the gait chosen (learn_gait.select), the file written, the
     report, how to resume an interrupted run, or NoGaitError if no gait was found."""
     from . import report
@@ -150,7 +152,7 @@ def learned_gait(exp: Experiment, got: Any, workers: int, experiment: Path, out:
     if got.many and got.interrupted:
         done.stopped = seeds_interrupted("learn-gait", got, experiment, out)
     elif best.interrupted:
-        resume_with = f"pdwctl learn-gait {experiment} --resume {out}"
+        resume_with = f"pdwctl learn-gait {experiment} --resume {out}{_sets(sets)}"
         done.stopped = f"interrupted after {best.trials} trials; resume with: {resume_with}"
     else:
         done.lines.append(f"-> {out}")
@@ -186,6 +188,13 @@ def _selected(
     return best, runs, gaits, report.chosen_gait_lines(exp, gaits)
 
 
+def _sets(sets: list[str] | None) -> str:
+    """The ``--set`` options of a run, as a command that repeats it takes them (quoted)."""
+    import shlex
+
+    return "".join(f" --set {shlex.quote(s)}" for s in sets or [])
+
+
 def seeds_interrupted(command: str, got: Any, experiment: Path, out: Path) -> str:
     """A multi-seed run that a stop signal cut short: what the file keeps, and the command
     that runs the seeds it lacks (each seed is independent: the same numbers as unbroken)."""
@@ -219,7 +228,13 @@ def fal_runs(
 
 
 def trained_fal(
-    exp: Experiment, target: Any, got: Any, out: Path, experiment: Path, gait: Path
+    exp: Experiment,
+    target: Any,
+    got: Any,
+    out: Path,
+    experiment: Path,
+    gait: Path,
+    sets: Any = None,
 ) -> Finished:
     """train-fal after its runs: the file written, the report, a warning if the policy breaks
     the gait on flat floor, and what an interrupted run kept."""
@@ -240,7 +255,7 @@ def trained_fal(
     if got.many and got.interrupted:
         done.stopped = seeds_interrupted(f"train-fal --gait {gait}", got, experiment, out)
     elif runs[0].interrupted:
-        again = f"pdwctl train-fal {experiment} --gait {gait} --resume {out}"
+        again = f"pdwctl train-fal {experiment} --gait {gait} --resume {out}{_sets(sets)}"
         held = "the file holds that policy"
         if exp.fal.variant == "paper":
             held += f"; resume with: {again}"

@@ -400,7 +400,7 @@ def test_train_fal_resumes_an_interrupted_file_to_the_numbers_of_an_unbroken_run
     with monkeypatch.context() as mp:
         mp.setattr(FALWalker, "trial", ctrl_c_in_the_seventh)
         stopped = CliRunner().invoke(app, [*base, "-o", str(cut)])
-    assert stopped.exit_code == 130 and f"--resume {cut}" in stopped.stderr
+    assert stopped.exit_code == 130 and f"--resume {cut} --set fal.trials=30" in stopped.stderr
     other = CliRunner().invoke(app, [*base, "--resume", str(cut), "--seed", "4"])
     assert other.exit_code == 1 and "continues seed 0" in other.stderr
     resumed = CliRunner().invoke(app, [*base, "--resume", str(cut)])
