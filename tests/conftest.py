@@ -16,6 +16,13 @@ settings.load_profile("pdwctl")
 
 ROOT = Path(__file__).resolve().parent.parent
 EXPERIMENTS = ROOT / "experiments"
+# analyze at a size for tests: two floor ranges, a few short walks, small bounds
+SMALL_ANALYZE = [
+    "--set", "analyze.walks=6", "--set", "analyze.max_steps=40",
+    "--set", "analyze.ranges=[[steps, -0.02, 0.01], [steps, -0.04, 0.02]]",
+    "--set", "analyze.bound_floors=2", "--set", "analyze.trial_budget=10",
+    "--set", "analyze.step_steps=8",
+]  # fmt: skip
 
 
 def experiment(name: str, **overrides: object) -> Experiment:

@@ -50,18 +50,6 @@ def gait_trial(self: GaitLearner) -> tuple[float, int, Gait | None, tuple[int, i
         s, a = s2, a2
 
 
-def _fixed_point(self, st: Stepper, used: list[list[int]]) -> Gait | None:
-    """A gait when the last two sections agree under the same per-phase actions."""
-    same = len(used) >= 2 and used[-1] == used[-2]
-    return g.detect_gait(  # looked up where tests may patch it
-        st.post_heel,
-        same,
-        self.actions_of(tuple(used[-1])),
-        self.cfg.fixed_point,
-        self.refine_engine,
-    )
-
-
 def _fixed_point(self: GaitLearner, st: Stepper, used: list[list[int]]) -> Gait | None:
     """A gait when the last two sections agree under the same per-phase actions."""
     same = len(used) >= 2 and used[-1] == used[-2]

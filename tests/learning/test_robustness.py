@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from conftest import engine, experiment
+from conftest import SMALL_ANALYZE, engine, experiment
 from typer.testing import CliRunner
 
 from pdwctl import results
@@ -100,14 +100,8 @@ def test_the_trial_bound_walks_flat_floor_at_once_and_never_a_wall(gait):
 
 def test_analyze_writes_every_measure_and_its_figure(learned_gait, tmp_path):
     out = tmp_path / "rb.h5"
-    small = [
-        "--set", "analyze.walks=6", "--set", "analyze.max_steps=40",
-        "--set", "analyze.ranges=[[steps, -0.02, 0.01], [steps, -0.04, 0.02]]",
-        "--set", "analyze.bound_floors=2", "--set", "analyze.trial_budget=10",
-        "--set", "analyze.step_steps=8",
-    ]  # fmt: skip
     res = CliRunner().invoke(
-        app, ["analyze", str(learned_gait), "-o", str(out), "--workers", "1", *small]
+        app, ["analyze", str(learned_gait), "-o", str(out), "--workers", "1", *SMALL_ANALYZE]
     )
     assert res.exit_code == 0, res.output
     assert results.root_attrs(out)["kind"] == "robustness"

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import EXPERIMENTS
+from conftest import EXPERIMENTS, SMALL_ANALYZE
 from typer.testing import CliRunner
 
 from pdwctl import plots
@@ -101,13 +101,8 @@ def every_kind(tmp_path_factory, learned_gait, found_gait, walking_policy) -> di
         "evaluate", PAPER_UNEVEN, "--policy", str(walking_policy), "--terrains", "2",
         "-o", str(files["evaluation"]),
     )  # fmt: skip
-    small = [
-        "--set", "analyze.walks=4", "--set", "analyze.max_steps=20",
-        "--set", "analyze.ranges=[[steps, -0.02, 0.01], [steps, -0.04, 0.02]]",
-        "--set", "analyze.bound_floors=2", "--set", "analyze.trial_budget=5",
-        "--set", "analyze.step_steps=6",
-    ]  # fmt: skip
-    _run("analyze", str(learned_gait), "-o", str(files["robustness"]), "--workers", "1", *small)
+    rb = ["analyze", str(learned_gait), "-o", str(files["robustness"]), "--workers", "1"]
+    _run(*rb, *SMALL_ANALYZE)
     sweep = d / "sweep.yaml"
     sweep.write_text(
         f"name: s\nexperiment: {PAPER_UNEVEN}\ncommand: simulate\n"
