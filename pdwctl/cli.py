@@ -541,7 +541,10 @@ def sweep(
 @reported
 def reproduce(
     quick: Annotated[
-        bool, typer.Option("--quick", help="A reduced run (minutes, not an hour).")
+        bool,
+        typer.Option(
+            "--quick", help="A reduced run: about a minute, where the full one takes an hour."
+        ),
     ] = False,
     outdir: Annotated[
         Path | None,
