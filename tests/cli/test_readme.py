@@ -77,7 +77,8 @@ def test_the_readme_has_console_blocks_and_says_what_they_print():
 def _run_blocks(blocks: list[list[tuple[str, list[str]]]], where: Path) -> None:
     """The blocks' commands in order, in one folder (a later block reads what an earlier one
     wrote, as a reader following the README would)."""
-    (where / "experiments").symlink_to(ROOT / "experiments")
+    for folder in ("experiments", "examples"):  # as a reader in a checkout has them
+        (where / folder).symlink_to(ROOT / folder)
     bin_dir = Path(sys.executable).parent
     env = {**os.environ, "PATH": f"{bin_dir}{os.pathsep}{os.environ.get('PATH', '')}"}
     background: list[subprocess.Popen] = []
