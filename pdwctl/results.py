@@ -1314,7 +1314,7 @@ def write_fal_learning(
     if run.validation:  # fal.keep 'best': which trial's advantages /fal holds, and why
         g.create_dataset("validation", data=np.asarray(run.validation, dtype=float))
         g.attrs["kept_at"] = run.kept_at
-    if getattr(run, "w_last", None) is not None and run.rng_state is not None:  # --resume's
+    if run.w_last is not None and run.rng_state is not None:  # --resume's
         for name, w in zip(FAL_OUTPUTS, run.w_last, strict=True):
             g.create_dataset(f"w_last/{name}", data=w)
         g.attrs["rng_state"] = json.dumps(run.rng_state)

@@ -245,10 +245,11 @@ def greedy_controller(
     on ties, with the rule bases and decision points of ``cfg`` (an ``exp.fal``; None: the
     paper's, one shared base)."""
     best = [v[np.argmax(wk, axis=1)] for wk, v in zip(w, values, strict=True)]
+    truth = fal_kernel.truth_values  # compiled: this policy walks every evaluation
     if cfg is None:
-        return greedy_fis(target, best, centres)
-    blocks = partial(block_of, cfg)
-    return greedy_fis(target, best, centres, blocks, per_step=cfg.decisions == "per_step")
+        return greedy_fis(target, best, centres, truth=truth)
+    blocks, per_step = partial(block_of, cfg), cfg.decisions == "per_step"
+    return greedy_fis(target, best, centres, blocks, per_step, truth)
 
 
 def train_fal(

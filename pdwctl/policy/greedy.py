@@ -20,13 +20,16 @@ def greedy_fis(
     centres: np.ndarray,
     block: Callable[[int, int], int] | None = None,
     per_step: bool = False,
+    truth: Callable[[np.ndarray, np.ndarray], np.ndarray] = truth_values,
 ) -> Controller:
     """The greedy policy of the rule tables ``best`` (one per output: φ̄3, k3, φ̄4 offsets;
     N_RULES rows per rule base) as a simulator controller. ``block(step, phase)`` picks the
     rule base (None: the one shared base); with ``per_step`` the offsets are decided at the
-    step's first event (phase 1) and held through its phases."""
+    step's first event (phase 1) and held through its phases. ``truth``: the truth values'
+    implementation, fis.truth_values or the learners' compiled one (the same numbers, bit
+    for bit; 1 µs against 32 µs an event, which an evaluation pays at every event)."""
     tables = [np.asarray(b, dtype=float) for b in best]
-    c = np.asarray(centres, dtype=float)
+    c = np.ascontiguousarray(centres, dtype=np.float64)
     held = {"u": np.zeros(3)}
 
     def policy(step: int, phase: int, y: np.ndarray, par: np.ndarray) -> np.ndarray:
@@ -35,7 +38,7 @@ def greedy_fis(
             if block is not None:
                 b = block(step, phase)
                 rows = slice(b * N_RULES, (b + 1) * N_RULES)
-            alpha = truth_values(target.state[phase - 1] - section_of(y), c)
+            alpha = truth(target.state[phase - 1] - section_of(y), c)
             held["u"] = np.array([alpha @ t[rows] for t in tables])
         return apply_offsets(target.actions[phase - 1], held["u"])
 
