@@ -21,6 +21,8 @@ from .walker.record import cost_of_transport, expand, servo_work
 from .walker.terrain import Terrain
 
 FLAT = np.zeros(3)
+# the grid a gait's ground-force extrema are taken on (describe_gait), Hz
+FORCE_GRID_RATE = 1000.0
 
 
 @dataclass(frozen=True)
@@ -130,8 +132,10 @@ def find_gait(
 def describe_gait(
     engine: Engine, actions: np.ndarray, s: np.ndarray, multipliers: np.ndarray, residual: float
 ) -> Gait:
-    """Walk one step of a gait and measure it: per-phase states, length, period, CoT, forces."""
-    walk = simulate(engine, actions, s, Terrain(), 1, record=True)
+    """Walk one step of a gait and measure it: per-phase states, length, period, CoT, forces
+    (their extrema over a 1 ms grid, ``FORCE_GRID_RATE``, whatever the experiment records
+    at)."""
+    walk = simulate(engine.recording_at(FORCE_GRID_RATE), actions, s, Terrain(), 1, record=True)
     if walk.steps != 1:
         raise NoGaitError(f"the gait's step fails: {walk.failure}")
     ex = expand(walk)

@@ -260,14 +260,18 @@ class SimulationConfig(Strict):
     atol: float = Field(1e-11, gt=0.0, lt=1e-3, description="Absolute tolerance of the integrator.")
     max_step: float = Field(0.05, gt=0.0, le=1.0, description="Largest integration step, s.")
     record_rate: float = Field(
-        1000.0, ge=0.0, le=100_000.0, description="Trajectory samples per second, Hz."
+        200.0,
+        ge=0.0,
+        le=100_000.0,
+        description="Trajectory samples per second, Hz, besides the exact state at both ends "
+        "of every phase (200: about 33 kB a compass step; 1000 for a 1 ms grid).",
     )
     steps: int = Field(15, ge=1, le=100_000, description="Steps to simulate.")
     compression: Literal["none", "gzip"] = Field(
         "none",
-        description="Filter of the recorded trajectory's datasets: none (fastest; the 1 kHz "
-        "recording is about 160 kB a step) or gzip (level 1 with shuffle: about half the "
-        "size, and about 1 ms more a step).",
+        description="Filter of the recorded trajectory's datasets: none (fastest; at 200 Hz "
+        "about 33 kB a compass step) or gzip (level 1 with shuffle: under half the size, "
+        "about 0.3 ms more a step).",
     )
 
 
@@ -768,11 +772,14 @@ class Experiment(Strict):
             hip_height_min=0.5 * legs if hmin is None else hmin,
         )
 
-    def engine(self) -> Engine:
-        """The physics of this experiment: its robot under its simulation settings."""
+    def engine(self, record_rate: float | None = None) -> Engine:
+        """The physics of this experiment: its robot under its simulation settings, recording
+        at ``record_rate`` Hz where given (the telemetry's 1 ms clock), else at
+        ``simulation.record_rate``."""
         from .walker.engine import Engine
 
-        return Engine(self.to_walker(), self.to_settings())
+        engine = Engine(self.to_walker(), self.to_settings())
+        return engine if record_rate is None else engine.recording_at(record_rate)
 
     def to_settings(self) -> SimSettings:
         from .walker.params import SimSettings

@@ -285,10 +285,11 @@ def write_trajectory(
     ``Walk``), the samples streamed a block at a time into datasets made at their full size.
 
     ``compression`` "none" writes each dataset contiguous: for the compass's 1 kHz recording
-    that is 0.09 ms a step, where gzip at level 1 (any HDF5 reader has it) costs 1.2 ms a
+    that was 0.09 ms a step, where gzip at level 1 (any HDF5 reader has it) cost 1.2 ms a
     step, five times the walk itself, for a file 2.2 times smaller
-    (benchmarks/bench_simulate_cli.py); level 1 writes 0.8 % larger than level 4 and 18 %
-    faster. h5py's own chunking by column compressed faster than chunks of whole rows."""
+    (benchmarks/bench_simulate_cli.py; at the 200 Hz default, 0.3 ms more a step for 46 %
+    of the bytes); level 1 writes 0.8 % larger than level 4 and 18 % faster. h5py's own
+    chunking by column compressed faster than chunks of whole rows."""
     g = f.create_group("trajectory")
     opts: dict[str, Any] = (
         {"compression": "gzip", "compression_opts": 1, "shuffle": True}
@@ -737,7 +738,10 @@ def _samples(f: h5py.File, path: str | Path) -> int:
         exp.simulation.steps, exp.learn_gait.episode_steps, exp.fal.steps_per_trial,
         exp.evaluate.steps,
     )  # fmt: skip
-    most = int(steps * exp.failure.step_time_limit * exp.simulation.record_rate * 1.01) + 1000
+    # beyond the rate's grid a step records both ends of each of its three phases, and a
+    # failure's state (walker.engine.Stepper)
+    per_step = exp.failure.step_time_limit * exp.simulation.record_rate + 7
+    most = int(steps * per_step * 1.01) + 1000
     if t.shape[0] > most:
         raise ResultFileError(
             f"{path}: /trajectory declares {t.shape[0]:,} samples; its experiment records "

@@ -25,6 +25,10 @@ from ..walker.terrain import Terrain
 from .fixed import ONE, FixedPointController, _rshift_round, _sat16, _sensor, float_policy
 from .image import controller_of, decode
 
+# the device's clock: TELEMETRY stamps its frames in ms and the host port's table has a row a
+# millisecond, so the walk a frame is drawn from is sampled on that grid
+TELEMETRY_RATE = 1000.0  # Hz
+
 
 def walk_samples(
     exp: Experiment,
@@ -33,7 +37,8 @@ def walk_samples(
     terrain: Terrain | None = None,
     arithmetic: Literal["device", "float"] = "device",
 ) -> dict[str, np.ndarray]:
-    """The robot's walk with the image's controller, at the record rate, on ``terrain`` (the
+    """The robot's walk with the image's controller, sampled on the device's 1 ms clock
+    (``TELEMETRY_RATE``, whatever the experiment records at), on ``terrain`` (the
     experiment's floor by default): in the device's integers, or (``"float"``) the same tables
     in double precision — the simulation a telemetry record is drawn beside."""
     ctrl = controller_of(decode(image))
@@ -42,7 +47,7 @@ def walk_samples(
         policy = FixedPointController(ctrl).policy(events)
     else:
         policy = float_policy(ctrl)
-    engine = exp.engine()
+    engine = exp.engine(record_rate=TELEMETRY_RATE)
     start = np.asarray(ctrl.gait_state[0], dtype=float)
     floor = terrain if terrain is not None else exp.terrain.to_terrain()
     walk = simulate(engine, policy, start, floor, steps)

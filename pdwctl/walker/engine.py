@@ -9,6 +9,7 @@ work.
 from __future__ import annotations
 
 import copy
+import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, NamedTuple
@@ -51,6 +52,10 @@ class Engine:
         self.fopt[hy.O_TLIMIT] = settings.step_time_limit
         self.fopt[hy.O_H0] = 1e-3
         self.limits = np.array(settings.theta_limits, dtype=float)
+
+    def recording_at(self, rate: float) -> Engine:
+        """This physics recording ``rate`` samples a second (0: events only)."""
+        return Engine(self.walker, dataclasses.replace(self.settings, record_rate=rate))
 
     def physics(self) -> Physics:
         """The constants a compiled trial walks with (the float options a copy)."""
@@ -267,6 +272,8 @@ class Stepper:
             )
         self.t, self.y, self.knee, self.h, self.code = t, y, knee, h, code
         if code != hy.OK:
+            if self.record:
+                self._record_end(t, y)
             return code
         if self.phase == 3:
             self.step += 1
@@ -281,6 +288,22 @@ class Stepper:
         else:
             self.phase = 3 if (self.phase == 1 and eng.walker.knee_locked) else self.phase + 1
         return code
+
+    def _record_end(self, t: float, y: np.ndarray) -> None:
+        """The state a failure ended the walk in, as its last sample (where the phase's own
+        record stopped short of it): the record then ends where the walk did, at any record
+        rate, and so does the distance measured from it."""
+        rec_t, rec_y, rec_p = self._rec
+        n = self.nrec
+        if (n and rec_t[n - 1] >= t) or not np.all(np.isfinite(y)):
+            return
+        if n == rec_t.size:
+            self._grow(n + self._phase_cap)
+            rec_t, rec_y, rec_p = self._rec
+        rec_t[n], rec_y[n], rec_p[n] = t, y, self.phase
+        self.nrec = n + 1
+        step, count = self.spans[-1]
+        self.spans[-1] = (step, count + 1)
 
     def fork(self) -> Stepper:
         """An independent copy at the same event, to try actions from here (planners, search);

@@ -141,7 +141,7 @@ class SimSettings:
     rtol: float = 1e-10
     atol: float = 1e-11
     max_step: float = 0.05  # s
-    record_rate: float = 1000.0  # Hz; 0 records only events
+    record_rate: float = 200.0  # Hz, besides both ends of every phase; 0 records only events
     step_time_limit: float = 3.0  # s
     scuff: str = "fail"  # "fail" or "ignore" swing-foot penetration before heel strike
     knee_cap: str = "hold"  # "hold" a knee pushed into hyper-extension, or "fail" the step

@@ -58,7 +58,12 @@ def test_simulation_file_follows_the_contract(sim_file):
             assert g[name].shape == (n,)
         assert set(np.unique(g["phase"][()])) == {1, 2, 3}
         assert np.min(np.diff(g["t"][()])) >= 0
-        assert n / g["t"][-1] >= 1000  # at least 1 kHz
+        assert n / g["t"][-1] >= 200  # the default record rate
+        t = g["t"][()]
+        for k, when in enumerate(f["events"]["t"][()]):  # both ends of every phase, exactly
+            hits = np.flatnonzero(t == when)
+            assert hits.size, f"no sample at event {k}, t = {when}"
+            np.testing.assert_array_equal(g["q"][hits[0]], f["events"]["q_minus"][k])
         assert g.attrs["steps"] == 3 and g.attrs["failure"] == ""
         assert g.attrs["distance"] > 0.9
         assert g.attrs["cost_of_transport"] > 0
@@ -79,6 +84,20 @@ def test_same_experiment_same_numbers(sim_file, tmp_path):
     with h5py.File(sim_file) as a, h5py.File(again) as b:
         for name in ("t", "q", "qd", "ground_force"):
             np.testing.assert_array_equal(a["trajectory"][name][()], b["trajectory"][name][()])
+
+
+def test_a_recorded_compass_step_takes_at_most_40_kb_at_the_defaults(tmp_path):
+    # the 1 kHz default wrote 163 kB a step: a 10,000-step walk was 1.6 GB
+    sizes = {}
+    for steps in (10, 30):
+        out = tmp_path / f"c{steps}.h5"
+        result = CliRunner().invoke(
+            app, ["simulate", "compass-gait", "--steps", str(steps), "-o", str(out)]
+        )
+        assert result.exit_code == 0, result.output
+        sizes[steps] = out.stat().st_size
+    per_step = (sizes[30] - sizes[10]) / 20
+    assert 10_000 < per_step <= 40_000
 
 
 def test_failed_write_leaves_nothing_and_keeps_the_old_file(tmp_path):

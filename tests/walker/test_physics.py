@@ -17,6 +17,11 @@ from pdwctl.walker.terrain import Terrain
 ACTIONS = np.array([[7.0, 5.0, 1.0, 0.3, -0.2, -0.4]])
 
 
+# the 1 kHz record: phases with many samples to drift over, and for the tests of the
+# expansion's blocks and threads, several blocks of at least PARALLEL_ROWS rows in a few steps
+DENSE = {"simulation.record_rate": 1000.0}
+
+
 def random_states(eng, rng, n=100):
     y0, par = eng.start(np.array([0.3, -0.3, -1.5, -1.4]))
     par[m.P_K1 : m.P_K1 + 6] = ACTIONS[0]
@@ -57,7 +62,9 @@ def segments(walk):
 
 
 def test_energy_conserved_inside_phases_without_dampers():
-    exp = experiment("paper-flat", **{"actuators.hip_damping": 0.0, "actuators.knee_damping": 0.0})
+    # on a 1 ms grid, so that each phase has many samples to drift over
+    undamped = {"actuators.hip_damping": 0.0, "actuators.knee_damping": 0.0}
+    exp = experiment("paper-flat", **undamped, **DENSE)
     _, walk, ex = one_step(exp)
     total = ex.energy[:, :3].sum(axis=1)
     seen = 0
@@ -354,7 +361,7 @@ def test_the_streamed_trajectory_is_the_expansion_in_memory(tmp_path):
     from pdwctl import results
     from pdwctl.walker.record import Expansion
 
-    walk = simulate(*_walker_args(experiment("paper-uneven")), 3)
+    walk = simulate(*_walker_args(experiment("paper-uneven", **DENSE)), 3)
     stream = Expansion(walk)
     stream.block_rows = 101
     assert stream.n > 4 * stream.block_rows
@@ -404,7 +411,7 @@ def test_the_expansion_in_two_threads_is_the_expansion_in_one(monkeypatch):
 
     from pdwctl.walker import record as sim
 
-    walk = simulate(*_walker_args(experiment("compass-gait")), 12)
+    walk = simulate(*_walker_args(experiment("compass-gait", **DENSE)), 12)
     ex = sim.Expansion(walk)
     names = ("q", "qd", "ground_force", "energy", "actuators", "foothold", "stance_leg")
     monkeypatch.setattr(sim, "expand_threads", lambda: 1)
@@ -437,7 +444,7 @@ def test_blocks_expanded_while_the_walk_goes_on_are_the_final_ones(monkeypatch):
         return taken[-1]
 
     monkeypatch.setattr(sim.ExpansionAhead, "take", counted)
-    args = _walker_args(experiment("compass-gait"))
+    args = _walker_args(experiment("compass-gait", **DENSE))
     names = ("q", "qd", "ground_force", "energy", "actuators", "foothold", "stance_leg")
 
     def blocks(ex):
@@ -491,3 +498,21 @@ def test_a_cold_compile_cache_is_told_apart_from_a_warm_one(tmp_path):
     (sub / "model.dynamics_into-1.py311.nbi").write_bytes(b"")
     said = subprocess.run([sys.executable, "-c", probe], env=env, capture_output=True, text=True)
     assert said.stdout.split()[0] == "False"
+
+
+def test_a_failed_walks_record_ends_where_the_walk_did_at_any_rate():
+    """A failure's state is the record's last sample: the distance a walk that fell went
+    (its last sample's hip less its first) is the same at every record rate (it was short
+    by up to one sample interval of travel, so a slower rate gave another distance)."""
+    from conftest import experiment
+
+    from pdwctl.walker.record import Expansion
+
+    travels = set()
+    for rate in (1000.0, 200.0, 37.0):
+        walk = simulate(
+            *_walker_args(experiment("paper-uneven", **{"simulation.record_rate": rate})), 15
+        )
+        assert walk.failure and walk.samples_t[-1] == walk.t_end
+        travels.add(Expansion(walk).hip_travel())
+    assert len(travels) == 1 and travels.pop() > 0.3
