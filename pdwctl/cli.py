@@ -257,7 +257,7 @@ def learn_gait(
     """Stage 1: Q(λ) learns a stable gait on flat floor; writes /gait, /learning, /trajectory."""
     terminal.as_json[0] = as_json
     exp = inputs.overridden(experiment, {"learn_gait.seed": seed}, set_)
-    previous, exp = inputs.resumed(resume, exp, seeds, inputs.asked_seed(exp, seed, set_))
+    previous, exp, seeds = inputs.resumed(resume, exp, seeds, inputs.asked_seed(exp, seed, set_))
     inputs.check_seeds(exp.learn_gait.seed, seeds)
     stem = inputs.run_stem(experiment, set_, seed=seed)
     out = flows.output(exp, "learn-gait", output or resume, exp.learn_gait.seed, stem=stem)

@@ -163,6 +163,11 @@ LAYOUT: tuple[tuple[str, str, tuple[str, ...]], ...] = (  # (path pattern, units
     (r"seeds/trials_to_gait", "trial", ("seed",)),
     (r"seeds/fixed_point", SECTION_UNITS, ("seed", "section")),
     (r"seeds/settled_distance", "rad or rad/s (∞-norm over the section)", ("seed",)),
+    (r"seeds/(trials)", "trials", ("seed",)),
+    (r"seeds/(return|success)", "1", ("seed", "trial")),
+    (r"seeds/steps", "steps", ("seed", "trial")),
+    (r"seeds/q_table", "1", ("seed", "q_state", "q_action")),
+    (r"seeds/rng_state", "1", ("seed",)),
     (r"fal/centres", SECTION_UNITS, ("section", "membership")),
     (r"fal/actions/(phi_hip|phi_knee)", "rad", ("{0}",)),
     (r"fal/actions/(k_hip)", "N m/rad", ("{0}",)),
@@ -953,6 +958,93 @@ def write_seed_table(
     )
     for key, value in stats.items():
         g.attrs[key] = value
+
+
+def write_seed_learning(f: h5py.File, runs: list[Any]) -> None:
+    """Each seed's own learning in ``/seeds`` of a multi-seed learn-gait file, what
+    ``read_seed_learning`` gives ``--resume``: its trials, per-trial return, steps and success
+    (a seed that ran fewer trials padded after its last with NaN, −1 and false), its Q-table
+    and its generator's state (JSON)."""
+    g = f["seeds"]
+    g.create_dataset("trials", data=np.array([r.trials for r in runs], dtype=np.int64))
+    g.create_dataset("return", data=_padded([r.returns for r in runs], np.nan, float))
+    g.create_dataset("steps", data=_padded([r.steps for r in runs], -1, np.int32))
+    g.create_dataset("success", data=_padded([r.success for r in runs], False, bool))
+    g.create_dataset("q_table", data=np.stack([r.q for r in runs]))
+    states = [json.dumps(r.rng_state) for r in runs]
+    g.create_dataset("rng_state", data=np.array(states, dtype=h5py.string_dtype("utf-8")))
+
+
+def read_seed_learning(path: str | Path) -> dict[str, Any] | None:
+    """What ``--resume`` needs from a multi-seed learn-gait file (None: it holds one seed):
+    the seeds that ran, each as far as it went (``read_learning``'s fields, its gait's
+    fixed point, whether a stop signal cut it), those never started, and the experiment.
+    ResultFileError naming the file and the dataset where the record cannot say."""
+    with _reading(path, need="learning") as f:
+        g = f.get("seeds")
+        if not isinstance(g, h5py.Group):
+            return None
+        if "q_table" not in g:
+            raise ResultFileError(
+                f"{path}: /seeds keeps no seed's learning (q_table, rng_state): written "
+                "before multi-seed files could be resumed"
+            )
+        seeds = _array(f, "seeds/seed", (None,), kinds="iu")
+        n = seeds.shape[0]
+        trials = _array(f, "seeds/trials", (n,), kinds="iu")
+        returns = _array(f, "seeds/return", (n, None), finite=False)
+        width = returns.shape[1]
+        steps = _array(f, "seeds/steps", (n, width), kinds="iu")
+        success = _array(f, "seeds/success", (n, width), kinds="biu")
+        q = _array(f, "seeds/q_table", (n, None, None))
+        found = _array(f, "seeds/found", (n,), kinds="biu").astype(bool)
+        stopped = _array(f, "seeds/interrupted", (n,), kinds="biu").astype(bool)
+        to_gait = _array(f, "seeds/trials_to_gait", (n,), kinds="iu")
+        fixed = _array(f, "seeds/fixed_point", (n, 4), finite=False)
+        text = _array(f, "seeds/rng_state", (n,), kinds="OSU")
+        runs = []
+        for i in range(n):
+            k = int(trials[i])
+            if not 0 <= k <= width or not np.all(np.isfinite(returns[i, :k])):
+                raise ResultFileError(
+                    f"{path}: /seeds/return of seed {int(seeds[i])} does not hold its {k} trials"
+                )
+            try:
+                raw = text[i].decode() if isinstance(text[i], bytes) else str(text[i])
+                rng = json.loads(raw)
+            except (UnicodeDecodeError, ValueError):
+                raise ResultFileError(
+                    f"{path}: /seeds/rng_state of seed {int(seeds[i])} is not JSON"
+                ) from None
+            runs.append(
+                {
+                    "seed": int(seeds[i]),
+                    "q": q[i],
+                    "returns": returns[i, :k].tolist(),
+                    "steps": steps[i, :k].tolist(),
+                    "success": success[i, :k].astype(bool).tolist(),
+                    "rng_state": rng,
+                    "trials_to_gait": int(to_gait[i]) if found[i] else -1,
+                    "fixed_point": fixed[i],
+                    "interrupted": bool(stopped[i]),
+                }
+            )
+        try:
+            left = str(_text(g, "not_started", path)) if "not_started" in g.attrs else ""
+            not_started = [int(s) for s in left.split(", ") if s]
+            cut = g.attrs.get("interrupted", False)
+            if np.shape(cut) != () or np.asarray(cut).dtype.kind not in "biu":
+                raise ValueError(cut)
+        except ValueError:
+            raise ResultFileError(
+                f"{path}: /seeds@not_started or @interrupted is not what a run writes"
+            ) from None
+        return {
+            "runs": runs,
+            "not_started": not_started,
+            "interrupted": bool(cut),
+            "config_yaml": config_text(f),
+        }
 
 
 def write_gaits(f: h5py.File, table: dict[str, Any], select: str) -> None:

@@ -91,20 +91,60 @@ def run_find_gait(exp: Experiment) -> Gait:
     return find_gait(engine, exp.actions.array(), exp.initial.section())
 
 
-def learn_one(args: tuple[Experiment, int]) -> Any:
-    """One seed of learn-gait (a process-pool task)."""
+def learn_one(args: tuple[Experiment, int, Any]) -> Any:
+    """One seed of learn-gait (a process-pool task), continuing a run if one is given."""
     from ..learning.gait import learn_gait
 
-    exp, seed = args
-    return learn_gait(exp, seed)
+    exp, seed, previous = args
+    return learn_gait(exp, seed, resume=previous)
 
 
 def learn_many(
-    exp: Experiment, seeds: list[int], workers: int, on_done: Callable[[Any], None] | None = None
+    exp: Experiment,
+    seeds: list[int],
+    workers: int,
+    on_done: Callable[[Any], None] | None = None,
+    resume: dict[int, Any] | None = None,
 ) -> SeedRuns:
     """Independent learn-gait seeds on a local process pool, in seed order, under the
-    interrupt contract (execution.gather)."""
-    return seeds_on_pool(learn_one, [(exp, s) for s in seeds], seeds, workers, on_done)
+    interrupt contract (execution.gather); a seed in ``resume`` continues that run."""
+    resume = resume or {}
+    args = [(exp, s, resume.get(s)) for s in seeds]
+    return seeds_on_pool(learn_one, args, seeds, workers, on_done)
+
+
+@dataclass
+class SeedsResume:
+    """A multi-seed learn-gait file to continue (--resume): its seeds ``first`` … ``first +
+    count − 1``; ``kept``, the runs that are whole (a gait found, or the trial cap reached),
+    rebuilt; ``partial``, the runs to continue; the seeds neither names start afresh."""
+
+    first: int
+    count: int
+    kept: list[Any]
+    partial: dict[int, Any]
+
+    @property
+    def seed(self) -> int:
+        return self.first
+
+
+def resume_many(
+    exp: Experiment,
+    previous: SeedsResume,
+    workers: int,
+    on_done: Callable[[Any], None] | None = None,
+) -> SeedRuns:
+    """A multi-seed learn-gait file's seeds, finished: the kept runs as they are, the rest
+    run (or continued) on the pool; the numbers of a run never interrupted."""
+    kept = {r.seed: r for r in previous.kept}
+    for run in previous.kept:
+        if on_done is not None:
+            on_done(run)
+    todo = [s for s in range(previous.first, previous.first + previous.count) if s not in kept]
+    got = learn_many(exp, todo, workers, on_done, resume=previous.partial)
+    runs = sorted([*kept.values(), *got.runs], key=lambda r: r.seed)
+    return SeedRuns(runs, got.not_started)
 
 
 @dataclass
@@ -326,6 +366,7 @@ def write_trained(
             results.write_learning(f, run)
             if runs is not None:
                 results.write_seed_table(f, *seed_rows(runs), **_cut_short(seeds))
+                results.write_seed_learning(f, runs)
             if gaits is not None:
                 results.write_gaits(f, gaits, exp.learn_gait.select)
         else:
@@ -399,11 +440,15 @@ def write_evaluation_file(
 
 
 def resumed_learning(path: Any, exp: Experiment, seeds: int) -> Any:
-    """The learn-gait state of an interrupted run's file, to continue exactly; ConfigError if
-    it cannot be (several seeds, another experiment, a finished run)."""
+    """The learn-gait state of an interrupted run's file, to continue exactly: one seed's
+    run, or a multi-seed file's seeds (SeedsResume); ConfigError if it cannot be (another
+    experiment or seed count, a finished run)."""
     from .. import results
     from ..learning.gait import GaitLearning
 
+    several = results.read_seed_learning(path)
+    if several is not None:
+        return _resumed_seeds(path, several, exp, seeds)
     state = results.read_learning(path)
     _check_resume(path, state, exp, seeds)
     _check_resumed_state(path, state, exp)
@@ -416,6 +461,62 @@ def resumed_learning(path: Any, exp: Experiment, seeds: int) -> Any:
         success=state["success"],
         rng_state=state["rng_state"],
     )
+
+
+def _resumed_seeds(path: Any, held: dict, exp: Experiment, seeds: int) -> SeedsResume:
+    """``resumed_learning`` of a multi-seed file: every seed's run checked as one seed's
+    is, a whole one rebuilt (its gait found again from its Q-table, which must give the
+    fixed point the file records), the others to continue or start."""
+    from ..errors import ResultFileError
+    from ..learning.gait import GaitLearner, GaitLearning
+
+    runs, left = held["runs"], held["not_started"]
+    first = min([r["seed"] for r in runs] + left)
+    count = len(runs) + len(left)
+    if sorted([r["seed"] for r in runs] + left) != list(range(first, first + count)):
+        raise ResultFileError(f"{path}: /seeds does not hold consecutive seeds")
+    if seeds not in (1, count):
+        raise ConfigError(
+            [f"--seeds {seeds}: {path} holds seeds {first}–{first + count - 1}; drop --seeds"]
+        )
+    _same_experiment(path, held["config_yaml"], exp, {"learn_gait.trials", "learn_gait.seed"})
+    cap = exp.learn_gait.trials
+    kept, partial = [], {}
+    for state in runs:
+        _check_resumed_state(path, state, exp)
+        run = GaitLearning(
+            seed=state["seed"],
+            q=state["q"],
+            valid=None,
+            returns=state["returns"],
+            steps=state["steps"],
+            success=state["success"],
+            rng_state=state["rng_state"],
+        )
+        if state["trials_to_gait"] > 0:
+            learner = GaitLearner(exp, run.seed)
+            learner.q.q_[...] = run.q
+            settled = learner.settled()
+            if settled is None or not np.array_equal(settled[0].fixed_point, state["fixed_point"]):
+                raise ResultFileError(
+                    f"{path}: seed {run.seed}'s Q-table does not give the gait /seeds records"
+                )
+            run.gait, run.action_index, run.settled_distance = settled
+            run.trials_to_gait, run.valid = state["trials_to_gait"], learner.q.valid
+            kept.append(run)
+        elif run.trials >= cap:
+            run.valid = GaitLearner(exp, run.seed).q.valid
+            kept.append(run)
+        else:
+            partial[run.seed] = run
+    if not partial and not left and not held["interrupted"]:  # else: the gaits' measures
+        raise ConfigError(
+            [
+                f"{path}: nothing to resume: every seed found its gait or ran "
+                f"learn_gait.trials ({cap}); raise it to continue those without a gait"
+            ]
+        )
+    return SeedsResume(first, count, kept, partial)
 
 
 def resumed_fal(path: Any, exp: Experiment, seeds: int, target: Any) -> Any:

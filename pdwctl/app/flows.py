@@ -128,10 +128,16 @@ def seeded(
 def learn_gait_runs(
     exp: Experiment, seeds: int, workers: int, previous: Any, on_trial: Any, on_seed: Any
 ) -> Any:
-    """learn-gait's seeds, the first continuing ``previous`` (--resume) if given."""
+    """learn-gait's seeds, continuing ``previous`` (--resume) if given: one seed's run, or a
+    multi-seed file's (core.SeedsResume: its kept seeds as they are, the rest run)."""
     from ..learning.gait import learn_gait
-    from .core import learn_many
+    from .core import SeedsResume, learn_many, resume_many
 
+    if isinstance(previous, SeedsResume):
+        got = resume_many(exp, previous, workers, on_done=on_seed)
+        if not got.runs:
+            raise RunInterruptedError("interrupted before any seed ran; nothing was written")
+        return got
     one = partial(learn_gait, exp, resume=previous)
     many = partial(learn_many, exp, workers=workers)
     return seeded(exp.learn_gait.seed, seeds, one, many, on_trial, on_seed)
@@ -150,7 +156,8 @@ def learned_gait(
     lines += report.trials_lines(got.runs, seed_rows, best)
     done = Finished(lines, json=out)
     if got.many and got.interrupted:
-        done.stopped = seeds_interrupted("learn-gait", got, experiment, out)
+        resume_with = f"pdwctl learn-gait {experiment} --resume {out}{_sets(sets)}"
+        done.stopped = seeds_interrupted("learn-gait", got, experiment, out, resume_with)
     elif best.interrupted:
         resume_with = f"pdwctl learn-gait {experiment} --resume {out}{_sets(sets)}"
         done.stopped = f"interrupted after {best.trials} trials; resume with: {resume_with}"
@@ -195,12 +202,17 @@ def _sets(sets: list[str] | None) -> str:
     return "".join(f" --set {shlex.quote(s)}" for s in sets or [])
 
 
-def seeds_interrupted(command: str, got: Any, experiment: Path, out: Path) -> str:
+def seeds_interrupted(
+    command: str, got: Any, experiment: Path, out: Path, resume_with: str | None = None
+) -> str:
     """A multi-seed run that a stop signal cut short: what the file keeps, and the command
-    that runs the seeds it lacks (each seed is independent: the same numbers as unbroken)."""
+    that finishes it (``resume_with``), or else the one that runs the seeds it lacks (each
+    seed is independent: the same numbers as unbroken)."""
     left = got.unfinished()
     rest = ""
-    if left:
+    if resume_with is not None:
+        rest = f"; resume with: {resume_with}"
+    elif left:
         first, last = left[0], left[-1]
         rest = (
             f"; the seeds not finished run with: pdwctl {command} {experiment} --seed {first} "

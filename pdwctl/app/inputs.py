@@ -69,15 +69,15 @@ def resumed(
     exp: config.Experiment,
     seeds: int,
     asked: tuple[int, str] | None,
-) -> tuple[Any, config.Experiment]:
-    """--resume's run (None without it), and the experiment with that run's seed, the one it
-    continues; a seed asked for (``asked``: the seed and its option) that names another is
-    refused."""
+) -> tuple[Any, config.Experiment, int]:
+    """--resume's run (None without it), the experiment with that run's seed, the one it
+    continues (a multi-seed file's first), and the seed count (the file's); a seed asked for
+    (``asked``: the seed and its option) that names another is refused."""
     from .. import config
     from .core import resumed_learning
 
     if resume is None:
-        return None, exp
+        return None, exp, seeds
     previous = resumed_learning(resume, exp, seeds)
     if asked is not None and asked[0] != previous.seed:
         seed, option = asked
@@ -85,7 +85,8 @@ def resumed(
         raise config.ConfigError(
             [f"{shown}: {resume} continues seed {previous.seed}; drop {option}"]
         )
-    return previous, config.apply_overrides(exp, {"learn_gait.seed": previous.seed})
+    count = getattr(previous, "count", 1)
+    return previous, config.apply_overrides(exp, {"learn_gait.seed": previous.seed}), count
 
 
 def resumed_fal(

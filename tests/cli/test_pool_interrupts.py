@@ -120,7 +120,7 @@ def test_one_ctrl_c_on_learn_gait_seeds_writes_the_seeds_that_ran(tmp_path):
         assert left and sorted(ran + left) == sorted(set(ran + left))
         assert set(ran + left) <= set(range(8)) and len(ran) >= 1
         assert g["interrupted"].shape == (len(ran),)
-    assert "the seeds not finished run with: pdwctl learn-gait" in err, err
+    assert f"resume with: pdwctl learn-gait paper-flat --resume {out}" in err, err
 
 
 def test_one_ctrl_c_on_train_fal_seeds_writes_the_seeds_that_ran(tmp_path, found_gait):

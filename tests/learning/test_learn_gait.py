@@ -143,6 +143,64 @@ def test_interrupted_run_resumes_to_the_same_result():
     np.testing.assert_array_equal(rest.q, straight.q)
 
 
+def _datasets(path) -> dict[str, bytes]:
+    """Every dataset of a result file, as bytes, and every attribute but the provenance."""
+    out: dict[str, bytes] = {}
+    skip = {"created", "command"}
+
+    def visit(name, obj):
+        if isinstance(obj, h5py.Dataset):
+            data = np.asarray(obj[()])
+            out[name] = repr(data.tolist()).encode() if data.dtype.kind == "O" else data.tobytes()
+        out.update({f"{name}@{k}": repr(v) for k, v in obj.attrs.items() if k not in skip})
+
+    with h5py.File(path) as f:
+        out.update({f"@{k}": repr(v) for k, v in f.attrs.items() if k not in skip})
+        f.visititems(visit)
+    return out
+
+
+def test_a_multi_seed_file_cut_short_resumes_to_the_numbers_of_an_unbroken_run(tmp_path):
+    """A --seeds file a stop signal cut short (one seed whole, one stopped after 4 trials,
+    one not started), resumed with --resume FILE: written back to FILE, every dataset and
+    attribute that of the same seeds run unbroken."""
+    from pathlib import Path
+
+    from pdwctl.app.core import SeedRuns
+    from pdwctl.app.flows import learned_gait
+
+    exp = experiment("compass-gait")
+
+    def stop_after_4(n, *_):
+        if n == 4:
+            raise KeyboardInterrupt
+
+    whole, part = learn_gait(exp, 0), learn_gait(exp, 1, stop_after_4)
+    assert part.interrupted and part.trials == 4 and whole.gait is not None
+    cut = tmp_path / "cut.h5"
+    done = learned_gait(exp, SeedRuns([whole, part], [2]), 1, Path("compass-gait"), cut)
+    assert f"resume with: pdwctl learn-gait compass-gait --resume {cut}" in done.stopped
+    with h5py.File(cut) as f:
+        assert f["seeds"].attrs["interrupted"] and f["seeds"].attrs["not_started"] == "2"
+
+    resumed = CliRunner().invoke(app, ["learn-gait", "compass-gait", "--resume", str(cut)])
+    assert resumed.exit_code == 0, resumed.output
+    assert "trials to gait over 3 seeds" in resumed.stdout
+    straight = tmp_path / "straight.h5"
+    args = ["learn-gait", "compass-gait", "--seeds", "3", "-o", str(straight)]
+    assert CliRunner().invoke(app, args).exit_code == 0
+    a, b = _datasets(cut), _datasets(straight)
+    assert a.keys() == b.keys()
+    assert [k for k in a if a[k] != b[k]] == []
+
+    again = CliRunner().invoke(app, ["learn-gait", "compass-gait", "--resume", str(cut)])
+    assert again.exit_code == 1 and "nothing to resume" in again.output
+    other = CliRunner().invoke(
+        app, ["learn-gait", "compass-gait", "--resume", str(cut), "--seeds", "2"]
+    )
+    assert other.exit_code == 1 and "holds seeds 0–2; drop --seeds" in other.output
+
+
 @pytest.mark.parametrize(("sig", "status"), [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
 def test_a_stop_signal_keeps_a_valid_file_and_says_how_to_resume(tmp_path, sig, status):
     exp = small(tmp_path, trials=100000, fixed_point={"angle_tol": 1e-12, "rate_tol": 1e-12})
