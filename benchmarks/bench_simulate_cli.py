@@ -1,8 +1,9 @@
 """What a user waits for in `pdwctl simulate`: the compass gait through the CLI with the
-1 kHz recording, per step (N = 220 minus N = 20, so start-up and compilation cancel), beside
-a hand-written compiled Dormand–Prince step of the closed-form compass at 1e-9, same run.
+default recording, per step (N = 220 minus N = 20, so start-up and compilation cancel; --long
+sets the longer run), beside a hand-written compiled Dormand–Prince step of the closed-form
+compass at 1e-9, same run.
 
-Run: python benchmarks/bench_simulate_cli.py [--runs 25] [--in-process-runs 40]
+Run: python benchmarks/bench_simulate_cli.py [--runs 25] [--in-process-runs 40] [--long 220]
 The issue's bar: the CLI's per-step cost within 10× of the hand-written step. Measured
 with the command run in this process (the typer app, from argument parsing to the renamed
 file) and then as a `pdwctl` process a run, each way twice: each run writing a new file, and
@@ -35,6 +36,10 @@ sys.path.insert(0, str(ROOT / "tests"))
 import closed_form_compass as cf  # noqa: E402
 
 Pairs = list[tuple[float, float, float]]
+
+
+SHORT = 20  # steps of the short run of a pair
+LONG = [220]  # steps of the long one (--long)
 
 
 def cli_pairs(pdwctl: str, folder: Path, runs: int, new_file: bool) -> Pairs:
@@ -75,16 +80,17 @@ def timed_pairs(
     pair shares its moment. ``new_file``: each run writes a file of its own (a first run);
     else every run replaces the same file (a rerun: ext4 then writes the new file's data out
     at the rename, its auto_da_alloc, about 20 ms for the 220 steps' 38 MB)."""
-    run(20, folder / "warm.h5")  # compile / load the cache
-    run(220, folder / "warm.h5")  # and the helper threads' first blocks
+    n_long = LONG[0]
+    run(SHORT, folder / "warm.h5")  # compile / load the cache
+    run(n_long, folder / "warm.h5")  # and the helper threads' first blocks
     pairs = []
     for i in range(runs):
-        outs = [folder / (f"walk-{i}-{n}.h5" if new_file else "walk.h5") for n in (20, 220)]
+        outs = [folder / (f"walk-{i}-{n}.h5" if new_file else "walk.h5") for n in (SHORT, n_long)]
         if i % 2:  # every other pair the long run first: the second of two back-to-back
-            long = run(220, outs[1])  # runs reads a few % slower, 70 ms of a process's
-            short = run(20, outs[0])  # 1.8 s, as much as the 200 steps themselves
+            long = run(n_long, outs[1])  # runs reads a few % slower, 70 ms of a process's
+            short = run(SHORT, outs[0])  # 1.8 s, as much as the 200 steps themselves
         else:
-            short, long = run(20, outs[0]), run(220, outs[1])
+            short, long = run(SHORT, outs[0]), run(n_long, outs[1])
         pairs.append((short, long, hand_written_walk_us()))
         if new_file:
             for out in outs:
@@ -132,7 +138,9 @@ def main() -> None:
     ap.add_argument("--runs", type=int, default=25, help="pairs of pdwctl processes")
     ap.add_argument("--in-process-runs", type=int, default=40, help="pairs in this process")
     ap.add_argument("--files", choices=["new", "replaced", "both"], default="both")
+    ap.add_argument("--long", type=int, default=220, help="steps of a pair's long run")
     args = ap.parse_args()
+    LONG[0] = args.long
     ways = {"new": (True,), "replaced": (False,), "both": (True, False)}[args.files]
     pdwctl = shutil.which("pdwctl") or sys.exit("pdwctl is not on PATH: install it first")
     for in_process in (True, False):
@@ -148,7 +156,8 @@ def main() -> None:
 
 
 def report(pairs: Pairs, in_process: bool, new_file: bool) -> None:
-    per_step = np.array([(long - short) / 200 * 1e6 for short, long, _ in pairs])
+    extra = LONG[0] - SHORT
+    per_step = np.array([(long - short) / extra * 1e6 for short, long, _ in pairs])
     ratios = per_step / np.array([hand for *_, hand in pairs])
     q1, med, q3 = np.percentile(ratios, [25, 50, 75])
     lo, hi = median_interval(ratios)
@@ -156,7 +165,7 @@ def report(pairs: Pairs, in_process: bool, new_file: bool) -> None:
     where = "the command in this process" if in_process else "pdwctl, a process a run"
     print(
         f"{where}, {'new files' if new_file else 'replacing a file'}, {len(pairs)} pairs: "
-        f"20 steps {short:.3f} s, 220 steps {long:.3f} s (medians); per step "
+        f"{SHORT} steps {short:.3f} s, {LONG[0]} steps {long:.3f} s (medians); per step "
         f"{np.median(per_step):.0f} µs, hand-written compiled step "
         f"{np.median([p[2] for p in pairs]):.1f} µs (medians): ratio {med:.1f} by the "
         f"median of the pairs' ratios (quartiles {q1:.1f}–{q3:.1f}; 95 % interval of the "
@@ -165,11 +174,12 @@ def report(pairs: Pairs, in_process: bool, new_file: bool) -> None:
     if len(pairs) > 1:
         first, second = (np.median(ratios[k::2]) for k in (0, 1))
         print(f"  short run first {first:.1f}, long run first {second:.1f} (medians)")
-    best = (min(p[1] for p in pairs) - min(p[0] for p in pairs)) / 200 * 1e6
+    best = (min(p[1] for p in pairs) - min(p[0] for p in pairs)) / extra * 1e6
     hand_best = hand_written_us()[1]
     print(
-        f"  best against best: per step {best:.0f} µs (fastest 220-step run minus fastest "
-        f"20-step run), hand-written {hand_best:.1f} µs (fastest): ratio {best / hand_best:.1f}"
+        f"  best against best: per step {best:.0f} µs (fastest {LONG[0]}-step run minus "
+        f"fastest {SHORT}-step run), hand-written {hand_best:.1f} µs (fastest): ratio "
+        f"{best / hand_best:.1f}"
     )
 
 

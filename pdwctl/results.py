@@ -892,21 +892,26 @@ def read_fal_resume(path: str | Path) -> dict[str, Any]:
     state after the last whole trial (``w_last``, ``rng_state``), the kept advantages
     (/fal), the seeds it holds and its experiment."""
     fal = read_fal(path)
+    focused = fal.get("variant") == "focused"  # draws nothing: /fal is its state
     with _reading(path, need="learning") as f:
         g = f["learning"]
-        if "w_last" not in g or "rng_state" not in g.attrs:
+        if not focused and ("w_last" not in g or "rng_state" not in g.attrs):
             raise ResultFileError(
                 f"{path}: /learning holds no state to resume from (w_last, rng_state): "
-                "written by a pdwctl that could not resume train-fal, or a focused policy"
+                "written by a pdwctl that could not resume train-fal"
             )
         returns = _array(f, "learning/return", (None,))
         n = returns.shape[0]
-        w_last = [
-            _array(f, f"learning/w_last/{name}", w.shape)
-            for name, w in zip(FAL_OUTPUTS, fal["w"], strict=True)
-        ]
+        w_last = (
+            None
+            if focused
+            else [
+                _array(f, f"learning/w_last/{name}", w.shape)
+                for name, w in zip(FAL_OUTPUTS, fal["w"], strict=True)
+            ]
+        )
         try:
-            rng = json.loads(_text(g, "rng_state", path))
+            rng = None if focused else json.loads(_text(g, "rng_state", path))
             seed, kept = int(g.attrs["seed"]), g.attrs.get("kept_at")
             learned = int(g.attrs.get("learned_at", -1))
         except (KeyError, TypeError, ValueError):
@@ -929,6 +934,7 @@ def read_fal_resume(path: str | Path) -> dict[str, Any]:
             "w": fal["w"],
             "w_last": w_last,
             "rng_state": rng,
+            "fal": fal,
             "seeds": len(g["seeds"]) if "seeds" in g else 1,
             "config_yaml": config_text(f),
         }

@@ -528,10 +528,6 @@ def resumed_fal(path: Any, exp: Experiment, seeds: int, target: Any) -> Any:
 
     if seeds != 1:
         raise ConfigError([f"{path}: --resume continues one seed's run; drop --seeds"])
-    if exp.fal.variant != "paper":
-        raise ConfigError(
-            [f"{path}: --resume continues fal.variant 'paper' runs; 'focused' cannot resume yet"]
-        )
     state = results.read_fal_resume(path)
     if state["seeds"] != 1:
         raise ConfigError([f"{path}: holds {state['seeds']} seeds; --resume continues one"])
@@ -547,10 +543,15 @@ def resumed_fal(path: Any, exp: Experiment, seeds: int, target: Any) -> Any:
             ]
         )
     fields = ("seed", "returns", "steps", "success", "learned_at", "validation", "kept_at")
-    return FALRun(
+    run = FALRun(
         w=state["w"], w_last=state["w_last"], rng_state=state["rng_state"],
         **{k: state[k] for k in fields},
     )  # fmt: skip
+    if exp.fal.variant == "focused":
+        from ..learning.focused import policy_of
+
+        run.policy = policy_of(state["fal"], target, exp)
+    return run
 
 
 def _same_experiment(path: Any, stored: str, exp: Experiment, free: set[str]) -> None:

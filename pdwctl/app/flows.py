@@ -268,9 +268,7 @@ def trained_fal(
         done.stopped = seeds_interrupted(f"train-fal --gait {gait}", got, experiment, out)
     elif runs[0].interrupted:
         again = f"pdwctl train-fal {experiment} --gait {gait} --resume {out}{_sets(sets)}"
-        held = "the file holds that policy"
-        if exp.fal.variant == "paper":
-            held += f"; resume with: {again}"
+        held = f"the file holds that policy; resume with: {again}"
         done.stopped = f"interrupted after {runs[0].trials} trials; {held}"
     return done
 

@@ -283,16 +283,27 @@ class FocusedLearner:
         return float(walked.steps - walked.fell), walked.steps
 
 
-def train_focused(exp: Any, target: Any, seed: int, on_trial: Any = None) -> Any:
+def train_focused(
+    exp: Any, target: Any, seed: int, on_trial: Any = None, resume: Any = None
+) -> Any:
     """train-fal with ``fal.variant: focused``: trials on the fixed floor (exact backups of
     each fall) or on fresh floors (each step's offset moved by β toward what followed it);
-    ``learned_at`` by the same criterion as the paper's variant."""
+    ``learned_at`` by the same criterion as the paper's variant. ``resume``: a stopped run
+    of the same experiment, target and seed, continued from its last whole trial: the
+    learner draws nothing (its floors come from the seed and the trial's index, its walks
+    are greedy), so its values, known rules and curves are all it needs."""
     from .train import run_trials
 
     cfg = exp.fal
     learner = FocusedLearner(exp, target)
     pol = learner.policy
     run = FALRun(seed=seed, w=[pol.w])
+    if resume is not None:
+        if resume.policy.w.shape != pol.w.shape or resume.policy.known.shape != pol.known.shape:
+            raise ValueError("the resumed focused policy is not this experiment's shape")
+        pol.w[...], pol.known[...] = resume.policy.w, resume.policy.known
+        run.returns, run.steps = list(resume.returns), list(resume.steps)
+        run.success, run.learned_at = list(resume.success), resume.learned_at
     run.policy = pol
 
     def trial(i: int) -> tuple[float, int, bool]:
@@ -305,7 +316,9 @@ def train_focused(exp: Any, target: Any, seed: int, on_trial: Any = None) -> Any
     def restore(saved: tuple[np.ndarray, np.ndarray]) -> None:
         pol.w[...], pol.known[...] = saved
 
-    run.interrupted = run_trials(0, cfg.trials, trial, snapshot, restore, lambda i: False, on_trial)
+    run.interrupted = run_trials(
+        run.trials, cfg.trials, trial, snapshot, restore, lambda i: False, on_trial
+    )
     return run
 
 

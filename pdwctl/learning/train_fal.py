@@ -266,9 +266,7 @@ def train_fal(
     if exp.fal.variant == "focused":
         from .focused import train_focused
 
-        if resume is not None:
-            raise ValueError("fal.variant 'focused' cannot resume yet")
-        return train_focused(exp, target, seed, on_trial)
+        return train_focused(exp, target, seed, on_trial, resume)
     walker = FALWalker(exp, target, seed)
     learners = walker.fal.learners
     cfg = exp.fal

@@ -99,7 +99,7 @@ LEARNERS = [
         _run_fal,
         lambda r: [r.policy.w, r.policy.known],
         ("pdwctl.learning.focused", "FocusedLearner"),
-        resumes=False,
+        resumes=True,
     ),
 ]
 IDS = [lr.name for lr in LEARNERS]

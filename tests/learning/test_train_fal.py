@@ -414,3 +414,40 @@ def test_train_fal_resumes_an_interrupted_file_to_the_numbers_of_an_unbroken_run
         assert a["learning"].attrs["kept_at"] == b["learning"].attrs["kept_at"]
     done = CliRunner().invoke(app, [*base, "--resume", str(cut), "-o", str(tmp_path / "x.h5")])
     assert done.exit_code == 1 and "raise it to continue" in done.stderr
+
+
+def test_the_focused_variant_resumes_to_the_numbers_of_an_unbroken_run(
+    found_gait, tmp_path, monkeypatch
+):
+    """fal.variant 'focused' (the default) refused --resume: a run stopped by Ctrl-C in its
+    6th trial and resumed holds the curves, values, known rules and greedy walk of one that
+    ran its 20 trials unbroken."""
+    from pdwctl.learning.focused import FocusedLearner
+
+    exp = str(EXPERIMENTS / "fal-moderate.yaml")
+    sets = ["--set", "fal.variant=focused", "--set", "fal.trials=20"]
+    sets += ["--set", "fal.steps_per_trial=8"]
+    base = ["train-fal", exp, "--gait", str(found_gait), *sets]
+    straight, cut = tmp_path / "straight.h5", tmp_path / "cut.h5"
+    assert CliRunner().invoke(app, [*base, "-o", str(straight)]).exit_code == 0
+    real, calls = FocusedLearner.trial, {"n": 0}
+
+    def ctrl_c_in_the_sixth(self, terrain):
+        calls["n"] += 1
+        if calls["n"] == 6:
+            raise KeyboardInterrupt
+        return real(self, terrain)
+
+    with monkeypatch.context() as mp:
+        mp.setattr(FocusedLearner, "trial", ctrl_c_in_the_sixth)
+        stopped = CliRunner().invoke(app, [*base, "-o", str(cut)])
+    assert stopped.exit_code == 130 and f"--resume {cut}" in stopped.stderr, stopped.output
+    with h5py.File(cut) as f:
+        assert f["learning/return"].shape == (5,)
+    resumed = CliRunner().invoke(app, [*base, "--resume", str(cut)])
+    assert resumed.exit_code == 0, resumed.output
+    with h5py.File(straight) as a, h5py.File(cut) as b:
+        names = ("learning/return", "learning/steps", "learning/success", "fal/known")
+        for name in (*names, "fal/advantages/joint", "trajectory/q", "trajectory/t"):
+            np.testing.assert_array_equal(a[name][()], b[name][()], err_msg=name)
+        assert a["learning"].attrs["learned_at"] == b["learning"].attrs["learned_at"]
