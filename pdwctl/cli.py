@@ -284,7 +284,7 @@ def train_fal(
 
     exp = inputs.overridden(experiment, {"fal.seed": seed}, set_)
     target = TrainFal(exp, Inputs(gait=gait)).target  # a bad file fails before the run
-    previous, exp = inputs.resumed_fal(resume, exp, seeds, target, seed)
+    previous, exp, seeds = inputs.resumed_fal(resume, exp, seeds, target, seed)
     inputs.check_seeds(exp.fal.seed, seeds, floors=True)
     stem = inputs.run_stem(experiment, set_, seed=seed)
     out = flows.output(exp, "fal", output or resume, exp.fal.seed, training_floors(exp), stem)

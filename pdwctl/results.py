@@ -173,6 +173,17 @@ LAYOUT: tuple[tuple[str, str, tuple[str, ...]], ...] = (  # (path pattern, units
     (r"fal/actions/(k_hip)", "N m/rad", ("{0}",)),
     (r"fal/advantages/(phi_hip|k_hip|phi_knee)", "1", ("rule", "{0}_action")),
     (r"learning/w_last/(phi_hip|k_hip|phi_knee)", "1", ("rule", "{0}_action")),
+    (
+        r"learning/(?:w_all|w_last_all)/(phi_hip|k_hip|phi_knee)",
+        "1",
+        ("seed", "rule", "{0}_action"),
+    ),
+    (r"learning/joint_all", "1", ("seed", "rule", "offset")),
+    (r"learning/known_all", "1", ("seed", "rule")),
+    (r"learning/success_all", "1", ("seed", "trial")),
+    (r"learning/rng_state_all", "1", ("seed",)),
+    (r"learning/kept_at_all", "trial", ("seed",)),
+    (r"learning/validation_all", "trial, steps", ("seed", "validation", "validation_column")),
     (r"fal/greedy", "1", ("rule", "output")),
     (r"fal/offsets", "rad, N m/rad, rad", ("offset", "output")),
     (r"fal/advantages/joint", "1", ("rule", "offset")),
@@ -940,6 +951,108 @@ def read_fal_resume(path: str | Path) -> dict[str, Any]:
         }
 
 
+def read_fal_seeds(path: str | Path) -> dict[str, Any] | None:
+    """What ``train-fal --resume`` needs from a multi-seed train-fal file (None: it holds
+    one seed): every seed that ran, as far as it went (``read_fal_resume``'s fields; the
+    focused variant's values and known rules in ``joint`` and ``known``), the seeds never
+    started, whether a stop cut the file short, its /fal and its experiment."""
+    fal = read_fal(path)
+    focused = fal.get("variant") == "focused"
+    with _reading(path, need="learning") as f:
+        g = f["learning"]
+        if "seeds" not in g:
+            return None
+        state = "joint_all" if focused else "rng_state_all"
+        if state not in g:
+            raise ResultFileError(
+                f"{path}: /learning keeps no seed's state ({state}): written before "
+                "multi-seed train-fal files could be resumed"
+            )
+        seeds = _array(f, "learning/seeds", (None,), kinds="iu")
+        n = seeds.shape[0]
+        trials = _array(f, "learning/trials_all", (n,), kinds="iu")
+        returns = _array(f, "learning/return_all", (n, None), finite=False)
+        width = returns.shape[1]
+        steps = _array(f, "learning/steps_all", (n, width), kinds="iu")
+        success = _array(f, "learning/success_all", (n, width), kinds="biu").astype(bool)
+        learned = _array(f, "learning/learned_at_all", (n,), kinds="iu")
+        if focused:
+            joint = _array(f, "learning/joint_all", (n, *fal["w"][0].shape))
+            known = _array(f, "learning/known_all", (n, fal["known"].shape[0]), kinds="b")
+        else:
+            kept_w = [
+                _array(f, f"learning/w_all/{name}", (n, *w.shape))
+                for name, w in zip(FAL_OUTPUTS, fal["w"], strict=True)
+            ]
+            last_w = [
+                _array(f, f"learning/w_last_all/{name}", (n, *w.shape))
+                for name, w in zip(FAL_OUTPUTS, fal["w"], strict=True)
+            ]
+            text = _array(f, "learning/rng_state_all", (n,), kinds="OSU")
+            validation = (
+                _array(f, "learning/validation_all", (n, None, 2), finite=False)
+                if "validation_all" in g
+                else None
+            )
+            kept_at = (
+                _array(f, "learning/kept_at_all", (n,), kinds="iu")
+                if validation is not None
+                else None
+            )
+        runs = []
+        for i in range(n):
+            k, seed = int(trials[i]), int(seeds[i])
+            if not 0 <= k <= width or not np.all(np.isfinite(returns[i, :k])):
+                raise ResultFileError(
+                    f"{path}: /learning/return_all of seed {seed} does not hold its {k} trials"
+                )
+            run: dict[str, Any] = {
+                "seed": seed,
+                "returns": returns[i, :k].tolist(),
+                "steps": steps[i, :k].tolist(),
+                "success": success[i, :k].tolist(),
+                "learned_at": int(learned[i]) if learned[i] > 0 else None,
+                "validation": [],
+                "kept_at": None,
+                "w_last": None,
+                "rng_state": None,
+            }
+            if focused:
+                run |= {"w": [joint[i]], "known": known[i]}
+            else:
+                try:
+                    raw = text[i].decode() if isinstance(text[i], bytes) else str(text[i])
+                    run["rng_state"] = json.loads(raw)
+                except (UnicodeDecodeError, ValueError):
+                    raise ResultFileError(
+                        f"{path}: /learning/rng_state_all of seed {seed} is not JSON"
+                    ) from None
+                run["w"] = [w[i] for w in kept_w]
+                run["w_last"] = [w[i] for w in last_w]
+                if validation is not None:
+                    rows = validation[i][np.isfinite(validation[i, :, 0])]
+                    run["validation"] = [(int(t), float(v)) for t, v in rows]
+                    run["kept_at"] = int(kept_at[i]) if kept_at[i] >= 0 else None
+            runs.append(run)
+        try:
+            left = str(_text(g, "not_started", path)) if "not_started" in g.attrs else ""
+            not_started = [int(s) for s in left.split(", ") if s]
+            cut = g.attrs.get("interrupted", False)
+            if np.shape(cut) != () or np.asarray(cut).dtype.kind not in "biu":
+                raise ValueError(cut)
+        except ValueError:
+            raise ResultFileError(
+                f"{path}: /learning@not_started or @interrupted is not what a run writes"
+            ) from None
+        return {
+            "runs": runs,
+            "not_started": not_started,
+            "interrupted": bool(cut),
+            "fal": fal,
+            "config_yaml": config_text(f),
+        }
+
+
 def write_seed_table(
     f: h5py.File,
     rows: list[dict[str, Any]],
@@ -1429,6 +1542,35 @@ def write_fal_learning(
         g.create_dataset("steps_all", data=_padded([r.steps for r in runs], -1, np.int32))
         g.create_dataset("trials_all", data=np.array([r.trials for r in runs], dtype=np.int64))
         g.create_dataset("learned_at_all", data=np.array([r.learned_at or -1 for r in runs]))
+        _write_fal_seed_states(g, runs)
+
+
+def _write_fal_seed_states(g: h5py.Group, runs: list[Any]) -> None:
+    """Each seed's own state in a multi-seed train-fal file's ``/learning``, what
+    ``read_fal_seeds`` gives ``--resume``: success per trial; the focused variant's values
+    and known rules; the paper variant's kept and last advantages, generator state, and
+    validations (padded with NaN) and kept trial with fal.keep 'best'."""
+    g.create_dataset("success_all", data=_padded([r.success for r in runs], False, bool))
+    if all(r.policy is not None for r in runs):  # focused: it draws nothing
+        g.create_dataset("joint_all", data=np.stack([r.policy.w for r in runs]))
+        g.create_dataset("known_all", data=np.stack([r.policy.known for r in runs]))
+        return
+    if any(r.w_last is None or r.rng_state is None for r in runs):
+        return
+    for k, name in enumerate(FAL_OUTPUTS):
+        g.create_dataset(f"w_all/{name}", data=np.stack([r.w[k] for r in runs]))
+        g.create_dataset(f"w_last_all/{name}", data=np.stack([r.w_last[k] for r in runs]))
+    states = [json.dumps(r.rng_state) for r in runs]
+    g.create_dataset("rng_state_all", data=np.array(states, dtype=h5py.string_dtype("utf-8")))
+    if any(r.validation for r in runs):
+        most = max(len(r.validation) for r in runs)
+        table = np.full((len(runs), most, 2), np.nan)
+        for i, r in enumerate(runs):
+            if r.validation:
+                table[i, : len(r.validation)] = r.validation
+        g.create_dataset("validation_all", data=table)
+        kept = [r.kept_at if r.kept_at is not None else -1 for r in runs]
+        g.create_dataset("kept_at_all", data=np.array(kept, dtype=np.int64))
 
 
 def write_evaluation(f: h5py.File, table: dict[str, Any], attrs: dict[str, Any]) -> None:

@@ -2,6 +2,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import h5py
 import numpy as np
 import pytest
 from hypothesis import settings
@@ -32,6 +33,24 @@ def experiment(name: str, **overrides: object) -> Experiment:
 
 def engine(exp: Experiment) -> Engine:
     return exp.engine()
+
+
+def result_datasets(path: Path) -> dict[str, object]:
+    """Every dataset of a result file, as bytes, and every attribute but the provenance (the
+    command line and the time), as its repr: two files of the same numbers compare equal."""
+    out: dict[str, object] = {}
+    skip = {"created", "command"}
+
+    def visit(name, obj):
+        if isinstance(obj, h5py.Dataset):
+            data = np.asarray(obj[()])
+            out[name] = repr(data.tolist()).encode() if data.dtype.kind == "O" else data.tobytes()
+        out.update({f"{name}@{k}": repr(v) for k, v in obj.attrs.items() if k not in skip})
+
+    with h5py.File(path) as f:
+        out.update({f"@{k}": repr(v) for k, v in f.attrs.items() if k not in skip})
+        f.visititems(visit)
+    return out
 
 
 @pytest.fixture(scope="session")

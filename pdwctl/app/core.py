@@ -13,7 +13,7 @@ import numpy as np
 
 from ..analysis import Gait, find_gait
 from ..config import Experiment
-from ..errors import ConfigError
+from ..errors import ConfigError, RunInterruptedError
 from ..walker.engine import Engine, Walk, simulate
 from ..walker.record import (
     Expanded,
@@ -115,9 +115,10 @@ def learn_many(
 
 @dataclass
 class SeedsResume:
-    """A multi-seed learn-gait file to continue (--resume): its seeds ``first`` … ``first +
-    count − 1``; ``kept``, the runs that are whole (a gait found, or the trial cap reached),
-    rebuilt; ``partial``, the runs to continue; the seeds neither names start afresh."""
+    """A multi-seed learn-gait or train-fal file to continue (--resume): its seeds ``first``
+    … ``first + count − 1``; ``kept``, the runs that are whole (learn-gait: a gait found;
+    either: the trial cap reached), rebuilt; ``partial``, the runs to continue; the seeds
+    neither names start afresh."""
 
     first: int
     count: int
@@ -130,20 +131,22 @@ class SeedsResume:
 
 
 def resume_many(
-    exp: Experiment,
     previous: SeedsResume,
-    workers: int,
+    many: Callable[..., SeedRuns],
     on_done: Callable[[Any], None] | None = None,
 ) -> SeedRuns:
-    """A multi-seed learn-gait file's seeds, finished: the kept runs as they are, the rest
-    run (or continued) on the pool; the numbers of a run never interrupted."""
+    """A multi-seed file's seeds, finished: the kept runs as they are, the rest run (or
+    continued) by ``many(seeds, on_done=, resume=)`` (learn_many, fal_many); the numbers of
+    a run never interrupted."""
     kept = {r.seed: r for r in previous.kept}
     for run in previous.kept:
         if on_done is not None:
             on_done(run)
     todo = [s for s in range(previous.first, previous.first + previous.count) if s not in kept]
-    got = learn_many(exp, todo, workers, on_done, resume=previous.partial)
+    got = many(todo, on_done=on_done, resume=previous.partial)
     runs = sorted([*kept.values(), *got.runs], key=lambda r: r.seed)
+    if not runs:
+        raise RunInterruptedError("interrupted before any seed ran; nothing was written")
     return SeedRuns(runs, got.not_started)
 
 
@@ -263,12 +266,12 @@ def gait_overrides(gait: dict[str, np.ndarray]) -> dict[str, Any]:
     }
 
 
-def fal_one(args: tuple[Experiment, Any, int]) -> Any:
-    """One seed of train-fal (a process-pool task)."""
+def fal_one(args: tuple[Experiment, Any, int, Any]) -> Any:
+    """One seed of train-fal (a process-pool task), continuing a run if one is given."""
     from ..learning.train_fal import train_fal
 
-    exp, target, seed = args
-    return train_fal(exp, target, seed)
+    exp, target, seed, previous = args
+    return train_fal(exp, target, seed, resume=previous)
 
 
 def fal_many(
@@ -277,10 +280,13 @@ def fal_many(
     seeds: list[int],
     workers: int,
     on_done: Callable[[Any], None] | None = None,
+    resume: dict[int, Any] | None = None,
 ) -> SeedRuns:
     """Independent train-fal seeds on a local process pool, in seed order, under the
-    interrupt contract (execution.gather)."""
-    return seeds_on_pool(fal_one, [(exp, target, s) for s in seeds], seeds, workers, on_done)
+    interrupt contract (execution.gather); a seed in ``resume`` continues that run."""
+    resume = resume or {}
+    args = [(exp, target, s, resume.get(s)) for s in seeds]
+    return seeds_on_pool(fal_one, args, seeds, workers, on_done)
 
 
 # --- The writers every path shares: the CLI command and the sweep's run write the same file.
@@ -471,14 +477,7 @@ def _resumed_seeds(path: Any, held: dict, exp: Experiment, seeds: int) -> SeedsR
     from ..learning.gait import GaitLearner, GaitLearning
 
     runs, left = held["runs"], held["not_started"]
-    first = min([r["seed"] for r in runs] + left)
-    count = len(runs) + len(left)
-    if sorted([r["seed"] for r in runs] + left) != list(range(first, first + count)):
-        raise ResultFileError(f"{path}: /seeds does not hold consecutive seeds")
-    if seeds not in (1, count):
-        raise ConfigError(
-            [f"--seeds {seeds}: {path} holds seeds {first}–{first + count - 1}; drop --seeds"]
-        )
+    first, count = _consecutive(path, [r["seed"] for r in runs], left, seeds)
     _same_experiment(path, held["config_yaml"], exp, {"learn_gait.trials", "learn_gait.seed"})
     cap = exp.learn_gait.trials
     kept, partial = [], {}
@@ -526,15 +525,16 @@ def resumed_fal(path: Any, exp: Experiment, seeds: int, target: Any) -> Any:
     from .. import results
     from ..learning.train_fal import FALRun
 
+    several = results.read_fal_seeds(path)
+    if several is not None:
+        return _resumed_fal_seeds(path, several, exp, seeds, target)
     if seeds != 1:
         raise ConfigError([f"{path}: --resume continues one seed's run; drop --seeds"])
     state = results.read_fal_resume(path)
     if state["seeds"] != 1:
         raise ConfigError([f"{path}: holds {state['seeds']} seeds; --resume continues one"])
     _same_experiment(path, state["config_yaml"], exp, {"fal.trials", "fal.seed"})
-    held = results.read_fal(path)["gait"]
-    if any(not np.array_equal(held[k], getattr(target, k)) for k in ("state", "actions")):
-        raise ConfigError([f"--gait: not the target gait {path} was trained on (its /gait)"])
+    _same_target(path, results.read_fal(path), target)
     if len(state["returns"]) >= exp.fal.trials:
         raise ConfigError(
             [
@@ -552,6 +552,68 @@ def resumed_fal(path: Any, exp: Experiment, seeds: int, target: Any) -> Any:
 
         run.policy = policy_of(state["fal"], target, exp)
     return run
+
+
+def _resumed_fal_seeds(
+    path: Any, held: dict, exp: Experiment, seeds: int, target: Any
+) -> SeedsResume:
+    """``resumed_fal`` of a multi-seed file: the same experiment and target, each seed's run
+    rebuilt, whole (its trials reach fal.trials) or to continue."""
+    from ..learning.train_fal import FALRun
+
+    runs, left = held["runs"], held["not_started"]
+    first, count = _consecutive(path, [r["seed"] for r in runs], left, seeds)
+    _same_experiment(path, held["config_yaml"], exp, {"fal.trials", "fal.seed"})
+    _same_target(path, held["fal"], target)
+    kept, partial = [], {}
+    for state in runs:
+        fields = ("seed", "returns", "steps", "success", "learned_at", "validation", "kept_at")
+        run = FALRun(
+            w=state["w"], w_last=state["w_last"], rng_state=state["rng_state"],
+            **{k: state[k] for k in fields},
+        )  # fmt: skip
+        if exp.fal.variant == "focused":
+            from ..learning.focused import policy_of
+
+            run.policy = policy_of(
+                held["fal"] | {"w": state["w"], "known": state["known"]}, target, exp
+            )
+            run.w = [run.policy.w]
+        if run.trials >= exp.fal.trials:
+            kept.append(run)
+        else:
+            partial[run.seed] = run
+    if not partial and not left:
+        raise ConfigError(
+            [
+                f"{path}: nothing to resume: every seed ran fal.trials ({exp.fal.trials}); "
+                "raise it to continue"
+            ]
+        )
+    return SeedsResume(first, count, kept, partial)
+
+
+def _consecutive(path: Any, ran: list[int], left: list[int], seeds: int) -> tuple[int, int]:
+    """The first seed and the count of a multi-seed file whose seeds ran (``ran``) or never
+    started (``left``): consecutive, else ResultFileError; a --seeds that names another
+    count is refused."""
+    from ..errors import ResultFileError
+
+    first, count = min(ran + left), len(ran) + len(left)
+    if sorted(ran + left) != list(range(first, first + count)):
+        raise ResultFileError(f"{path}: its seeds are not consecutive")
+    if seeds not in (1, count):
+        raise ConfigError(
+            [f"--seeds {seeds}: {path} holds seeds {first}–{first + count - 1}; drop --seeds"]
+        )
+    return first, count
+
+
+def _same_target(path: Any, fal: dict, target: Any) -> None:
+    """ConfigError unless --gait's target is the one the file was trained on (its /gait)."""
+    held = fal["gait"]
+    if any(not np.array_equal(held[k], getattr(target, k)) for k in ("state", "actions")):
+        raise ConfigError([f"--gait: not the target gait {path} was trained on (its /gait)"])
 
 
 def _same_experiment(path: Any, stored: str, exp: Experiment, free: set[str]) -> None:

@@ -133,13 +133,10 @@ def learn_gait_runs(
     from ..learning.gait import learn_gait
     from .core import SeedsResume, learn_many, resume_many
 
-    if isinstance(previous, SeedsResume):
-        got = resume_many(exp, previous, workers, on_done=on_seed)
-        if not got.runs:
-            raise RunInterruptedError("interrupted before any seed ran; nothing was written")
-        return got
-    one = partial(learn_gait, exp, resume=previous)
     many = partial(learn_many, exp, workers=workers)
+    if isinstance(previous, SeedsResume):
+        return resume_many(previous, many, on_done=on_seed)
+    one = partial(learn_gait, exp, resume=previous)
     return seeded(exp.learn_gait.seed, seeds, one, many, on_trial, on_seed)
 
 
@@ -157,7 +154,7 @@ def learned_gait(
     done = Finished(lines, json=out)
     if got.many and got.interrupted:
         resume_with = f"pdwctl learn-gait {experiment} --resume {out}{_sets(sets)}"
-        done.stopped = seeds_interrupted("learn-gait", got, experiment, out, resume_with)
+        done.stopped = seeds_interrupted(got, out, resume_with)
     elif best.interrupted:
         resume_with = f"pdwctl learn-gait {experiment} --resume {out}{_sets(sets)}"
         done.stopped = f"interrupted after {best.trials} trials; resume with: {resume_with}"
@@ -202,23 +199,13 @@ def _sets(sets: list[str] | None) -> str:
     return "".join(f" --set {shlex.quote(s)}" for s in sets or [])
 
 
-def seeds_interrupted(
-    command: str, got: Any, experiment: Path, out: Path, resume_with: str | None = None
-) -> str:
+def seeds_interrupted(got: Any, out: Path, resume_with: str) -> str:
     """A multi-seed run that a stop signal cut short: what the file keeps, and the command
-    that finishes it (``resume_with``), or else the one that runs the seeds it lacks (each
-    seed is independent: the same numbers as unbroken)."""
-    left = got.unfinished()
-    rest = ""
-    if resume_with is not None:
-        rest = f"; resume with: {resume_with}"
-    elif left:
-        first, last = left[0], left[-1]
-        rest = (
-            f"; the seeds not finished run with: pdwctl {command} {experiment} --seed {first} "
-            f"--seeds {last - first + 1} -o OTHER.h5"
-        )
-    return f"interrupted: {got.account()}; {out} holds the seeds that ran, marked interrupted{rest}"
+    that finishes it (--resume: the seeds in hand continue, the others start)."""
+    return (
+        f"interrupted: {got.account()}; {out} holds the seeds that ran, marked interrupted; "
+        f"resume with: {resume_with}"
+    )
 
 
 def fal_runs(
@@ -230,12 +217,15 @@ def fal_runs(
     on_seed: Any,
     previous: Any = None,
 ) -> Any:
-    """train-fal's seeds on the target gait, the first continuing ``previous`` (--resume)."""
+    """train-fal's seeds on the target gait, continuing ``previous`` (--resume) if given:
+    one seed's run, or a multi-seed file's (core.SeedsResume)."""
     from ..learning.train_fal import train_fal
-    from .core import fal_many
+    from .core import SeedsResume, fal_many, resume_many
 
-    one = partial(train_fal, exp, target, resume=previous)
     many = partial(fal_many, exp, target, workers=workers)
+    if isinstance(previous, SeedsResume):
+        return resume_many(previous, many, on_done=on_seed)
+    one = partial(train_fal, exp, target, resume=previous)
     return seeded(exp.fal.seed, seeds, one, many, on_trial, on_seed)
 
 
@@ -264,10 +254,10 @@ def trained_fal(
             f"({flat.failure}), where the target gait alone walks; its rules learned offsets "
             "that break the gait (train on easier floors or for more trials; see the README)"
         )
+    again = f"pdwctl train-fal {experiment} --gait {gait} --resume {out}{_sets(sets)}"
     if got.many and got.interrupted:
-        done.stopped = seeds_interrupted(f"train-fal --gait {gait}", got, experiment, out)
+        done.stopped = seeds_interrupted(got, out, again)
     elif runs[0].interrupted:
-        again = f"pdwctl train-fal {experiment} --gait {gait} --resume {out}{_sets(sets)}"
         held = f"the file holds that policy; resume with: {again}"
         done.stopped = f"interrupted after {runs[0].trials} trials; {held}"
     return done

@@ -91,20 +91,22 @@ def resumed(
 
 def resumed_fal(
     resume: Path | None, exp: config.Experiment, seeds: int, target: Any, seed: int | None
-) -> tuple[Any, config.Experiment]:
-    """train-fal --resume's run (None without it), and the experiment with that run's seed;
-    a --seed that names another is refused."""
+) -> tuple[Any, config.Experiment, int]:
+    """train-fal --resume's run (None without it), the experiment with that run's seed (a
+    multi-seed file's first) and the seed count (the file's); a --seed that names another is
+    refused."""
     from .. import config
     from .core import resumed_fal as read
 
     if resume is None:
-        return None, exp
+        return None, exp, seeds
     previous = read(resume, exp, seeds, target)
     if seed is not None and seed != previous.seed:
         raise config.ConfigError(
             [f"--seed {seed}: {resume} continues seed {previous.seed}; drop --seed"]
         )
-    return previous, config.apply_overrides(exp, {"fal.seed": previous.seed})
+    count = getattr(previous, "count", 1)
+    return previous, config.apply_overrides(exp, {"fal.seed": previous.seed}), count
 
 
 def check_seeds(first: int, seeds: int, floors: bool = False) -> None:

@@ -135,7 +135,7 @@ def test_one_ctrl_c_on_train_fal_seeds_writes_the_seeds_that_ran(tmp_path, found
         assert steps.shape == (trials.size, trials.max())
         for n, row in zip(trials, steps, strict=True):  # a seed stopped early is padded
             assert (row[n:] == -1).all() and (row[:n] >= 0).all()
-    assert "the seeds not finished run with: pdwctl train-fal" in err, err
+    assert f"--gait {found_gait} --resume {out} --set fal.trials=300" in err, err
 
 
 def test_one_ctrl_c_on_reproduce_keeps_the_stage_and_says_how_to_resume(tmp_path):

@@ -7,7 +7,7 @@ import signal
 import h5py
 import numpy as np
 import pytest
-from conftest import EXPERIMENTS, experiment
+from conftest import EXPERIMENTS, experiment, result_datasets
 from signals import signal_when
 from typer.testing import CliRunner
 
@@ -143,23 +143,6 @@ def test_interrupted_run_resumes_to_the_same_result():
     np.testing.assert_array_equal(rest.q, straight.q)
 
 
-def _datasets(path) -> dict[str, bytes]:
-    """Every dataset of a result file, as bytes, and every attribute but the provenance."""
-    out: dict[str, bytes] = {}
-    skip = {"created", "command"}
-
-    def visit(name, obj):
-        if isinstance(obj, h5py.Dataset):
-            data = np.asarray(obj[()])
-            out[name] = repr(data.tolist()).encode() if data.dtype.kind == "O" else data.tobytes()
-        out.update({f"{name}@{k}": repr(v) for k, v in obj.attrs.items() if k not in skip})
-
-    with h5py.File(path) as f:
-        out.update({f"@{k}": repr(v) for k, v in f.attrs.items() if k not in skip})
-        f.visititems(visit)
-    return out
-
-
 def test_a_multi_seed_file_cut_short_resumes_to_the_numbers_of_an_unbroken_run(tmp_path):
     """A --seeds file a stop signal cut short (one seed whole, one stopped after 4 trials,
     one not started), resumed with --resume FILE: written back to FILE, every dataset and
@@ -189,7 +172,7 @@ def test_a_multi_seed_file_cut_short_resumes_to_the_numbers_of_an_unbroken_run(t
     straight = tmp_path / "straight.h5"
     args = ["learn-gait", "compass-gait", "--seeds", "3", "-o", str(straight)]
     assert CliRunner().invoke(app, args).exit_code == 0
-    a, b = _datasets(cut), _datasets(straight)
+    a, b = result_datasets(cut), result_datasets(straight)
     assert a.keys() == b.keys()
     assert [k for k in a if a[k] != b[k]] == []
 

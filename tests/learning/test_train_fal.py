@@ -451,3 +451,57 @@ def test_the_focused_variant_resumes_to_the_numbers_of_an_unbroken_run(
         for name in (*names, "fal/advantages/joint", "trajectory/q", "trajectory/t"):
             np.testing.assert_array_equal(a[name][()], b[name][()], err_msg=name)
         assert a["learning"].attrs["learned_at"] == b["learning"].attrs["learned_at"]
+
+
+PAPER_KEEPING_BEST = {"fal.variant": "paper", "fal.keep": "best", "fal.validate_every": 4}
+
+
+@pytest.mark.parametrize(
+    "variant",
+    [
+        pytest.param({"fal.variant": "focused"}, id="focused"),
+        pytest.param({**PAPER_KEEPING_BEST, "fal.validation_floors": 2}, id="paper-keep-best"),
+    ],
+)
+def test_a_multi_seed_file_cut_short_resumes_to_the_numbers_of_an_unbroken_run(
+    found_gait, tmp_path, variant
+):
+    """A train-fal --seeds 3 file a stop signal cut short (seed 0 whole, seed 1 stopped after
+    5 trials, seed 2 not started), resumed with --resume FILE: written back to FILE, every
+    dataset and attribute that of the three seeds run unbroken."""
+    from conftest import result_datasets
+
+    from pdwctl.app.commands import Inputs, TrainFal
+    from pdwctl.app.core import SeedRuns
+    from pdwctl.app.flows import trained_fal
+    from pdwctl.config import apply_overrides, load_experiment
+    from pdwctl.learning.train_fal import train_fal
+
+    path = EXPERIMENTS / "fal-moderate.yaml"
+    fields = {"fal.trials": 12, "fal.steps_per_trial": 8, **variant}
+    sets = [a for k, v in fields.items() for a in ("--set", f"{k}={v}")]
+    exp = apply_overrides(load_experiment(path), fields)
+    target = TrainFal(exp, Inputs(gait=found_gait)).target
+
+    def stop_after_5(n, *_):
+        if n == 5:
+            raise KeyboardInterrupt
+
+    whole, part = train_fal(exp, target, 0), train_fal(exp, target, 1, stop_after_5)
+    assert part.interrupted and part.trials == 5 and whole.trials == 12
+    cut = tmp_path / "cut.h5"
+    got = SeedRuns([whole, part], [2])
+    done = trained_fal(exp, target, got, cut, path, found_gait, sets)
+    assert f"resume with: pdwctl train-fal {path} --gait {found_gait} --resume {cut}" in (
+        done.stopped
+    )
+    base = ["train-fal", str(path), "--gait", str(found_gait), *sets]
+    resumed = CliRunner().invoke(app, [*base, "--resume", str(cut)])
+    assert resumed.exit_code == 0, resumed.output
+    straight = tmp_path / "straight.h5"
+    assert CliRunner().invoke(app, [*base, "--seeds", "3", "-o", str(straight)]).exit_code == 0
+    a, b = result_datasets(cut), result_datasets(straight)
+    assert a.keys() == b.keys()
+    assert [k for k in a if a[k] != b[k]] == []
+    again = CliRunner().invoke(app, [*base, "--resume", str(cut)])
+    assert again.exit_code == 1 and "nothing to resume" in again.stderr
