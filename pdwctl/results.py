@@ -233,7 +233,9 @@ def describe_datasets(f: h5py.File) -> None:
         if layout is None:  # a coordinate made here, or nothing docs/results.md names
             continue
         units, dims = layout
-        ds.attrs["units"] = units
+        # CF's `units` is one unit for the whole variable: a dataset whose columns differ
+        # (q: m and rad) gives them as `column_units` (xarray labelled θ1 "q [m, m, rad, …]")
+        ds.attrs["column_units" if ", " in units else "units"] = units
         if dims[-1] in COORDINATES and ds.ndim == len(dims):
             ds.attrs["columns"] = ", ".join(str(c) for c in COORDINATES[dims[-1]])
         for axis, dim in enumerate(dims[: ds.ndim]):
@@ -519,9 +521,21 @@ def check_tree(f: h5py.File, path: str | Path) -> None:
                 raise ResultFileError(f"{where} holds {dtype}, not numbers or text")
             if dtype.kind == "O" and h5py.check_dtype(vlen=dtype) not in (str, bytes):
                 raise ResultFileError(f"{where} holds objects, not numbers or text")
+            _check_storage(oid, where)
         elif kind != h5py.h5o.TYPE_GROUP:
             raise ResultFileError(f"{where} is a named type, not data")
         _check_attrs(oid, name.decode(errors="replace"), attrs, path)
+
+
+def _check_storage(oid: Any, where: str) -> None:
+    """A dataset keeps its data in this file, as every pdwctl result does: no external raw
+    storage (a file elsewhere, /dev/zero) and no virtual dataset (a mapping of other files'
+    data)."""
+    dcpl = oid.get_create_plist()
+    if dcpl.get_external_count():
+        raise ResultFileError(f"{where} keeps its data in another file; results hold their own")
+    if dcpl.get_layout() == h5py.h5d.VIRTUAL:
+        raise ResultFileError(f"{where} is a virtual dataset; results hold their own data")
 
 
 def _wide(dtype: np.dtype) -> bool:
@@ -680,8 +694,9 @@ def describe(path: str | Path) -> dict[str, Any]:
             else:
                 parent = name.rsplit("/", 1)[0] if "/" in name else ""
                 entry = {"shape": list(obj.shape), "dtype": str(obj.dtype)}
-                if "units" in obj.attrs:
-                    entry["units"] = plain(obj.attrs["units"])
+                for key in ("units", "column_units"):
+                    if key in obj.attrs:
+                        entry[key] = plain(obj.attrs[key])
                 out["groups"].setdefault(parent, {"attributes": {}, "datasets": {}})
                 out["groups"][parent]["datasets"][name.rsplit("/", 1)[-1]] = entry
 

@@ -205,8 +205,9 @@ def description_lines(d: dict[str, Any]) -> list[str]:
                 f"  {key} = {value:.6g}" if isinstance(value, float) else f"  {key} = {value}"
             )
         for key, ds in group["datasets"].items():
-            units = f" [{ds['units']}]" if "units" in ds else ""
-            lines.append(f"  {key} {tuple(ds['shape'])} {ds['dtype']}{units}")
+            units = ds.get("units", ds.get("column_units"))
+            shown = f" [{units}]" if units is not None else ""
+            lines.append(f"  {key} {tuple(ds['shape'])} {ds['dtype']}{shown}")
     yaml_lines = d["config_yaml"].count("\n")
     lines.append(f"experiment: {yaml_lines} lines of YAML (--config FILE writes it)")
     return lines

@@ -57,7 +57,19 @@ TREE = {
     "a hard link to a group twice": lambda f: f.__setitem__("again", f["gait"]),
     "a reference attribute": lambda f: f["gait"].attrs.__setitem__("ref", f["gait"].ref),
     "an empty attribute": lambda f: f["gait"].attrs.__setitem__("void", h5py.Empty("f8")),
+    "external raw storage": lambda f: f.create_dataset(
+        "gait/raw", shape=(8,), dtype="f8", external=[("/etc/passwd", 0, 64)]
+    ),
+    "a virtual dataset over another file": lambda f: _virtual(f, "/etc/hostname", "/x"),
+    "a virtual dataset over its own file": lambda f: _virtual(f, ".", "/gait/fixed_point"),
 }
+
+
+def _virtual(f, source: str, name: str) -> h5py.Dataset:
+    """A virtual dataset in /gait mapping ``source``:``name`` (four numbers)."""
+    layout = h5py.VirtualLayout(shape=(4,), dtype="f8")
+    layout[:] = h5py.VirtualSource(source, name, shape=(4,))
+    return f["gait"].create_virtual_dataset("mapped", layout)
 
 
 @pytest.mark.parametrize("case", list(TREE))

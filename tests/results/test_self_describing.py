@@ -92,14 +92,16 @@ def test_every_dataset_has_units_and_its_columns_named(every_kind, kind):
     assert rows
     for name, attrs, dtype, _ndim in rows:
         names_axis = attrs.get("CLASS") == b"DIMENSION_SCALE" and h5py.check_string_dtype(dtype)
-        assert "units" in attrs or names_axis, f"{kind}: /{name} has no units"
+        assert "units" in attrs or "column_units" in attrs or names_axis, f"{kind}: /{name}"
+        # CF: `units` is one unit for the whole variable; mixed columns say theirs apart
+        assert ", " not in str(attrs.get("units", "")), f"{kind}: /{name} has mixed units"
         assert results.dataset_layout(name) is not None or attrs.get("CLASS") == b"DIMENSION_SCALE"
         if dtype.kind in "SO" and not h5py.check_string_dtype(dtype):
             pytest.fail(f"{kind}: /{name} is bytes, not UTF-8 text")
     q = dict((n, a) for n, a, *_ in rows).get("trajectory/q")
     if q is not None:
         assert q["columns"] == "x_h, y_h, theta1, theta3, theta4, theta5"
-        assert q["units"] == "m, m, rad, rad, rad, rad"
+        assert q["column_units"] == "m, m, rad, rad, rad, rad" and "units" not in q
 
 
 @pytest.mark.parametrize("kind", KINDS)
@@ -122,3 +124,16 @@ def test_the_trajectory_reads_in_xarray_as_it_means(every_kind):
         theta1 = ds["q"].sel(q_column="theta1")
         with h5py.File(every_kind["sim"]) as f:
             np.testing.assert_array_equal(theta1.values, f["trajectory/q"][:, 2])
+
+
+def test_a_column_of_mixed_units_reads_with_no_wrong_unit(every_kind):
+    """CF and xarray take ``units`` as the whole variable's one unit: q's "m, m, rad, …" is
+    ``column_units``, so xarray labels θ1 by its name alone, not "q [m, m, rad, …]"."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    with xr.open_dataset(every_kind["sim"], group="trajectory", engine="h5netcdf") as ds:
+        assert "units" not in ds["q"].attrs
+        assert ds["q"].attrs["column_units"] == "m, m, rad, rad, rad, rad"
+        (line,) = ds["q"].sel(q_column="theta1").plot()
+        assert "[" not in line.axes.get_ylabel() and line.axes.get_xlabel() == "t [s]"
