@@ -97,6 +97,8 @@ def _json_result(out: Path | None) -> None:
         typer.echo(terminal.json_text(flows.described(out)))
 
 
+SeedOpt = Annotated[int | None, typer.Option(help="Seed (default: the experiment's).")]
+SeedsOpt = Annotated[int, typer.Option(min=1, help="Independent seeds from --seed on.")]
 ResumeOpt = Annotated[
     Path | None, typer.Option(help="Continue an interrupted run; written back (without -o).")
 ]
@@ -247,8 +249,8 @@ def find_gait(
 def learn_gait(
     experiment: ExpArg,
     output: OutOpt = None,
-    seed: Annotated[int | None, typer.Option(help="Seed (default: the experiment's).")] = None,
-    seeds: Annotated[int, typer.Option(min=1, help="Independent seeds from --seed on.")] = 1,
+    seed: SeedOpt = None,
+    seeds: SeedsOpt = 1,
     workers: SeedWorkersOpt = 2,
     resume: ResumeOpt = None,
     set_: SetOpt = None,
@@ -266,14 +268,16 @@ def learn_gait(
     _finish(flows.learned_gait(exp, got, workers, experiment, out, set_))
 
 
+# Deliberately learn-gait's options (a command declares each of its own; duplicates lists
+# the pair), with --gait and without --json.
 @app.command("train-fal")
 @reported
 def train_fal(
     experiment: ExpArg,
     gait: Annotated[Path, typer.Option(help="The target gait: a learn-gait or find-gait file.")],
     output: OutOpt = None,
-    seed: Annotated[int | None, typer.Option(help="Seed (default: the experiment's).")] = None,
-    seeds: Annotated[int, typer.Option(min=1, help="Independent seeds from --seed on.")] = 1,
+    seed: SeedOpt = None,
+    seeds: SeedsOpt = 1,
     workers: SeedWorkersOpt = 2,
     resume: ResumeOpt = None,
     set_: SetOpt = None,

@@ -977,19 +977,17 @@ def read_fal_seeds(path: str | Path) -> dict[str, Any] | None:
         g = f["learning"]
         if "seeds" not in g:
             return None
+        # deliberately read_seed_learning's shape (the group, its state, the curves): two
+        # layouts, learn-gait's /seeds and train-fal's /learning (duplicates lists the pair)
         state = "joint_all" if focused else "rng_state_all"
         if state not in g:
             raise ResultFileError(
                 f"{path}: /learning keeps no seed's state ({state}): written before "
                 "multi-seed train-fal files could be resumed"
             )
-        seeds = _array(f, "learning/seeds", (None,), kinds="iu")
-        n = seeds.shape[0]
-        trials = _array(f, "learning/trials_all", (n,), kinds="iu")
-        returns = _array(f, "learning/return_all", (n, None), finite=False)
-        width = returns.shape[1]
-        steps = _array(f, "learning/steps_all", (n, width), kinds="iu")
-        success = _array(f, "learning/success_all", (n, width), kinds="biu").astype(bool)
+        names = ("seeds", "trials_all", "return_all", "steps_all", "success_all")
+        curves = _seed_curves(f, path, [f"learning/{name}" for name in names])
+        n = len(curves)
         learned = _array(f, "learning/learned_at_all", (n,), kinds="iu")
         if focused:
             joint = _array(f, "learning/joint_all", (n, *fal["w"][0].shape))
@@ -1015,17 +1013,8 @@ def read_fal_seeds(path: str | Path) -> dict[str, Any] | None:
                 else None
             )
         runs = []
-        for i in range(n):
-            k, seed = int(trials[i]), int(seeds[i])
-            if not 0 <= k <= width or not np.all(np.isfinite(returns[i, :k])):
-                raise ResultFileError(
-                    f"{path}: /learning/return_all of seed {seed} does not hold its {k} trials"
-                )
-            run: dict[str, Any] = {
-                "seed": seed,
-                "returns": returns[i, :k].tolist(),
-                "steps": steps[i, :k].tolist(),
-                "success": success[i, :k].tolist(),
+        for i, run in enumerate(curves):
+            run |= {
                 "learned_at": int(learned[i]) if learned[i] > 0 else None,
                 "validation": [],
                 "kept_at": None,
@@ -1035,13 +1024,7 @@ def read_fal_seeds(path: str | Path) -> dict[str, Any] | None:
             if focused:
                 run |= {"w": [joint[i]], "known": known[i]}
             else:
-                try:
-                    raw = text[i].decode() if isinstance(text[i], bytes) else str(text[i])
-                    run["rng_state"] = json.loads(raw)
-                except (UnicodeDecodeError, ValueError):
-                    raise ResultFileError(
-                        f"{path}: /learning/rng_state_all of seed {seed} is not JSON"
-                    ) from None
+                run["rng_state"] = _json_row(text, i, f"{path}: /learning/rng_state_all")
                 run["w"] = [w[i] for w in kept_w]
                 run["w_last"] = [w[i] for w in last_w]
                 if validation is not None:
@@ -1049,23 +1032,68 @@ def read_fal_seeds(path: str | Path) -> dict[str, Any] | None:
                     run["validation"] = [(int(t), float(v)) for t, v in rows]
                     run["kept_at"] = int(kept_at[i]) if kept_at[i] >= 0 else None
             runs.append(run)
-        try:
-            left = str(_text(g, "not_started", path)) if "not_started" in g.attrs else ""
-            not_started = [int(s) for s in left.split(", ") if s]
-            cut = g.attrs.get("interrupted", False)
-            if np.shape(cut) != () or np.asarray(cut).dtype.kind not in "biu":
-                raise ValueError(cut)
-        except ValueError:
-            raise ResultFileError(
-                f"{path}: /learning@not_started or @interrupted is not what a run writes"
-            ) from None
+        not_started, cut = _cut_short_marks(g, path)
         return {
             "runs": runs,
             "not_started": not_started,
-            "interrupted": bool(cut),
+            "interrupted": cut,
             "fal": fal,
             "config_yaml": config_text(f),
         }
+
+
+def _seed_curves(f: h5py.File, path: str | Path, names: list[str]) -> list[dict[str, Any]]:
+    """Each seed's curves in a multi-seed file, from its datasets ``names`` (seeds, trials
+    each, and the padded per-trial return, steps and success): seed, returns, steps and
+    success of the trials it ran. ResultFileError if a seed's row does not hold them."""
+    seeds = _array(f, names[0], (None,), kinds="iu")
+    n = seeds.shape[0]
+    trials = _array(f, names[1], (n,), kinds="iu")
+    returns = _array(f, names[2], (n, None), finite=False)
+    width = returns.shape[1]
+    steps = _array(f, names[3], (n, width), kinds="iu")
+    success = _array(f, names[4], (n, width), kinds="biu").astype(bool)
+    out = []
+    for i in range(n):
+        k, seed = int(trials[i]), int(seeds[i])
+        if not 0 <= k <= width or not np.all(np.isfinite(returns[i, :k])):
+            raise ResultFileError(
+                f"{path}: /{names[2]} of seed {seed} does not hold its {k} trials"
+            )
+        out.append(
+            {
+                "seed": seed,
+                "returns": returns[i, :k].tolist(),
+                "steps": steps[i, :k].tolist(),
+                "success": success[i, :k].tolist(),
+            }
+        )
+    return out
+
+
+def _json_row(text: np.ndarray, i: int, where: str) -> Any:
+    """Row ``i`` of a text dataset, read as JSON; ResultFileError naming ``where`` if not."""
+    try:
+        raw = text[i].decode() if isinstance(text[i], bytes) else str(text[i])
+        return json.loads(raw)
+    except (UnicodeDecodeError, ValueError):
+        raise ResultFileError(f"{where}: row {i} is not JSON") from None
+
+
+def _cut_short_marks(g: h5py.Group, path: str | Path) -> tuple[list[int], bool]:
+    """A multi-seed group's ``not_started`` seeds and ``interrupted`` flag (``_mark_cut_short``),
+    read back; ResultFileError if they are not what a run writes."""
+    try:
+        left = str(_text(g, "not_started", path)) if "not_started" in g.attrs else ""
+        not_started = [int(s) for s in left.split(", ") if s]
+        cut = g.attrs.get("interrupted", False)
+        if np.shape(cut) != () or np.asarray(cut).dtype.kind not in "biu":
+            raise ValueError(cut)
+    except ValueError:
+        raise ResultFileError(
+            f"{path}: {g.name}@not_started or @interrupted is not what a run writes"
+        ) from None
+    return not_started, bool(cut)
 
 
 def write_seed_table(
@@ -1123,60 +1151,31 @@ def read_seed_learning(path: str | Path) -> dict[str, Any] | None:
                 f"{path}: /seeds keeps no seed's learning (q_table, rng_state): written "
                 "before multi-seed files could be resumed"
             )
-        seeds = _array(f, "seeds/seed", (None,), kinds="iu")
-        n = seeds.shape[0]
-        trials = _array(f, "seeds/trials", (n,), kinds="iu")
-        returns = _array(f, "seeds/return", (n, None), finite=False)
-        width = returns.shape[1]
-        steps = _array(f, "seeds/steps", (n, width), kinds="iu")
-        success = _array(f, "seeds/success", (n, width), kinds="biu")
+        names = ("seed", "trials", "return", "steps", "success")
+        curves = _seed_curves(f, path, [f"seeds/{name}" for name in names])
+        n = len(curves)
         q = _array(f, "seeds/q_table", (n, None, None))
         found = _array(f, "seeds/found", (n,), kinds="biu").astype(bool)
         stopped = _array(f, "seeds/interrupted", (n,), kinds="biu").astype(bool)
         to_gait = _array(f, "seeds/trials_to_gait", (n,), kinds="iu")
         fixed = _array(f, "seeds/fixed_point", (n, 4), finite=False)
         text = _array(f, "seeds/rng_state", (n,), kinds="OSU")
-        runs = []
-        for i in range(n):
-            k = int(trials[i])
-            if not 0 <= k <= width or not np.all(np.isfinite(returns[i, :k])):
-                raise ResultFileError(
-                    f"{path}: /seeds/return of seed {int(seeds[i])} does not hold its {k} trials"
-                )
-            try:
-                raw = text[i].decode() if isinstance(text[i], bytes) else str(text[i])
-                rng = json.loads(raw)
-            except (UnicodeDecodeError, ValueError):
-                raise ResultFileError(
-                    f"{path}: /seeds/rng_state of seed {int(seeds[i])} is not JSON"
-                ) from None
-            runs.append(
-                {
-                    "seed": int(seeds[i]),
-                    "q": q[i],
-                    "returns": returns[i, :k].tolist(),
-                    "steps": steps[i, :k].tolist(),
-                    "success": success[i, :k].astype(bool).tolist(),
-                    "rng_state": rng,
-                    "trials_to_gait": int(to_gait[i]) if found[i] else -1,
-                    "fixed_point": fixed[i],
-                    "interrupted": bool(stopped[i]),
-                }
-            )
-        try:
-            left = str(_text(g, "not_started", path)) if "not_started" in g.attrs else ""
-            not_started = [int(s) for s in left.split(", ") if s]
-            cut = g.attrs.get("interrupted", False)
-            if np.shape(cut) != () or np.asarray(cut).dtype.kind not in "biu":
-                raise ValueError(cut)
-        except ValueError:
-            raise ResultFileError(
-                f"{path}: /seeds@not_started or @interrupted is not what a run writes"
-            ) from None
+        runs = [
+            run
+            | {
+                "q": q[i],
+                "rng_state": _json_row(text, i, f"{path}: /seeds/rng_state"),
+                "trials_to_gait": int(to_gait[i]) if found[i] else -1,
+                "fixed_point": fixed[i],
+                "interrupted": bool(stopped[i]),
+            }
+            for i, run in enumerate(curves)
+        ]
+        not_started, cut = _cut_short_marks(g, path)
         return {
             "runs": runs,
             "not_started": not_started,
-            "interrupted": bool(cut),
+            "interrupted": cut,
             "config_yaml": config_text(f),
         }
 

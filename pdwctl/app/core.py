@@ -108,9 +108,7 @@ def learn_many(
 ) -> SeedRuns:
     """Independent learn-gait seeds on a local process pool, in seed order, under the
     interrupt contract (execution.gather); a seed in ``resume`` continues that run."""
-    resume = resume or {}
-    args = [(exp, s, resume.get(s)) for s in seeds]
-    return seeds_on_pool(learn_one, args, seeds, workers, on_done)
+    return seeds_on_pool(learn_one, (exp,), seeds, workers, on_done, resume)
 
 
 @dataclass
@@ -198,14 +196,19 @@ def _seeds_text(seeds: list[int]) -> str:
 
 def seeds_on_pool(
     fn: Callable[[Any], Any],
-    args: list[Any],
+    fixed: tuple,
     seeds: list[int],
     workers: int,
     on_done: Callable[[Any], None] | None = None,
+    resume: dict[int, Any] | None = None,
 ) -> SeedRuns:
-    """``fn(args[i])`` for every seed on a local pool (the seed runs of learn-gait and
-    train-fal); a worker's error is raised here, as one run's would be."""
+    """``fn((*fixed, seed, run))`` for every seed on a local pool (the seed runs of
+    learn-gait and train-fal), ``run`` the one ``resume`` holds for that seed to continue
+    (else None); a worker's error is raised here, as one run's would be."""
     from ..execution import executor, gather
+
+    resume = resume or {}
+    args = [(*fixed, s, resume.get(s)) for s in seeds]
 
     def done(_i: int, fut: Any) -> None:
         if on_done is not None:
@@ -274,6 +277,8 @@ def fal_one(args: tuple[Experiment, Any, int, Any]) -> Any:
     return train_fal(exp, target, seed, resume=previous)
 
 
+# Deliberately learn_many's signature and docstring with the target: each command's pool
+# of seeds, both thin over seeds_on_pool (duplicates lists the pair).
 def fal_many(
     exp: Experiment,
     target: Any,
@@ -284,9 +289,7 @@ def fal_many(
 ) -> SeedRuns:
     """Independent train-fal seeds on a local process pool, in seed order, under the
     interrupt contract (execution.gather); a seed in ``resume`` continues that run."""
-    resume = resume or {}
-    args = [(exp, target, s, resume.get(s)) for s in seeds]
-    return seeds_on_pool(fal_one, args, seeds, workers, on_done)
+    return seeds_on_pool(fal_one, (exp, target), seeds, workers, on_done, resume)
 
 
 # --- The writers every path shares: the CLI command and the sweep's run write the same file.
@@ -450,7 +453,6 @@ def resumed_learning(path: Any, exp: Experiment, seeds: int) -> Any:
     run, or a multi-seed file's seeds (SeedsResume); ConfigError if it cannot be (another
     experiment or seed count, a finished run)."""
     from .. import results
-    from ..learning.gait import GaitLearning
 
     several = results.read_seed_learning(path)
     if several is not None:
@@ -458,15 +460,16 @@ def resumed_learning(path: Any, exp: Experiment, seeds: int) -> Any:
     state = results.read_learning(path)
     _check_resume(path, state, exp, seeds)
     _check_resumed_state(path, state, exp)
-    return GaitLearning(
-        seed=state["seed"],
-        q=state["q"],
-        valid=None,
-        returns=state["returns"],
-        steps=state["steps"],
-        success=state["success"],
-        rng_state=state["rng_state"],
-    )
+    return _gait_learning(state)
+
+
+def _gait_learning(state: dict) -> Any:
+    """A learn-gait run as far as a file's ``state`` (results.read_learning's, or a seed's
+    of read_seed_learning) holds it: what learn_gait continues."""
+    from ..learning.gait import GaitLearning
+
+    fields = ("seed", "q", "returns", "steps", "success", "rng_state")
+    return GaitLearning(valid=None, **{k: state[k] for k in fields})
 
 
 def _resumed_seeds(path: Any, held: dict, exp: Experiment, seeds: int) -> SeedsResume:
@@ -474,7 +477,7 @@ def _resumed_seeds(path: Any, held: dict, exp: Experiment, seeds: int) -> SeedsR
     is, a whole one rebuilt (its gait found again from its Q-table, which must give the
     fixed point the file records), the others to continue or start."""
     from ..errors import ResultFileError
-    from ..learning.gait import GaitLearner, GaitLearning
+    from ..learning.gait import GaitLearner
 
     runs, left = held["runs"], held["not_started"]
     first, count = _consecutive(path, [r["seed"] for r in runs], left, seeds)
@@ -483,15 +486,7 @@ def _resumed_seeds(path: Any, held: dict, exp: Experiment, seeds: int) -> SeedsR
     kept, partial = [], {}
     for state in runs:
         _check_resumed_state(path, state, exp)
-        run = GaitLearning(
-            seed=state["seed"],
-            q=state["q"],
-            valid=None,
-            returns=state["returns"],
-            steps=state["steps"],
-            success=state["success"],
-            rng_state=state["rng_state"],
-        )
+        run = _gait_learning(state)
         if state["trials_to_gait"] > 0:
             learner = GaitLearner(exp, run.seed)
             learner.q.q_[...] = run.q
@@ -523,7 +518,6 @@ def resumed_fal(path: Any, exp: Experiment, seeds: int, target: Any) -> Any:
     (--gait); ConfigError if it cannot be (several seeds, the focused variant, another
     experiment or target, a finished run), ResultFileError if the file cannot say."""
     from .. import results
-    from ..learning.train_fal import FALRun
 
     several = results.read_fal_seeds(path)
     if several is not None:
@@ -542,11 +536,7 @@ def resumed_fal(path: Any, exp: Experiment, seeds: int, target: Any) -> Any:
                 f"({exp.fal.trials}): raise it to continue"
             ]
         )
-    fields = ("seed", "returns", "steps", "success", "learned_at", "validation", "kept_at")
-    run = FALRun(
-        w=state["w"], w_last=state["w_last"], rng_state=state["rng_state"],
-        **{k: state[k] for k in fields},
-    )  # fmt: skip
+    run = _fal_run(state)
     if exp.fal.variant == "focused":
         from ..learning.focused import policy_of
 
@@ -554,12 +544,21 @@ def resumed_fal(path: Any, exp: Experiment, seeds: int, target: Any) -> Any:
     return run
 
 
+def _fal_run(state: dict) -> Any:
+    """A train-fal run as far as a file's ``state`` (results.read_fal_resume's, or a seed's
+    of read_fal_seeds) holds it: what train_fal continues."""
+    from ..learning.train_fal import FALRun
+
+    fields = ("seed", "returns", "steps", "success", "learned_at", "validation", "kept_at")
+    fields += ("w", "w_last", "rng_state")
+    return FALRun(**{k: state[k] for k in fields})
+
+
 def _resumed_fal_seeds(
     path: Any, held: dict, exp: Experiment, seeds: int, target: Any
 ) -> SeedsResume:
     """``resumed_fal`` of a multi-seed file: the same experiment and target, each seed's run
     rebuilt, whole (its trials reach fal.trials) or to continue."""
-    from ..learning.train_fal import FALRun
 
     runs, left = held["runs"], held["not_started"]
     first, count = _consecutive(path, [r["seed"] for r in runs], left, seeds)
@@ -567,11 +566,7 @@ def _resumed_fal_seeds(
     _same_target(path, held["fal"], target)
     kept, partial = [], {}
     for state in runs:
-        fields = ("seed", "returns", "steps", "success", "learned_at", "validation", "kept_at")
-        run = FALRun(
-            w=state["w"], w_last=state["w_last"], rng_state=state["rng_state"],
-            **{k: state[k] for k in fields},
-        )  # fmt: skip
+        run = _fal_run(state)
         if exp.fal.variant == "focused":
             from ..learning.focused import policy_of
 
