@@ -128,11 +128,12 @@ def _stage(
     folder.mkdir(parents=True, exist_ok=True)
     spec = _sweep(folder / "sweep.yaml", command, base, command, axes, **inputs)
     total = int(np.prod([len(v) for v in axes.values()]))
-    done = [0]
+    done, start = [0], time.monotonic()
 
     def one_more(_outcome: object) -> None:
         done[0] += 1
-        _tell(f"{folder.name}: {done[0]}/{total} runs")
+        left = time_left(time.monotonic() - start, done[0], total)
+        _tell(f"{folder.name}: {done[0]}/{total} runs{left}")
 
     _tell(f"{folder.name}: {total} runs ({command})")
     outcomes = _checked(command, run_sweep(spec, folder, executor, one_more))
@@ -140,6 +141,17 @@ def _stage(
 
 
 _listeners: list[Callable[[str], None]] = []  # reproduce(on_progress=...) for its duration
+
+
+def time_left(elapsed: float, done: int, total: int) -> str:
+    """``, about 2 min 10 s left`` for a stage whose ``done`` of ``total`` runs took
+    ``elapsed`` seconds, at that pace; nothing once every run is done."""
+    if done <= 0 or done >= total:
+        return ""
+    left = round(elapsed / done * (total - done))
+    if left < 60:
+        return f", about {left} s left"
+    return f", about {left // 60} min {left % 60:02d} s left"
 
 
 def _tell(text: str) -> None:

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import re
 import subprocess
 import sys
 import sysconfig
@@ -92,6 +93,16 @@ def test_quick_reproduction_from_an_installed_wheel_fills_every_row(tmp_path):
     for stage in ("learn-gait: ", "train-fal: ", "evaluate: ", "search bounds: "):
         assert stage in rep.stderr, stage
     assert "learn-gait: 3/3 runs" in rep.stderr  # QUICK: three learn-gait seeds
+    # and says how long a stage has left at its pace (it gave no ETA over minutes)
+    assert re.search(r"learn-gait: [12]/3 runs, about \d+ (min \d\d )?s left", rep.stderr)
+
+
+def test_a_stage_says_how_long_it_has_left_at_its_pace():
+    from pdwctl.reproduce import time_left
+
+    assert time_left(30.0, 3, 10) == ", about 1 min 10 s left"
+    assert time_left(9.6, 2, 5) == ", about 14 s left"
+    assert time_left(5.0, 5, 5) == "" and time_left(0.0, 0, 5) == ""
 
 
 def test_report_check_spots_an_empty_row():
