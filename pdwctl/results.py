@@ -914,9 +914,9 @@ FAL_OUTPUTS = ("phi_hip", "k_hip", "phi_knee")
 
 
 def read_fal_resume(path: str | Path) -> dict[str, Any]:
-    """What ``train-fal --resume`` needs from a train-fal file: /learning's curves and the
-    state after the last whole trial (``w_last``, ``rng_state``), the kept advantages
-    (/fal), the seeds it holds and its experiment."""
+    """What ``train-fal --resume`` needs from a one-seed train-fal file: /learning's curves
+    and the state after the last whole trial (``w_last``, ``rng_state``), the kept
+    advantages (/fal) and its experiment."""
     fal = read_fal(path)
     focused = fal.get("variant") == "focused"  # draws nothing: /fal is its state
     with _reading(path, need="learning") as f:
@@ -961,7 +961,6 @@ def read_fal_resume(path: str | Path) -> dict[str, Any]:
             "w_last": w_last,
             "rng_state": rng,
             "fal": fal,
-            "seeds": len(g["seeds"]) if "seeds" in g else 1,
             "config_yaml": config_text(f),
         }
 

@@ -13,7 +13,7 @@ import numpy as np
 
 from ..analysis import Gait, find_gait
 from ..config import Experiment
-from ..errors import ConfigError, RunInterruptedError
+from ..errors import ConfigError, ResultFileError, RunInterruptedError
 from ..walker.engine import Engine, Walk, simulate
 from ..walker.record import (
     Expanded,
@@ -476,19 +476,22 @@ def _resumed_seeds(path: Any, held: dict, exp: Experiment, seeds: int) -> SeedsR
     """``resumed_learning`` of a multi-seed file: every seed's run checked as one seed's
     is, a whole one rebuilt (its gait found again from its Q-table, which must give the
     fixed point the file records), the others to continue or start."""
-    from ..errors import ResultFileError
     from ..learning.gait import GaitLearner
 
     runs, left = held["runs"], held["not_started"]
     first, count = _consecutive(path, [r["seed"] for r in runs], left, seeds)
     _same_experiment(path, held["config_yaml"], exp, {"learn_gait.trials", "learn_gait.seed"})
     cap = exp.learn_gait.trials
+    learner = GaitLearner(exp, first)  # the greedy episode draws nothing: any seed's will do
     kept, partial = [], {}
     for state in runs:
         _check_resumed_state(path, state, exp)
         run = _gait_learning(state)
+        if state["trials_to_gait"] <= 0 and run.trials < cap:
+            partial[run.seed] = run
+            continue
+        run.valid = learner.q.valid
         if state["trials_to_gait"] > 0:
-            learner = GaitLearner(exp, run.seed)
             learner.q.q_[...] = run.q
             settled = learner.settled()
             if settled is None or not np.array_equal(settled[0].fixed_point, state["fixed_point"]):
@@ -496,13 +499,8 @@ def _resumed_seeds(path: Any, held: dict, exp: Experiment, seeds: int) -> SeedsR
                     f"{path}: seed {run.seed}'s Q-table does not give the gait /seeds records"
                 )
             run.gait, run.action_index, run.settled_distance = settled
-            run.trials_to_gait, run.valid = state["trials_to_gait"], learner.q.valid
-            kept.append(run)
-        elif run.trials >= cap:
-            run.valid = GaitLearner(exp, run.seed).q.valid
-            kept.append(run)
-        else:
-            partial[run.seed] = run
+            run.trials_to_gait = state["trials_to_gait"]
+        kept.append(run)
     if not partial and not left and not held["interrupted"]:  # else: the gaits' measures
         raise ConfigError(
             [
@@ -514,9 +512,10 @@ def _resumed_seeds(path: Any, held: dict, exp: Experiment, seeds: int) -> SeedsR
 
 
 def resumed_fal(path: Any, exp: Experiment, seeds: int, target: Any) -> Any:
-    """The train-fal run of an interrupted one-seed file, to continue exactly on ``target``
-    (--gait); ConfigError if it cannot be (several seeds, the focused variant, another
-    experiment or target, a finished run), ResultFileError if the file cannot say."""
+    """The train-fal state of an interrupted file, to continue exactly on ``target``
+    (--gait): one seed's run, or a multi-seed file's seeds (SeedsResume); ConfigError if it
+    cannot be (another experiment, target or seed count, a finished run), ResultFileError if
+    the file cannot say."""
     from .. import results
 
     several = results.read_fal_seeds(path)
@@ -525,8 +524,6 @@ def resumed_fal(path: Any, exp: Experiment, seeds: int, target: Any) -> Any:
     if seeds != 1:
         raise ConfigError([f"{path}: --resume continues one seed's run; drop --seeds"])
     state = results.read_fal_resume(path)
-    if state["seeds"] != 1:
-        raise ConfigError([f"{path}: holds {state['seeds']} seeds; --resume continues one"])
     _same_experiment(path, state["config_yaml"], exp, {"fal.trials", "fal.seed"})
     _same_target(path, results.read_fal(path), target)
     if len(state["returns"]) >= exp.fal.trials:
@@ -536,22 +533,24 @@ def resumed_fal(path: Any, exp: Experiment, seeds: int, target: Any) -> Any:
                 f"({exp.fal.trials}): raise it to continue"
             ]
         )
-    run = _fal_run(state)
-    if exp.fal.variant == "focused":
-        from ..learning.focused import policy_of
-
-        run.policy = policy_of(state["fal"], target, exp)
-    return run
+    return _fal_run(state, state["fal"], target, exp)
 
 
-def _fal_run(state: dict) -> Any:
+def _fal_run(state: dict, fal: dict, target: Any, exp: Experiment) -> Any:
     """A train-fal run as far as a file's ``state`` (results.read_fal_resume's, or a seed's
-    of read_fal_seeds) holds it: what train_fal continues."""
+    of read_fal_seeds) holds it, what train_fal continues; the focused variant's policy is
+    built from the file's /fal (``fal``) with the state's own values and known rules."""
     from ..learning.train_fal import FALRun
 
     fields = ("seed", "returns", "steps", "success", "learned_at", "validation", "kept_at")
-    fields += ("w", "w_last", "rng_state")
-    return FALRun(**{k: state[k] for k in fields})
+    run = FALRun(**{k: state[k] for k in (*fields, "w", "w_last", "rng_state")})
+    if exp.fal.variant == "focused":
+        from ..learning.focused import policy_of
+
+        own = fal | {"w": state["w"], "known": state.get("known", fal["known"])}
+        run.policy = policy_of(own, target, exp)
+        run.w = [run.policy.w]
+    return run
 
 
 def _resumed_fal_seeds(
@@ -566,14 +565,7 @@ def _resumed_fal_seeds(
     _same_target(path, held["fal"], target)
     kept, partial = [], {}
     for state in runs:
-        run = _fal_run(state)
-        if exp.fal.variant == "focused":
-            from ..learning.focused import policy_of
-
-            run.policy = policy_of(
-                held["fal"] | {"w": state["w"], "known": state["known"]}, target, exp
-            )
-            run.w = [run.policy.w]
+        run = _fal_run(state, held["fal"], target, exp)
         if run.trials >= exp.fal.trials:
             kept.append(run)
         else:
@@ -592,7 +584,6 @@ def _consecutive(path: Any, ran: list[int], left: list[int], seeds: int) -> tupl
     """The first seed and the count of a multi-seed file whose seeds ran (``ran``) or never
     started (``left``): consecutive, else ResultFileError; a --seeds that names another
     count is refused."""
-    from ..errors import ResultFileError
 
     first, count = min(ran + left), len(ran) + len(left)
     if sorted(ran + left) != list(range(first, first + count)):
@@ -640,7 +631,6 @@ def _check_resumed_state(path: Any, state: dict, exp: Experiment) -> None:
     its shape (a 1×24 table was stretched to 60×24) and a generator state of its kind (an
     empty one was skipped, and the run then diverged from a real resume). ResultFileError
     naming the file if not."""
-    from ..errors import ResultFileError
     from ..learning.gait import GaitLearner
 
     fresh = GaitLearner(exp, state["seed"])

@@ -293,13 +293,10 @@ class Stepper:
         """The state a failure ended the walk in, as its last sample (where the phase's own
         record stopped short of it): the record then ends where the walk did, at any record
         rate, and so does the distance measured from it."""
-        rec_t, rec_y, rec_p = self._rec
+        rec_t, rec_y, rec_p = self._rec  # room: advance left a phase's cap, 16 rows spare
         n = self.nrec
         if (n and rec_t[n - 1] >= t) or not np.all(np.isfinite(y)):
             return
-        if n == rec_t.size:
-            self._grow(n + self._phase_cap)
-            rec_t, rec_y, rec_p = self._rec
         rec_t[n], rec_y[n], rec_p[n] = t, y, self.phase
         self.nrec = n + 1
         step, count = self.spans[-1]
