@@ -11,6 +11,7 @@ import datetime as _dt
 import functools
 import itertools
 import json
+import mmap
 import re
 import shutil
 import subprocess
@@ -389,7 +390,7 @@ def open_result(path: str | Path, need: str | None = None) -> h5py.File:
         raise ResultFileError(f"{p}: is a folder, not a result file")
     if not p.is_file():  # h5py would block on a FIFO until a writer came
         raise ResultFileError(f"{p}: not a regular file (a device, FIFO or socket)")
-    _check_global_heaps(p)
+    _check_raw(p)
     try:
         f = h5py.File(p, "r")
     except OSError as exc:  # HDF5's messages can run over several lines: one line here
@@ -412,38 +413,83 @@ HEAP_OBJECT_HEADER = 16  # index (2), references (2), reserved (4), size (8)
 MIN_GCOL = 4096  # HDF5's smallest collection: four bytes "GCOL" in data are not one
 
 
-def _check_global_heaps(p: Path) -> None:
-    """Refuse a global heap collection that HDF5 would never finish reading: its free-space
-    object (index 0) of size 0 leaves HDF5 1.14's parser on the same byte for ever (the
-    fuzz campaign at seed 31 found a read of one text attribute still running after 30
-    minutes). Every collection in the file is walked as HDF5 walks it, from the bytes,
-    before HDF5 sees the file; a collection that runs past the file is HDF5's to refuse."""
-    import mmap
-    import struct
-
+def _check_raw(p: Path) -> None:
+    """What HDF5 would not survive, found in the bytes before HDF5 opens the file: a global
+    heap it would read for ever, and a virtual dataset's mapping, whose damage crashes it."""
     with p.open("rb") as fh:
         if p.stat().st_size < GCOL_HEADER:
             return
         with mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ) as data:
-            at = data.find(GCOL)
-            while at >= 0:
-                head = data[at + 4 : at + GCOL_HEADER]
-                (size,) = struct.unpack_from("<Q", head, 4) if len(head) == 12 else (0,)
-                if head[:4] != b"\x01\x00\x00\x00" or size < MIN_GCOL or at + size > len(data):
-                    at = data.find(GCOL, at + len(GCOL))  # not a collection HDF5 would read
-                    continue
-                end, q = at + size, at + GCOL_HEADER
-                while q + HEAP_OBJECT_HEADER <= end:
-                    (index,) = struct.unpack_from("<H", data, q)
-                    (length,) = struct.unpack_from("<Q", data, q + 8)
-                    step = HEAP_OBJECT_HEADER + (-(-length // 8) * 8) if index else length
-                    if step == 0:
-                        raise ResultFileError(
-                            f"{p}: a damaged global heap at byte {at} (an empty free-space "
-                            "object: HDF5 would never finish reading it)"
-                        )
-                    q += step
-                at = data.find(GCOL, at + len(GCOL))
+            collections = _check_global_heaps(p, data)
+            _check_no_virtual_layout(p, data, collections)
+
+
+def _check_global_heaps(p: Path, data: mmap.mmap) -> dict[int, set[int]]:
+    """Refuse a global heap collection that HDF5 would never finish reading: its free-space
+    object (index 0) of size 0 leaves HDF5 1.14's parser on the same byte for ever (the
+    fuzz campaign at seed 31 found a read of one text attribute still running after 30
+    minutes). Every collection in the file is walked as HDF5 walks it; a collection that
+    runs past the file is HDF5's to refuse. Gives each collection's offset and the indices
+    of the objects in it."""
+    import struct
+
+    collections: dict[int, set[int]] = {}
+    at = data.find(GCOL)
+    while at >= 0:
+        head = data[at + 4 : at + GCOL_HEADER]
+        (size,) = struct.unpack_from("<Q", head, 4) if len(head) == 12 else (0,)
+        if head[:4] != b"\x01\x00\x00\x00" or size < MIN_GCOL or at + size > len(data):
+            at = data.find(GCOL, at + len(GCOL))  # not a collection HDF5 would read
+            continue
+        end, q = at + size, at + GCOL_HEADER
+        indices = collections.setdefault(at, set())
+        while q + HEAP_OBJECT_HEADER <= end:
+            (index,) = struct.unpack_from("<H", data, q)
+            indices.add(index)
+            (length,) = struct.unpack_from("<Q", data, q + 8)
+            step = HEAP_OBJECT_HEADER + (-(-length // 8) * 8) if index else length
+            if step == 0:
+                raise ResultFileError(
+                    f"{p}: a damaged global heap at byte {at} (an empty free-space "
+                    "object: HDF5 would never finish reading it)"
+                )
+            q += step
+        at = data.find(GCOL, at + len(GCOL))
+    return collections
+
+
+HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
+LAYOUT_VIRTUAL = 3  # a data layout message's class byte for a virtual dataset
+LAYOUT_VERSIONS = (4, 5)  # the layout message versions that can hold a virtual dataset
+
+
+def _check_no_virtual_layout(p: Path, data: mmap.mmap, collections: dict[int, set[int]]) -> None:
+    """Refuse a virtual dataset before HDF5 decodes it. Its layout message is a version
+    byte (4 or 5), the class byte 3 and a global heap ID, the address of a collection and an
+    object's index in it, where the mapping (file and dataset names, two selections) is
+    kept. HDF5 2.0 decodes the mapping before it checks the mapping's checksum, so one
+    changed byte of a selection crashed the process (SIGSEGV in ``h5o.open``, before
+    ``_check_storage`` could refuse it). No pdwctl result holds a virtual dataset, so its
+    layout is refused, damaged or not, wherever the 14 bytes name a real heap object (the
+    address alone is a small integer: 2,048 matched a symbol table's entry count). Addresses
+    count from the superblock (HDF5's base address; 0 unless a user block precedes it)."""
+    import struct
+
+    base = next((at for at in (0, 512, 1024, 2048, 4096) if data[at : at + 8] == HDF5_SIGNATURE), 0)
+    for at, indices in collections.items():
+        if at < base:
+            continue
+        needle = bytes([LAYOUT_VIRTUAL]) + struct.pack("<Q", at - base)
+        found = data.find(needle, 1)
+        while found >= 0:
+            end = found + len(needle)
+            (index,) = struct.unpack_from("<I", data, end) if end + 4 <= len(data) else (0,)
+            if data[found - 1] in LAYOUT_VERSIONS and index in indices - {0}:
+                raise ResultFileError(
+                    f"{p}: a virtual dataset's layout at byte {found - 1}; "
+                    "results hold their own data"
+                )
+            found = data.find(needle, found + 1)
 
 
 def _checked(f: h5py.File, p: Path, need: str | None) -> h5py.File:

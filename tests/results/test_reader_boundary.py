@@ -367,6 +367,34 @@ def test_a_global_heap_that_hdf5_would_read_for_ever_is_refused(gait, tmp_path):
     assert run.stdout.count("a damaged global heap") == 3, run.stdout
 
 
+def test_a_damaged_virtual_dataset_is_refused_before_hdf5_decodes_it(gait, tmp_path):
+    """A virtual dataset whose mapping has one changed byte crashed HDF5 2.0 (SIGSEGV when
+    the dataset was opened, before any check of its storage could refuse it): its layout is
+    refused from the bytes before HDF5 opens the file. In a fresh process, so that a crash
+    fails this test and not the worker."""
+    import subprocess
+    import sys
+
+    p = crafted(gait, tmp_path, lambda f: _virtual(f, ".", "/gait/fixed_point"))
+    data = bytearray(p.read_bytes())
+    name = data.rfind(b"/gait/fixed_point\x00")  # the mapping's source dataset, on the heap
+    assert name > data.rfind(b"GCOL") > 0
+    selection = name + len(b"/gait/fixed_point\x00")  # the source selection's encoding
+    data[selection + 33] = 0x82  # one byte of it: HDF5 2.0 crashed decoding it
+    p.write_bytes(bytes(data))
+    code = (
+        "import sys\nfrom pdwctl import results\nfrom pdwctl.errors import ResultFileError\n"
+        "for read in (results.describe, results.root_attrs, results.read_gait):\n"
+        "    try:\n        read(sys.argv[1])\n    except ResultFileError as e:\n"
+        "        print(e)\n"
+    )
+    ran = subprocess.run(
+        [sys.executable, "-c", code, str(p)], capture_output=True, text=True, timeout=120
+    )
+    assert ran.returncode == 0, (ran.returncode, ran.stderr)
+    assert ran.stdout.count("a virtual dataset's layout at byte") == 3, ran.stdout
+
+
 @pytest.mark.parametrize("kind", ["group", "dataset"])
 def test_a_name_that_is_not_utf8_is_refused_not_an_internal_error(gait, tmp_path, kind):
     """Found by tests/results/fuzz_campaign.py (seed 3, 1,000 files): a flipped byte in a
