@@ -41,7 +41,7 @@ def baseline_controller(
     """A hand-tuned feedback on the swing hip's equilibrium alone:
     U = −(rate_gain · θ̇1 error + angle_gain · θ1 error), clipped to Table III's range."""
 
-    def policy(step: int, phase: int, y: np.ndarray, par: np.ndarray) -> np.ndarray:
+    def policy(step: int, phase: int, y: np.ndarray, ground: np.ndarray) -> np.ndarray:
         err = target.state[phase - 1] - section_of(y)
         u = -(rate_gain * err[2] + angle_gain * err[0])
         u = -limit if u < -limit else limit if u > limit else float(u)  # np.clip's, on a scalar

@@ -35,12 +35,12 @@ from .walker import hybrid as hy
 from .walker.engine import Engine, Stepper, simulate
 from .walker.terrain import FloorRange, Terrain
 
-Controller = Any  # (3, 6) per-phase actions (open loop) or a policy (step, phase, y, par) -> action
+Controller = Any  # (3, 6) per-phase actions (open loop) or a walker.engine.Policy
 
 
 def _action(controller: Controller, st: Stepper) -> np.ndarray:
     if callable(controller):
-        return controller(st.step, st.phase, st.y, st.sensed())
+        return controller(st.step, st.phase, st.y, st.ground())
     return controller[st.phase - 1]
 
 

@@ -23,7 +23,7 @@ def gait_trial(self: GaitLearner) -> tuple[float, int, Gait | None, tuple[int, i
     cfg = self.cfg
     st = Stepper(self.engine, self.s0, self.heights)
     self.q.reset()
-    s = self.state(st.phase, st.y, st.par)
+    s = self.state(st.phase, st.y)
     a = self.q.act(s)
     total = 0.0
     used: list[list[int]] = [[-1, -1, -1]]
@@ -42,7 +42,7 @@ def gait_trial(self: GaitLearner) -> tuple[float, int, Gait | None, tuple[int, i
                 return total + REWARD_GAIT, st.step, gait, tuple(used[-1])
             used.append([-1, -1, -1])
         total += r
-        s2 = self.state(st.phase, st.y, st.par)
+        s2 = self.state(st.phase, st.y)
         a2 = self.q.act(s2)
         self.q.update(s, a, r, s2, a2)
         if st.step >= cfg.steps_per_trial:

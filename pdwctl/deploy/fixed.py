@@ -139,7 +139,7 @@ class FixedPointController:
         each (phase, sensor readings) it is asked with is appended to ``readings``."""
         from ..walker.engine import section_of
 
-        def act(step: int, phase: int, y: np.ndarray, par: np.ndarray) -> np.ndarray:
+        def act(step: int, phase: int, y: np.ndarray, ground: np.ndarray) -> np.ndarray:
             measured = self.read(section_of(y))
             if readings is not None:
                 readings.append((phase, measured))

@@ -42,7 +42,6 @@ import numpy as np
 from ..policy.fis import N_RULES, memberships, truth_values
 from ..policy.target import apply_offsets
 from ..walker import hybrid as hy
-from ..walker import model as m
 from ..walker.engine import Engine, section_of
 from ..walker.terrain import Terrain
 from .train_fal import FALRun, trial_floor
@@ -142,19 +141,18 @@ class FocusedPolicy:
         return float(np.sum(((s - self.target.fixed_point) / self.widths) ** 2))
 
     def controller(self, engine: Engine) -> Any:
-        """The greedy policy as simulate's (step, phase, y, par) -> action: U chosen at each
+        """The greedy policy as a walker.engine.Policy: U chosen at each
         heel strike and held for the step. Rules no trial reached get their prior when a
         walk first reaches them, in a working copy that every walk starts afresh from these
         values: a walk never depends on the walks before it, and the policy never changes."""
         held = {"u": np.zeros(3)}
         work = replace(self, w=self.w.copy(), known=self.known.copy())
 
-        def policy(step: int, phase: int, y: np.ndarray, par: np.ndarray) -> np.ndarray:
+        def policy(step: int, phase: int, y: np.ndarray, ground: np.ndarray) -> np.ndarray:
             if phase == 1:
                 if step == 0:  # a new walk
                     work.w[...], work.known[...] = self.w, self.known
-                heights = par[[m.P_HSW, m.P_HK, m.P_HNEXT]]  # Stepper.sensed's footholds
-                q, _, _ = work.values(engine, step, section_of(y), heights)
+                q, _, _ = work.values(engine, step, section_of(y), ground)
                 held["u"] = self.offsets[int(np.argmax(q))]
             return apply_offsets(self.target.actions[phase - 1], held["u"])
 

@@ -155,9 +155,10 @@ class GaitLearner:
             ),
         )
 
-    def state(self, phase: int, y: np.ndarray, par: np.ndarray) -> int:
-        """(phase, bin of K = ½ m |v_com|²) as one index."""
-        k = m.com_kinetic_energy(y, par)
+    def state(self, phase: int, y: np.ndarray) -> int:
+        """(phase, bin of K = ½ m |v_com|²) as one index (K needs the walker's masses and
+        lengths, never the contact: the engine's frozen parameters)."""
+        k = m.com_kinetic_energy(y, self.engine.base)
         b = min(int(k / self.cfg.energy_bins.width), self.bins - 1)
         return (phase - 1) * self.bins + b
 
@@ -213,8 +214,8 @@ class GaitLearner:
     def greedy_policy(self) -> Callable[[int, int, np.ndarray, np.ndarray], np.ndarray]:
         """The learned policy with ε = 0 (ties broken by the lowest index)."""
 
-        def policy(step: int, phase: int, y: np.ndarray, par: np.ndarray) -> np.ndarray:
-            s = self.state(phase, y, par)
+        def policy(step: int, phase: int, y: np.ndarray, ground: np.ndarray) -> np.ndarray:
+            s = self.state(phase, y)
             return self.sets[phase - 1][int(self.q.greedy(s)[0])]
 
         return policy

@@ -7,11 +7,9 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from ..walker.engine import section_of
+from ..walker.engine import Policy, section_of
 from .fis import N_RULES, truth_values
 from .target import TargetGait, apply_offsets
-
-Controller = Callable[[int, int, np.ndarray, np.ndarray], np.ndarray]
 
 
 def greedy_fis(
@@ -21,7 +19,7 @@ def greedy_fis(
     block: Callable[[int, int], int] | None = None,
     per_step: bool = False,
     truth: Callable[[np.ndarray, np.ndarray], np.ndarray] = truth_values,
-) -> Controller:
+) -> Policy:
     """The greedy policy of the rule tables ``best`` (one per output: φ̄3, k3, φ̄4 offsets;
     N_RULES rows per rule base) as a simulator controller. ``block(step, phase)`` picks the
     rule base (None: the one shared base); with ``per_step`` the offsets are decided at the
@@ -32,7 +30,7 @@ def greedy_fis(
     c = np.ascontiguousarray(centres, dtype=np.float64)
     held = {"u": np.zeros(3)}
 
-    def policy(step: int, phase: int, y: np.ndarray, par: np.ndarray) -> np.ndarray:
+    def policy(step: int, phase: int, y: np.ndarray, ground: np.ndarray) -> np.ndarray:
         if phase == 1 or not per_step:
             rows = slice(0, N_RULES)
             if block is not None:

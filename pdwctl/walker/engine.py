@@ -165,6 +165,10 @@ class Walk:
     knee_locked: bool = False
 
 
+# A controller asked at the event that starts each phase: (step, phase, y, ground) -> the
+# phase's action [k1, k3, k4, φ̄1, φ̄3, φ̄4]; y the reduced state, ground ``Stepper.ground``'s
+# three heights. It sees the walker's state and what its sensors read, never the physics'
+# packed parameter vector.
 Policy = Callable[[int, int, np.ndarray, np.ndarray], np.ndarray]
 
 REC_ROWS = 1 << 24  # the most rows a recording buffer is made with at first (1.2 GB of addresses)
@@ -229,13 +233,13 @@ class Stepper:
         rec[0][:n], rec[1][:n], rec[2][:n] = t[:n], y[:n], p[:n]
         self._rec = rec
 
-    def sensed(self) -> np.ndarray:
-        """The parameter vector a policy is given before the coming phase: the one in force,
-        with that phase's ground under the swing foot, under the knee and at the next
-        foothold (P_HSW, P_HK, P_HNEXT) already set, as ``advance`` will set them. A policy
-        with a range sensor reads the next foothold's height there."""
-        hy.set_phase_heights(self.par, self.phase, self.heights[self.step : self.step + 3])
-        return self.par
+    def ground(self) -> np.ndarray:
+        """What a policy senses of the floor before the coming phase: the heights (m) under
+        the swing foot in that phase, under the stance foot and at the next foothold, the
+        ones ``advance`` hands the physics. A policy with a range sensor reads the next
+        foothold's height there."""
+        w = self.heights[self.step : self.step + 3]
+        return np.array([w[self.phase - 1], w[1], w[2]])
 
     def advance(self, action: np.ndarray) -> int:
         """Run the current phase with ``action`` [k1, k3, k4, φ̄1, φ̄3, φ̄4]."""
@@ -367,8 +371,8 @@ def simulate(
 ) -> Walk:
     """Walk up to ``n_steps`` steps from a post-heel-strike ``section`` state.
 
-    ``actions`` is either fixed per-phase settings (3, 6) or a policy
-    ``(step, phase, y, par) -> action`` asked at every event. ``stop`` is asked after every
+    ``actions`` is either fixed per-phase settings (3, 6) or a ``Policy`` asked at every
+    event. ``stop`` is asked after every
     completed step: True ends the walk there (Ctrl-C), the steps done kept. ``ahead`` is
     offered the walk after every completed step, to expand its record while it goes on.
     """
@@ -376,7 +380,7 @@ def simulate(
     fixed = None if callable(actions) else np.asarray(actions, dtype=float)
     while st.step < n_steps:
         step = st.step
-        a = fixed[st.phase - 1] if fixed is not None else actions(step, st.phase, st.y, st.sensed())
+        a = fixed[st.phase - 1] if fixed is not None else actions(step, st.phase, st.y, st.ground())
         if st.advance(a) != hy.OK:
             if on_step:
                 on_step(step, st.failure)

@@ -110,15 +110,17 @@ def test_first_ten_steps_agree_to_the_encodings_resolution(image_controller, eng
     device = FixedPointController(image_controller).policy()
     worst_command = 0.0
 
-    def float_checking_the_device(step, phase, y, par):
+    def float_checking_the_device(step, phase, y, ground):
         nonlocal worst_command
-        a = fp(step, phase, y, par)
-        worst_command = max(worst_command, float(np.abs(device(step, phase, y, par) - a).max()))
+        a = fp(step, phase, y, ground)
+        worst_command = max(worst_command, float(np.abs(device(step, phase, y, ground) - a).max()))
         return a
 
     def within_one_lsb(seed):
         dither = np.random.default_rng(seed)
-        return lambda step, phase, y, par: fp(step, phase, y, par) + dither.uniform(-LSB, LSB, 6)
+        return lambda step, phase, y, ground: (
+            fp(step, phase, y, ground) + dither.uniform(-LSB, LSB, 6)
+        )
 
     start = image_controller.gait_state[0]
     rows = []

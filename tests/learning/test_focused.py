@@ -129,7 +129,7 @@ def test_train_fal_writes_a_focused_policy_that_evaluate_reads_and_export_refuse
 def test_the_perceptive_option_before_any_trial_is_the_search_with_foresight(setting):
     """fal.inputs 'state_and_foothold': with no corrections learned, Q is the prior taken at
     the state reached on the floor seen, so its walk is the greedy search with foresight's,
-    step for step; through simulate the policy sees the same footholds (Stepper.sensed)."""
+    step for step; through simulate the policy sees the same footholds (Stepper.ground)."""
     from pdwctl.search import StepSearch
 
     exp, target = setting

@@ -92,7 +92,7 @@ def test_settled_gait_refuses_a_walk_that_has_not_settled(paper):
     other = acts.copy()
     other[0, 4] += 0.1
 
-    def alternating(step, phase, y, par):
+    def alternating(step, phase, y, ground):
         return (acts if step % 2 else other)[phase - 1]
 
     two = simulate(engine, alternating, paper.initial.section(), Terrain(), 40)

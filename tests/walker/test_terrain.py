@@ -45,3 +45,32 @@ def test_evaluation_ranges_name_their_kind():
         assert FloorRange.from_name(FloorRange(*r).name) == FloorRange(*r)  # read back whole
     floors = held_out_floors("steps", -0.04, 0.02, 0, 3)
     assert [f.kind for f in floors] == ["steps"] * 3 and floors[0].seed == 1_000_000_000
+
+
+def test_a_policy_is_given_the_floor_its_sensors_read_not_the_physics_vector():
+    """Through simulate a policy is asked at every phase's first event with the walker's
+    state and the floor: the heights under the swing foot in the coming phase, under the
+    stance foot and at the next foothold (issue 32: controllers never see the packed
+    physics). The walk is the open-loop one, event for event."""
+    from conftest import engine, experiment
+
+    from pdwctl.walker.engine import simulate
+
+    paper = experiment("paper-flat")
+    eng, actions = engine(paper), paper.actions.array()
+    floor = Terrain(kind="list", heights=(0.004, -0.003, 0.002, 0.001))
+    h = floor.footholds(4)
+    asked = []
+
+    def policy(step, phase, y, ground):
+        asked.append((step, phase, ground.copy()))
+        return actions[phase - 1]
+
+    closed = simulate(eng, policy, paper.initial.section(), floor, 4, record=False)
+    opened = simulate(eng, actions, paper.initial.section(), floor, 4, record=False)
+    assert closed.steps == opened.steps == 4
+    np.testing.assert_array_equal(closed.post_heel, opened.post_heel)
+    assert [(s, p) for s, p, _ in asked] == [(s, p) for s in range(4) for p in (1, 2, 3)]
+    for step, phase, ground in asked:
+        window = h[step : step + 3]  # footholds k − 1, k, k + 1 of step k
+        np.testing.assert_array_equal(ground, [window[phase - 1], window[1], window[2]])
