@@ -21,9 +21,9 @@ import numpy as np
 
 from ..analysis import find_gait
 from ..config import Experiment, load_experiment
+from ..learning.fal_kernel import eq16_reward
 from ..learning.gait import detect_gait, refine_engine
 from ..learning.gait_kernel import REWARD_FAIL, REWARD_GAIT, REWARD_STEP
-from ..learning.train_fal import eq16_reward
 from ..policy.target import TargetGait
 from ..walker import hybrid as hy
 from ..walker import model as m

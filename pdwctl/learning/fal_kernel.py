@@ -2,13 +2,14 @@
 
 The same trial as ``fal_trial`` of tests/oracles.py (the readable path, kept as the oracle
 the tests compare with): the phases walked through ``hybrid.run_phase`` (``run_segment``
-recording nothing) exactly as ``Stepper`` drives them, the truth values as
-``policy.fis.truth_values`` multiplies them, FAL's choice, traces and update (eqs. 11–14) as
-``fal.FAL`` computes them, and the generator drawn in the same order (numba's ``Generator``
-shares NumPy's algorithms: ``random()``, and ``integers(0, n)``, which is also what
-``choice`` over n items draws). The dot products are ``np.dot`` over the same whole vectors,
-the BLAS ``ddot`` NumPy's ``@`` calls, so they sum in the same order. The result is bit for
-bit the Python path's.
+recording nothing) exactly as ``Stepper`` drives them; the policy's arithmetic (truth
+values, the greedy U, eq. 15) by the very functions the Python policy calls
+(``policy.kernel``), and eq. 16 by ``eq16_reward`` below, which the Python path calls too;
+FAL's choice, traces and update (eqs. 11–14) as ``fal.FAL`` computes them; the generator
+drawn in the same order (numba's ``Generator`` shares NumPy's algorithms: ``random()``, and
+``integers(0, n)``, which is also what ``choice`` over n items draws). The dot products are
+``np.dot`` over the same whole vectors, the BLAS ``ddot`` NumPy's ``@`` calls, so they sum in
+the same order. The result is bit for bit the Python path's.
 
 ``run_trial`` with ``learn`` False walks the greedy policy instead (``greedy_controller``: each
 rule's best local action, lowest index on ties), which is how ``fal.keep`` 'best' validates.
@@ -21,7 +22,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from ..policy.fis import N_RULES
+from ..policy.kernel import apply_offsets_into, greedy_u, truth_values_into
 from ..walker import compiled
 from ..walker import hybrid as hy
 from ..walker import model as m
@@ -39,46 +40,9 @@ R_BETA, R_GAMMA, R_LAM, R_BIG_GAMMA, R_EPSILON, R_CAP = 0, 1, 2, 3, 4, 5
 
 
 @compiled
-def _memberships(x: float, c: np.ndarray, mu: np.ndarray) -> None:
-    """policy.fis.memberships into mu (3,)."""
-    v = min(max(x, c[0]), c[2])
-    if v <= c[1]:
-        t = (v - c[0]) / (c[1] - c[0])
-        mu[0], mu[1], mu[2] = 1.0 - t, t, 0.0
-    else:
-        t = (v - c[1]) / (c[2] - c[1])
-        mu[0], mu[1], mu[2] = 0.0, 1.0 - t, t
-
-
-@compiled
-def _truth_values(err: np.ndarray, centres: np.ndarray, block: int, alpha: np.ndarray) -> None:
-    """block_truth_values into alpha: the 81 truth values at ``block``, 0 elsewhere; each the
-    product of the four degrees in truth_values's order (((μ0 μ1) μ2) μ3)."""
-    alpha[:] = 0.0
-    mu = np.empty((4, 3))
-    for i in range(4):
-        _memberships(err[i], centres[i], mu[i])
-    base = block * N_RULES
-    for a in range(3):
-        for b in range(3):
-            ab = mu[0, a] * mu[1, b]
-            for c in range(3):
-                abc = ab * mu[2, c]
-                for d in range(3):
-                    alpha[base + ((a * 3 + b) * 3 + c) * 3 + d] = abc * mu[3, d]
-
-
-@compiled
-def truth_values(err: np.ndarray, centres: np.ndarray) -> np.ndarray:
-    """``policy.fis.truth_values`` compiled: the 81 truth values of the state error err (4,)."""
-    alpha = np.empty(N_RULES)
-    _truth_values(err, centres, 0, alpha)
-    return alpha
-
-
-@compiled
-def _block(bases: int, step: int, phase: int, steps_per_trial: int) -> int:
-    """train_fal.block_of."""
+def rule_base(bases: int, step: int, phase: int, steps_per_trial: int) -> int:
+    """The rule base acting at the event that starts ``phase`` of step ``step``, for
+    ``bases`` one of BASES's values (``train_fal.block_of`` asks it with a config's)."""
     if bases == SHARED:
         return 0
     if bases == PER_PHASE:
@@ -200,27 +164,14 @@ def _update(
 
 
 @compiled
-def _reward(e_now: float, e_last: float, cap: float) -> float:
-    """train_fal.eq16_reward."""
+def eq16_reward(e_now: float, e_last: float, cap: float) -> float:
+    """Eq. 16 for an event that did not fail: exp(−(E − E_last)) − 1, capped at ``cap``
+    (taken literally it is unbounded when a large error shrinks).
+
+    The exponential is the C library's (``math.exp``, what compiled code calls): NumPy's own
+    ``np.exp`` differs from it in the last bit for about 1 argument in 20 on CPUs with
+    AVX-512, so with it the same seed learned different numbers on different CPUs."""
     return min(math.exp(-(e_now - e_last)) - 1.0, cap)
-
-
-@compiled
-def _offsets(base: np.ndarray, u: np.ndarray, a: np.ndarray) -> None:
-    """policy.target.apply_offsets into a."""
-    a[:] = base
-    a[4] += u[0]
-    k = a[1] + u[1]
-    a[1] = k if k > 0.0 else 0.0  # max(0.0, k) as Python's max gives it (0.0 on a tie)
-    a[5] += u[2]
-
-
-@compiled
-def _greedy_u(best: Tables, alpha: np.ndarray, block: int, u: np.ndarray) -> None:
-    """greedy_controller's U = Σ α p* over the acting block's rows."""
-    lo, hi = block * N_RULES, (block + 1) * N_RULES
-    for k in range(3):
-        u[k] = np.dot(alpha[lo:hi], best[k][lo:hi])
 
 
 class Task(NamedTuple):
@@ -316,19 +267,19 @@ def run_trial(
         decide = phase == 1 or not per_step
         if decide:
             e_now = _error(target_state, phase, y, widths, err)
-            block = _block(bases, step, phase, steps_per_trial)
+            block = rule_base(bases, step, phase, steps_per_trial)
             if learn:
-                _truth_values(err, centres, block, alpha_next)
+                truth_values_into(err, centres, block, alpha_next)
                 if have_last:
-                    r = _reward(e_now, e_last, rates[R_CAP])
+                    r = eq16_reward(e_now, e_last, rates[R_CAP])
                     _update(ws, traces, chosens, alpha, alpha_next, False, r, rates)
                     total += r
                 alpha, alpha_next = alpha_next, alpha
                 _act(ws, traces, chosens, values, alpha, rates, rng, u)
             else:
-                _truth_values(err, centres, block, alpha)
-                _greedy_u(best, alpha, block, u)
-        _offsets(target_actions[phase - 1], u, action)
+                truth_values_into(err, centres, block, alpha)
+                greedy_u(best, alpha, block, u)
+        apply_offsets_into(target_actions[phase - 1], u, action)
         code, t, y, knee, h = hy.run_phase(
             phase,
             y,
@@ -357,8 +308,10 @@ def run_trial(
             if not learn:
                 return 0.0, step
             e_end = _error(target_state, phase, y, widths, err)
-            r = _reward(e_end, e_now, rates[R_CAP])
-            _truth_values(err, centres, _block(bases, step, phase, steps_per_trial), alpha_next)
+            r = eq16_reward(e_end, e_now, rates[R_CAP])
+            truth_values_into(
+                err, centres, rule_base(bases, step, phase, steps_per_trial), alpha_next
+            )
             _update(ws, traces, chosens, alpha, alpha_next, False, r, rates)
             return total + r, step
         if decide:

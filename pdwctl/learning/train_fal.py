@@ -9,7 +9,6 @@ exp(−(E − E_last)) − 1 with E the norm of θe over the partition widths (e
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import partial
@@ -26,6 +25,7 @@ from ..walker.engine import Stepper, section_of
 from ..walker.terrain import Terrain
 from . import fal_kernel
 from .fal import FAL, init_advantages
+from .fal_kernel import eq16_reward
 from .train import OnTrial, run_trials
 
 FLOOR_SEED_BASE = 1_000_000  # training floors: FLOOR_SEED_BASE · (seed + 1) + trial
@@ -50,17 +50,6 @@ def trial_floor(cfg: Any, seed: int, trial: int) -> Terrain:
     per trial, or the one fixed floor."""
     floor_seed = cfg.fixed_floor_seed if cfg.floors == "fixed" else training_seed(seed, trial)
     return Terrain(kind=cfg.kind, low=cfg.low, high=cfg.high, seed=floor_seed)
-
-
-def eq16_reward(e_now: float, e_last: float, cap: float) -> float:
-    """Eq. 16 for an event that did not fail: exp(−(E − E_last)) − 1, capped at ``cap``
-    (taken literally it is unbounded when a large error shrinks).
-
-    The exponential is the C library's (``math.exp``), as compiled code computes it: NumPy's
-    own ``np.exp`` differs from it in the last bit for about 1 argument in 20 on CPUs with
-    AVX-512, so with it the same seed learned different numbers on different CPUs, and the
-    compiled trial (``fal_kernel``) could not equal this one."""
-    return min(math.exp(-(e_now - e_last)) - 1.0, cap)
 
 
 @dataclass
@@ -215,11 +204,7 @@ def rule_blocks(cfg: Any) -> int:
 
 def block_of(cfg: Any, step: int, phase: int) -> int:
     """The rule base acting at the event that starts ``phase`` of step ``step``."""
-    if cfg.rule_bases == "shared":
-        return 0
-    if cfg.rule_bases == "per_phase":
-        return phase - 1
-    return 3 * min(step, cfg.steps_per_trial - 1) + phase - 1
+    return fal_kernel.rule_base(fal_kernel.BASES[cfg.rule_bases], step, phase, cfg.steps_per_trial)
 
 
 def block_truth_values(
@@ -245,11 +230,10 @@ def greedy_controller(
     on ties, with the rule bases and decision points of ``cfg`` (an ``exp.fal``; None: the
     paper's, one shared base)."""
     best = [v[np.argmax(wk, axis=1)] for wk, v in zip(w, values, strict=True)]
-    truth = fal_kernel.truth_values  # compiled: this policy walks every evaluation
     if cfg is None:
-        return greedy_fis(target, best, centres, truth=truth)
+        return greedy_fis(target, best, centres)
     blocks, per_step = partial(block_of, cfg), cfg.decisions == "per_step"
-    return greedy_fis(target, best, centres, blocks, per_step, truth)
+    return greedy_fis(target, best, centres, blocks, per_step)
 
 
 def train_fal(

@@ -4,10 +4,12 @@
   A = A_p^d + U (``apply_offsets``).
 - ``fis``: the fuzzy inference system of FAL (Table II's strong triangular partitions, the
   81 product rules' truth values).
+- ``kernel``: the policy's arithmetic, compiled, the only implementation in the package:
+  memberships, truth values, the greedy U = Σ α p* and eq. 15 (``apply_offsets_into``).
 - ``greedy``: the trained fuzzy policy, every rule's best local action weighted by its truth
-  value (``greedy_fis``): the one greedy FIS in the package. The learners' compiled trials
-  walk the same policy inside their kernels (``fal_kernel``), tested equal to this one bit
-  for bit; deploy/ turns its tables into the image's controller.
+  value (``greedy_fis``): the one greedy FIS in the package, on ``kernel``'s functions,
+  which the learners' compiled trials (``fal_kernel``) call inside their kernels; deploy/
+  turns its tables into the image's controller.
 
 It imports nothing of the learners, so deploy/ reads and runs a policy without them.
 """

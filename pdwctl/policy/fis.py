@@ -10,30 +10,20 @@ from __future__ import annotations
 
 import numpy as np
 
-N_INPUTS = 4
-N_MF = 3
-N_RULES = N_MF**N_INPUTS
+from .kernel import N_INPUTS, N_MF, N_RULES, memberships_into, truth_values
+
+__all__ = ["N_INPUTS", "N_MF", "N_RULES", "memberships", "rule_centre", "truth_values"]
 
 
 def memberships(x: float, centres: np.ndarray) -> np.ndarray:
     """Degrees of one input in a strong triangular partition with these centres (increasing;
     Table II's three, low, zero, high, or the perceptive option's rise sets), clamped to the
-    outer centres: at most two are non-zero, and they sum to 1."""
-    c = np.asarray(centres, dtype=float)
-    v = min(max(x, c[0]), c[-1])
-    j = min(int(np.searchsorted(c, v, side="right")) - 1, c.size - 2)
-    t = (v - c[j]) / (c[j + 1] - c[j])
-    mu = np.zeros(c.size)
-    mu[j], mu[j + 1] = 1.0 - t, t
+    outer centres: at most two are non-zero, and they sum to 1 (``kernel.memberships_into``).
+    ``truth_values(err (4,), centres (4, 3))`` is α (81,), every rule's truth value."""
+    c = np.ascontiguousarray(centres, dtype=np.float64)
+    mu = np.empty(c.size)
+    memberships_into(float(x), c, mu)
     return mu
-
-
-def truth_values(x: np.ndarray, centres: np.ndarray) -> np.ndarray:
-    """α (81,): the truth value of every rule for the input vector x (4,)."""
-    alpha = np.ones(1)
-    for i in range(N_INPUTS):
-        alpha = np.outer(alpha, memberships(float(x[i]), centres[i])).ravel()
-    return alpha
 
 
 def rule_centre(rule: int, centres: np.ndarray) -> np.ndarray:

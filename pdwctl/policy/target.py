@@ -25,9 +25,15 @@ def target_from(gait: dict[str, Any]) -> TargetGait:
 
 
 def apply_offsets(base: np.ndarray, u: np.ndarray) -> np.ndarray:
-    """A = A_p^d + U: U = (φ̄3 offset, k3 offset, φ̄4 offset); stiffness kept ≥ 0."""
-    a = base.copy()
-    a[4] += u[0]
-    a[1] = max(0.0, a[1] + u[1])
-    a[5] += u[2]
+    """A = A_p^d + U: U = (φ̄3 offset, k3 offset, φ̄4 offset); stiffness kept ≥ 0
+    (``kernel.apply_offsets_into``, imported here when first asked: reading a result's
+    target gait needs no compiler)."""
+    from .kernel import apply_offsets_into
+
+    a = np.empty(6)
+    apply_offsets_into(
+        np.ascontiguousarray(base, dtype=np.float64),
+        np.ascontiguousarray(u, dtype=np.float64),
+        a,
+    )
     return a

@@ -3,7 +3,7 @@
 The compiled functions are cached on disk by numba. Numba keys a cache entry on its own
 source file only, so a caller cached before a callee in another module changed would keep
 the old callee compiled in. The cache directory is therefore named after a hash of every
-source in the folders that hold compiled code (walker/, learning/): any edit there compiles
+source in the folders that hold compiled code (walker/, learning/, policy/): any edit there compiles
 afresh. Inside it, each source folder's entries are
 filed under the folder's path in the package, not on disk, so that a checkout and an
 installed copy of the same sources share them.
@@ -25,7 +25,7 @@ _HERE = Path(__file__).resolve().parent
 # numba stamps a cached function by its own file only, so a caller cached before a callee
 # in another file changed would keep the old callee compiled in; every source in these
 # folders goes into the cache's name, and any edit there compiles afresh
-COMPILED_FOLDERS = ("walker", "learning")
+COMPILED_FOLDERS = ("walker", "learning", "policy")
 
 
 def _sources() -> list[Path]:

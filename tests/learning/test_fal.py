@@ -23,14 +23,41 @@ def test_truth_values_sum_to_one_everywhere(x):
     assert np.count_nonzero(alpha) <= 16  # two triangles per input at most
 
 
-@given(st.lists(st.floats(-1.0, 1.0) | st.sampled_from([0.0, 0.08, -0.24]), min_size=4, max_size=4))
-def test_the_compiled_truth_values_are_the_python_ones_bit_for_bit(x):
-    """fal_kernel's truth values (the greedy policy's and the compiled trial's) are
-    fuzzy.truth_values's, centres and clamped shoulders included."""
-    from pdwctl.learning import fal_kernel
+def _memberships_numpy(x: float, centres) -> np.ndarray:
+    """The partition as NumPy reads it (the package's implementation before it was
+    compiled, kept as the oracle): searchsorted for the triangle, clamped shoulders."""
+    c = np.asarray(centres, dtype=float)
+    v = min(max(x, c[0]), c[-1])
+    j = min(int(np.searchsorted(c, v, side="right")) - 1, c.size - 2)
+    t = (v - c[j]) / (c[j + 1] - c[j])
+    mu = np.zeros(c.size)
+    mu[j], mu[j + 1] = 1.0 - t, t
+    return mu
 
+
+def _truth_values_numpy(x: np.ndarray, centres) -> np.ndarray:
+    alpha = np.ones(1)
+    for i in range(4):
+        alpha = np.outer(alpha, _memberships_numpy(float(x[i]), centres[i])).ravel()
+    return alpha
+
+
+@given(st.lists(st.floats(-1.0, 1.0) | st.sampled_from([0.0, 0.08, -0.24]), min_size=4, max_size=4))
+def test_the_compiled_truth_values_are_numpys_outer_products_bit_for_bit(x):
+    """policy.kernel's truth values (the one implementation: the greedy policy's, the
+    focused learner's and the compiled trial's) are NumPy's outer products of the
+    memberships, centres and clamped shoulders included."""
     x = np.array(x)
-    np.testing.assert_array_equal(fal_kernel.truth_values(x, CENTRES), truth_values(x, CENTRES))
+    np.testing.assert_array_equal(truth_values(x, CENTRES), _truth_values_numpy(x, CENTRES))
+
+
+@given(st.floats(-0.1, 0.1) | st.sampled_from([-0.04, -0.01, 0.0, 0.02, 0.05]))
+def test_memberships_of_any_partition_are_numpys_bit_for_bit(x):
+    """The focused learner's rise sets have five centres: the compiled partition finds the
+    triangle as searchsorted does, at every centre and between."""
+    rise = np.array([-0.04, -0.01, 0.0, 0.02, 0.05])
+    np.testing.assert_array_equal(memberships(x, rise), _memberships_numpy(x, rise))
+    np.testing.assert_array_equal(memberships(x, CENTRES[0]), _memberships_numpy(x, CENTRES[0]))
 
 
 @given(st.floats(0.08, 10.0), st.floats(-10.0, -0.08))

@@ -334,6 +334,25 @@ def test_a_string_attribute_whose_type_bits_flipped_is_refused_not_a_crash(gait,
     assert "holds a sequence of uint8, not numbers or text" in run.stdout
 
 
+def _read_in_a_fresh_process(path) -> str:
+    """Three readers of ``path`` in a fresh process with a time limit, so that a hang or a
+    crash of HDF5 fails the test and not the worker; what they refused with, a line each."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys\nfrom pdwctl import results\nfrom pdwctl.errors import ResultFileError\n"
+        "for read in (results.describe, results.root_attrs, results.read_gait):\n"
+        "    try:\n        read(sys.argv[1])\n    except ResultFileError as e:\n"
+        "        print(e)\n"
+    )
+    ran = subprocess.run(
+        [sys.executable, "-c", code, str(path)], capture_output=True, text=True, timeout=120
+    )
+    assert ran.returncode == 0, (ran.returncode, ran.stderr)
+    return ran.stdout
+
+
 def test_a_global_heap_that_hdf5_would_read_for_ever_is_refused(gait, tmp_path):
     """Found by tests/results/fuzz_campaign.py (seed 31, 10,000 files): a global heap
     collection whose free-space object has size 0 leaves HDF5's parser on the same byte for
@@ -341,8 +360,6 @@ def test_a_global_heap_that_hdf5_would_read_for_ever_is_refused(gait, tmp_path):
     bytes before HDF5 opens the file. In a fresh process with a time limit: without the
     check this test would hang, not fail."""
     import struct
-    import subprocess
-    import sys
 
     data = bytearray(gait.read_bytes())
     at = data.find(b"GCOL")
@@ -354,17 +371,8 @@ def test_a_global_heap_that_hdf5_would_read_for_ever_is_refused(gait, tmp_path):
     data[q + 8 : q + 16] = struct.pack("<Q", 0)
     bad = tmp_path / "heap.h5"
     bad.write_bytes(bytes(data))
-    code = (
-        "import sys\nfrom pdwctl import results\nfrom pdwctl.errors import ResultFileError\n"
-        "for read in (results.describe, results.root_attrs, results.read_gait):\n"
-        "    try:\n        read(sys.argv[1])\n    except ResultFileError as e:\n"
-        "        print(e)\n"
-    )
-    run = subprocess.run(
-        [sys.executable, "-c", code, str(bad)], capture_output=True, text=True, timeout=120
-    )
-    assert run.returncode == 0, run.stderr
-    assert run.stdout.count("a damaged global heap") == 3, run.stdout
+    said = _read_in_a_fresh_process(bad)
+    assert said.count("a damaged global heap") == 3, said
 
 
 def test_a_damaged_virtual_dataset_is_refused_before_hdf5_decodes_it(gait, tmp_path):
@@ -372,8 +380,6 @@ def test_a_damaged_virtual_dataset_is_refused_before_hdf5_decodes_it(gait, tmp_p
     the dataset was opened, before any check of its storage could refuse it): its layout is
     refused from the bytes before HDF5 opens the file. In a fresh process, so that a crash
     fails this test and not the worker."""
-    import subprocess
-    import sys
 
     p = crafted(gait, tmp_path, lambda f: _virtual(f, ".", "/gait/fixed_point"))
     data = bytearray(p.read_bytes())
@@ -382,17 +388,8 @@ def test_a_damaged_virtual_dataset_is_refused_before_hdf5_decodes_it(gait, tmp_p
     selection = name + len(b"/gait/fixed_point\x00")  # the source selection's encoding
     data[selection + 33] = 0x82  # one byte of it: HDF5 2.0 crashed decoding it
     p.write_bytes(bytes(data))
-    code = (
-        "import sys\nfrom pdwctl import results\nfrom pdwctl.errors import ResultFileError\n"
-        "for read in (results.describe, results.root_attrs, results.read_gait):\n"
-        "    try:\n        read(sys.argv[1])\n    except ResultFileError as e:\n"
-        "        print(e)\n"
-    )
-    ran = subprocess.run(
-        [sys.executable, "-c", code, str(p)], capture_output=True, text=True, timeout=120
-    )
-    assert ran.returncode == 0, (ran.returncode, ran.stderr)
-    assert ran.stdout.count("a virtual dataset's layout at byte") == 3, ran.stdout
+    said = _read_in_a_fresh_process(p)
+    assert said.count("a virtual dataset's layout at byte") == 3, said
 
 
 @pytest.mark.parametrize("kind", ["group", "dataset"])
