@@ -17,8 +17,9 @@ from typing import Any
 import numpy as np
 
 from ..config import Experiment
-from ..policy.fis import N_RULES, rule_centre, truth_values
+from ..policy.fis import N_RULES, rule_centre
 from ..policy.greedy import greedy_fis
+from ..policy.kernel import truth_values_into
 from ..policy.target import TargetGait, apply_offsets
 from ..walker import hybrid as hy
 from ..walker.engine import Stepper, section_of
@@ -211,12 +212,14 @@ def block_truth_values(
     err: np.ndarray, centres: np.ndarray, block: int, n_blocks: int
 ) -> np.ndarray:
     """α of every rule: the 81 truth values in the acting block, 0 in the others."""
-    alpha = truth_values(err, centres)
-    if n_blocks == 1:
-        return alpha
-    out = np.zeros(n_blocks * N_RULES)
-    out[block * N_RULES : (block + 1) * N_RULES] = alpha
-    return out
+    alpha = np.empty(n_blocks * N_RULES)
+    truth_values_into(
+        np.ascontiguousarray(err, dtype=np.float64),
+        np.ascontiguousarray(centres, dtype=np.float64),
+        block,
+        alpha,
+    )
+    return alpha
 
 
 def greedy_controller(

@@ -194,6 +194,42 @@ def test_compiled_code_lives_where_the_cache_key_looks():
     assert users and users <= set(COMPILED_FOLDERS), users
 
 
+def test_the_fuzzy_policys_arithmetic_has_one_implementation():
+    """Memberships, truth values, the greedy U and eq. 15 are policy/kernel.py's, which the
+    greedy policy, the focused learner and the compiled trial all call (issue 32). Anything
+    else of that name is a thin wrapper that calls the kernel, or the device's Q14 integers
+    (deploy/fixed.py: the firmware's arithmetic, another number format on purpose)."""
+    import re
+
+    kernel = {
+        n.name
+        for n in ast.walk(ast.parse((PACKAGE / "policy" / "kernel.py").read_text()))
+        if isinstance(n, ast.FunctionDef)
+    }
+    wrappers = {
+        ("policy/fis.py", "memberships"),
+        ("policy/target.py", "apply_offsets"),
+        ("learning/train_fal.py", "block_truth_values"),
+    }
+    named = re.compile(r"membership|truth_value|greedy_u|apply_offsets")
+    seen = set()
+    for path, tree in _modules():
+        rel = path.relative_to(PACKAGE).as_posix()
+        if rel in ("policy/kernel.py", "deploy/fixed.py"):
+            continue
+        for node in ast.walk(tree):
+            if isinstance(node, ast.FunctionDef) and named.search(node.name):
+                assert (rel, node.name) in wrappers, f"{rel}: {node.name} outside policy/kernel"
+                calls = {
+                    getattr(c.func, "id", getattr(c.func, "attr", ""))
+                    for c in ast.walk(node)
+                    if isinstance(c, ast.Call)
+                }
+                assert calls & kernel, f"{rel}: {node.name} computes what the kernel does"
+                seen.add((rel, node.name))
+    assert seen == wrappers
+
+
 def test_every_name_the_examples_and_benchmarks_import_exists():
     """examples/ and benchmarks/ run on demand, outside the suite: a module moved in the
     package must not break them unseen. Every ``from pdwctl... import name`` in them names a
