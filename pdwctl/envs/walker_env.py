@@ -21,7 +21,7 @@ import numpy as np
 
 from ..analysis import find_gait
 from ..config import Experiment, load_experiment
-from ..learning.fal_kernel import eq16_reward
+from ..learning.fal_kernel import eq16_reward, section_error
 from ..learning.gait import detect_gait, refine_engine
 from ..learning.gait_kernel import REWARD_FAIL, REWARD_GAIT, REWARD_STEP
 from ..policy.target import TargetGait
@@ -68,7 +68,8 @@ class WalkerPhaseEnv(gym.Env):
         self.target = TargetGait(
             np.asarray(gait["state"]), np.asarray(gait["actions"]), np.asarray(gait["fixed_point"])
         )
-        self.widths = self.exp.fal.widths()
+        self.states = np.ascontiguousarray(self.target.state, dtype=np.float64)  # θ_p^d
+        self.widths = np.ascontiguousarray(self.exp.fal.widths(), dtype=np.float64)
         self.low = np.array([0, 0, 0, -phi_max, -phi_max, -phi_max], dtype=np.float64)
         self.high = np.array([k_max] * 3 + [phi_max] * 3, dtype=np.float64)
         self.normalized = normalized
@@ -200,9 +201,7 @@ class WalkerPhaseEnv(gym.Env):
 
     def _error_norm(self) -> float:
         st = self.stepper
-        return float(
-            np.linalg.norm((self.target.state[st.phase - 1] - section_of(st.y)) / self.widths)
-        )
+        return section_error(self.states, st.phase, st.y, self.widths, np.empty(4))
 
     def _stable_fixed_point(self) -> bool:
         """docs/learning.md's detection, exactly as learn-gait applies it."""

@@ -51,17 +51,24 @@ def rule_base(bases: int, step: int, phase: int, steps_per_trial: int) -> int:
 
 
 @compiled
-def _error(
+def error_norm(err: np.ndarray, widths: np.ndarray) -> float:
+    """E of eq. 16: the norm of the section-state error θe scaled by the partition widths
+    (np.linalg.norm of a vector is sqrt(x · x), the same ddot)."""
+    x = err / widths
+    return math.sqrt(np.dot(x, x))
+
+
+@compiled
+def section_error(
     target_state: np.ndarray, phase: int, y: np.ndarray, widths: np.ndarray, err: np.ndarray
 ) -> float:
-    """FALWalker.error into err (4,); returns FALWalker.norm of it."""
+    """θe = θ_p^d − θ at the event that starts ``phase`` into err (4,); returns its E."""
     s = target_state[phase - 1]
     err[0] = s[0] - y[0]
     err[1] = s[1] - y[1]
     err[2] = s[2] - y[3]
     err[3] = s[3] - y[4]
-    x = err / widths
-    return math.sqrt(np.dot(x, x))  # np.linalg.norm of a vector: sqrt(x · x)
+    return error_norm(err, widths)
 
 
 @compiled
@@ -266,7 +273,7 @@ def run_trial(
     while True:
         decide = phase == 1 or not per_step
         if decide:
-            e_now = _error(target_state, phase, y, widths, err)
+            e_now = section_error(target_state, phase, y, widths, err)
             block = rule_base(bases, step, phase, steps_per_trial)
             if learn:
                 truth_values_into(err, centres, block, alpha_next)
@@ -307,7 +314,7 @@ def run_trial(
         if step >= steps_per_trial:
             if not learn:
                 return 0.0, step
-            e_end = _error(target_state, phase, y, widths, err)
+            e_end = section_error(target_state, phase, y, widths, err)
             r = eq16_reward(e_end, e_now, rates[R_CAP])
             truth_values_into(
                 err, centres, rule_base(bases, step, phase, steps_per_trial), alpha_next

@@ -118,7 +118,7 @@ class FALWalker:
         return self.target.state[phase - 1] - section_of(y)
 
     def norm(self, e: np.ndarray) -> float:
-        return float(np.linalg.norm(e / self.widths))
+        return fal_kernel.error_norm(np.ascontiguousarray(e, dtype=np.float64), self.widths)
 
     def reward(self, e_now: float, e_last: float) -> float:
         """Eq. 16 for a step that did not fail: exp(−(E − E_last)) − 1, capped."""

@@ -60,6 +60,27 @@ def test_memberships_of_any_partition_are_numpys_bit_for_bit(x):
     np.testing.assert_array_equal(memberships(x, CENTRES[0]), _memberships_numpy(x, CENTRES[0]))
 
 
+@given(
+    st.lists(st.floats(-3.0, 3.0), min_size=4, max_size=4),
+    st.lists(st.floats(-2.0, 2.0), min_size=3, max_size=3),
+)
+def test_eq16s_norm_and_eq15_are_numpys_bit_for_bit(err, u):
+    """The compiled E (``fal_kernel.error_norm``) is np.linalg.norm of the scaled error, and
+    the compiled eq. 15 (``kernel.apply_offsets_into``) is A_p^d + U with k3 kept ≥ 0, as
+    Python's max gives it."""
+    from pdwctl.learning.fal_kernel import error_norm
+    from pdwctl.policy.target import apply_offsets
+
+    e, widths = np.array(err), np.array([0.08, 0.08, 0.24, 0.24])
+    assert error_norm(e, widths) == float(np.linalg.norm(e / widths))
+    base = np.array([5.0, 0.3, 2.0, 0.1, -0.2, 0.4])
+    a = base.copy()
+    a[4] += u[0]
+    a[1] = max(0.0, a[1] + u[1])
+    a[5] += u[2]
+    np.testing.assert_array_equal(apply_offsets(base, np.array(u)), a)
+
+
 @given(st.floats(0.08, 10.0), st.floats(-10.0, -0.08))
 def test_shoulders_saturate_outside_the_outer_centres(hi, lo):
     np.testing.assert_array_equal(memberships(hi, CENTRES[0]), [0, 0, 1])
