@@ -3,9 +3,10 @@ own (tests/results/test_fuzz_boundaries.py runs it and bounds it).
 
     python tests/results/fuzz_campaign.py VALID.h5 [VALID.h5 ...] --files N --yaml M --seed S
 
-- N result files: byte mutations of the valid files (half the flips in the first 4 KiB,
-  where HDF5 keeps its superblock and most object headers), each through one of the readers
-  in turn. Each read is clean or a ResultFileError.
+- N result files: byte mutations of the valid files in turn (half the flips in the first
+  4 KiB, where HDF5 keeps its superblock and most object headers), each through one of the
+  readers, so that every valid file meets every reader. Each read is clean or a
+  ResultFileError.
 - M YAML documents: token soups with anchors, aliases, tags, flows and YAML 1.1 words, and
   alias trees of every shape the alias guard admits, through the file loader and the
   --set value parser. Each is read or one ConfigError of one-line problems.
@@ -63,8 +64,8 @@ def mutate_files(valid: list[Path], count: int, rng: np.random.Generator, tmp: P
         target.write_bytes(bytes(data))
         if k % 500 == 0:  # where a crash of the process happened (its file is left in tmp)
             print(f"file {k}", file=sys.stderr, flush=True)
-        with contextlib.suppress(ResultFileError):
-            READERS[k % len(READERS)](target)
+        with contextlib.suppress(ResultFileError):  # every file through every reader in turn
+            READERS[(k // len(blobs)) % len(READERS)](target)
         left = sorted(p.name for p in tmp.iterdir())
         assert left == ["m.h5"], left
 

@@ -180,25 +180,32 @@ def test_alias_trees_under_the_alias_guard_are_refused_by_their_size(depth, widt
 
 
 CAMPAIGN = {
-    "files": max(1, round(10_000 * SCALE)),
+    "files": max(1, round(15_000 * SCALE)),  # 5,000 of each valid file below
     "yaml": max(1, round(10_000 * SCALE)),
 }
 
 
 def test_a_fuzz_campaign_in_a_fresh_process_stays_under_200_mb(valid, tmp_path):
     """tests/results/fuzz_campaign.py in its own process, so that its peak memory is the
-    campaign's: mutated result files through every reader and 10,000 YAML documents (alias
-    trees included) through both loaders; every one a clean read or the documented error,
-    and the peak resident memory under 200 MB (an alias bomb once took 830 MB, a declared
-    (10^8, 4) dataset 3.5 GB)."""
+    campaign's: 5,000 mutations of each of three valid files (a gait, a policy, and the
+    policy with a virtual dataset, which readers must refuse however it is damaged) through
+    every reader, and 10,000 YAML documents (alias trees included) through both loaders;
+    every one a clean read or the documented error, and the peak resident memory under 200
+    MB (an alias bomb once took 830 MB, a declared (10^8, 4) dataset 3.5 GB)."""
     import subprocess
     import sys
 
     gait = tmp_path / "g.h5"
     assert CliRunner().invoke(app, ["find-gait", PAPER, "-o", str(gait)]).exit_code == 0
+    virtual = tmp_path / "v.h5"  # no result holds one: its damage once crashed HDF5 2.0
+    shutil.copy(valid, virtual)
+    with h5py.File(virtual, "r+") as f:
+        layout = h5py.VirtualLayout(shape=(4,), dtype="f8")
+        layout[:] = h5py.VirtualSource(".", "/gait/fixed_point", shape=(4,))
+        f["gait"].create_virtual_dataset("mapped", layout)
     script = Path(__file__).with_name("fuzz_campaign.py")
     run = subprocess.run(
-        [sys.executable, str(script), str(gait), str(valid),
+        [sys.executable, str(script), str(gait), str(valid), str(virtual),
          "--files", str(CAMPAIGN["files"]), "--yaml", str(CAMPAIGN["yaml"]), "--seed", "31"],
         capture_output=True, text=True, timeout=3600,
     )  # fmt: skip
