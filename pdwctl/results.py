@@ -477,14 +477,15 @@ def _check_no_virtual_layout(p: Path, data: mmap.mmap, collections: dict[int, se
 
     base = next((at for at in (0, 512, 1024, 2048, 4096) if data[at : at + 8] == HDF5_SIGNATURE), 0)
     for at, indices in collections.items():
-        if at < base:
+        objects = indices - {0}  # index 0 is the collection's free space
+        if at < base or not objects:
             continue
         needle = bytes([LAYOUT_VIRTUAL]) + struct.pack("<Q", at - base)
         found = data.find(needle, 1)
         while found >= 0:
             end = found + len(needle)
             (index,) = struct.unpack_from("<I", data, end) if end + 4 <= len(data) else (0,)
-            if data[found - 1] in LAYOUT_VERSIONS and index in indices - {0}:
+            if data[found - 1] in LAYOUT_VERSIONS and index in objects:
                 raise ResultFileError(
                     f"{p}: a virtual dataset's layout at byte {found - 1}; "
                     "results hold their own data"

@@ -16,7 +16,6 @@ reached a fixed point.
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -27,7 +26,7 @@ from ..config import Experiment, FixedPointConfig, LearnGaitConfig
 from ..errors import NoGaitError
 from ..walker import hybrid as hy
 from ..walker import model as m
-from ..walker.engine import Engine, Walk, section_of, simulate
+from ..walker.engine import Engine, Policy, Walk, section_of, simulate
 from ..walker.params import SimSettings
 from ..walker.terrain import Terrain
 from . import gait_kernel
@@ -211,7 +210,7 @@ class GaitLearner:
             for p in range(3)
         )
 
-    def greedy_policy(self) -> Callable[[int, int, np.ndarray, np.ndarray], np.ndarray]:
+    def greedy_policy(self) -> Policy:
         """The learned policy with ε = 0 (ties broken by the lowest index)."""
 
         def policy(step: int, phase: int, y: np.ndarray, ground: np.ndarray) -> np.ndarray:
