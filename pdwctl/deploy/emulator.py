@@ -121,11 +121,15 @@ def _served(link: Path) -> bool:
 @contextlib.contextmanager
 def _pty_at(link: Path) -> Iterator[int]:
     """A raw pty whose slave is symlinked at ``link``; the link goes at the end, SIGTERM
-    included (in the main thread)."""
+    included (in the main thread). The one ``finally`` that closes the pty removes the link
+    whenever it is this pty's: a SIGTERM just after the link was made (a test that waits for
+    the link and terminates at once, on a loaded machine) left it behind when only the
+    ``yield``'s own ``finally`` removed it."""
     from ..errors import OutputPathError
 
     main = threading.current_thread() is threading.main_thread()
     master, slave = os.openpty()
+    name = os.ttyname(slave)
     previous = signal.signal(signal.SIGTERM, _exit_on_sigterm) if main else None
     try:
         tty.setraw(slave)
@@ -133,15 +137,14 @@ def _pty_at(link: Path) -> Iterator[int]:
         try:
             with contextlib.suppress(FileNotFoundError):
                 link.unlink()
-            link.symlink_to(os.ttyname(slave))
+            link.symlink_to(name)
         except OSError as exc:  # a folder made read-only since check_link, say
             raise OutputPathError(f"--link {link}: cannot make the link ({exc.strerror})") from None
-        try:
-            yield master
-        finally:
-            with contextlib.suppress(FileNotFoundError):
-                link.unlink()
+        yield master
     finally:
+        with contextlib.suppress(OSError):  # only our own link: never another emulator's
+            if link.is_symlink() and os.readlink(link) == name:
+                link.unlink()
         if main:
             signal.signal(signal.SIGTERM, previous)
         os.close(master)

@@ -448,6 +448,26 @@ def test_a_terminated_emulator_removes_its_link(tmp_path, emulator):
     assert not link.is_symlink()
 
 
+def test_a_sigterm_just_after_the_link_is_made_still_removes_it(tmp_path, monkeypatch):
+    """The window that failed test_a_terminated_emulator_removes_its_link on a loaded
+    machine: the test terminates the emulator as soon as the link exists, and a SIGTERM
+    (SystemExit(0) from the emulator's handler) between making the link and serving left
+    the link behind. Here the exit is raised exactly there."""
+    from pdwctl.deploy import emulator as em
+
+    link = tmp_path / "tty"
+    made = Path.symlink_to
+
+    def then_sigterm(self, target, *args):
+        made(self, target, *args)
+        em._exit_on_sigterm(15, None)
+
+    monkeypatch.setattr(Path, "symlink_to", then_sigterm)
+    with pytest.raises(SystemExit), em._pty_at(link):
+        pass
+    assert not link.is_symlink()
+
+
 def small_device(bench: Bench, max_payload: int = 64, major: int = 1, hello: bytes | None = None):
     """The emulated device, made to report another HELLO and to refuse payloads above its max."""
     execute = bench.device._execute
